@@ -1,0 +1,25 @@
+//! The contract between thinkalike's processes.
+//!
+//! Everything that crosses a process boundary is defined, bounded and validated here:
+//! service names ([`names`]), capacity limits ([`limits`]), the fixed-layout hot-path
+//! messages ([`messages`]), their validation ([`validate`]), the serde/bincode encoding
+//! of variable-sized data ([`codec`]), the team channel ([`team`]), the shared monotonic
+//! clock ([`clock`]) and the iceoryx2 service settings ([`ipc`]).
+//!
+//! Processes never build iceoryx2 services or parse messages themselves; they call this
+//! crate so that both ends of every channel agree by construction.
+
+pub mod clock;
+pub mod codec;
+pub mod ipc;
+pub mod limits;
+pub mod messages;
+pub mod names;
+pub mod team;
+pub mod validate;
+
+pub use messages::{
+    Action, Capability, Command, EpisodeStatus, ObjectState, ObjectView, RobotView, Role,
+    Sensation, Stamp, WorldInfo,
+};
+pub use names::Namespace;

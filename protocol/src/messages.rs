@@ -1,0 +1,336 @@
+//! The fixed-layout hot-path messages: sensation (world → robots) and command (robot → world).
+//!
+//! Both are `#[repr(C)]` and [`ZeroCopySend`], with bounded arrays sized by [`crate::limits`],
+//! so they are written straight into shared memory. Small enumerations travel as `u8`
+//! codes; [`crate::validate`] turns them back into the enums below, or rejects the message.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+use crate::limits::{MAX_OBJECTS, MAX_PICK, MAX_ROBOTS};
+
+/// Who sent a message, when: the sender's tick and its `CLOCK_MONOTONIC` time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[repr(C)]
+pub struct Stamp {
+    pub tick: u64,
+    pub monotonic_ns: u64,
+}
+
+/// What a robot can be. Static for a robot's whole life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Capability {
+    /// Picks up at most two objects from one place per trip.
+    P2 = 0,
+    /// Acts either as a sweeper S or as a single picker P1.
+    SweepOrPick1 = 1,
+    /// Picks up one object per trip.
+    P1 = 2,
+    /// Sweeps only.
+    S = 3,
+}
+
+/// What a robot is doing now, always within its capability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Role {
+    P2 = 0,
+    P1 = 1,
+    S = 2,
+}
+
+impl Capability {
+    pub const ALL: [Capability; 4] = [
+        Capability::P2,
+        Capability::SweepOrPick1,
+        Capability::P1,
+        Capability::S,
+    ];
+
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// The name used in scenario files and summaries.
+    pub fn label(self) -> &'static str {
+        match self {
+            Capability::P2 => "P2",
+            Capability::SweepOrPick1 => "S/P1",
+            Capability::P1 => "P1",
+            Capability::S => "S",
+        }
+    }
+
+    pub fn from_label(label: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.label() == label)
+    }
+
+    /// The roles this capability allows.
+    pub fn roles(self) -> &'static [Role] {
+        match self {
+            Capability::P2 => &[Role::P2],
+            Capability::SweepOrPick1 => &[Role::S, Role::P1],
+            Capability::P1 => &[Role::P1],
+            Capability::S => &[Role::S],
+        }
+    }
+
+    pub fn allows(self, role: Role) -> bool {
+        self.roles().contains(&role)
+    }
+
+    /// The role a robot of this capability starts in.
+    pub fn initial_role(self) -> Role {
+        self.roles()[0]
+    }
+}
+
+impl Role {
+    pub const ALL: [Role; 3] = [Role::P2, Role::P1, Role::S];
+
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Role::P2 => "P2",
+            Role::P1 => "P1",
+            Role::S => "S",
+        }
+    }
+
+    /// How many objects one pick may take in this role.
+    pub fn capacity(self) -> usize {
+        match self {
+            Role::P2 => 2,
+            Role::P1 => 1,
+            Role::S => 0,
+        }
+    }
+}
+
+/// Where an object is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum ObjectState {
+    Free = 0,
+    Carried = 1,
+    Deposited = 2,
+}
+
+impl ObjectState {
+    pub fn from_code(code: u8) -> Option<Self> {
+        [Self::Free, Self::Carried, Self::Deposited]
+            .get(code as usize)
+            .copied()
+    }
+}
+
+/// How the episode stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum EpisodeStatus {
+    Running = 0,
+    /// Every object was deposited.
+    Completed = 1,
+    /// The scenario's time limit passed first.
+    TimedOut = 2,
+    /// No robot is left alive.
+    TeamLost = 3,
+}
+
+impl EpisodeStatus {
+    pub fn from_code(code: u8) -> Option<Self> {
+        [Self::Running, Self::Completed, Self::TimedOut, Self::TeamLost]
+            .get(code as usize)
+            .copied()
+    }
+
+    pub fn is_over(self) -> bool {
+        self != EpisodeStatus::Running
+    }
+}
+
+/// What a robot commands in a tick, beside its desired velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Action {
+    /// Only drive at the desired velocity.
+    Move = 0,
+    /// Pick the named free objects, all within reach, up to the role's capacity.
+    Pick = 1,
+    /// Drop everything carried: deposited inside the deposit zone, released elsewhere.
+    Drop = 2,
+    /// Start switching to `Command::role` (S ↔ P1 for S/P1 robots).
+    SwitchRole = 3,
+}
+
+impl Action {
+    pub fn from_code(code: u8) -> Option<Self> {
+        [Self::Move, Self::Pick, Self::Drop, Self::SwitchRole]
+            .get(code as usize)
+            .copied()
+    }
+}
+
+/// The static facts of the arena and the physics that robots plan with.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[repr(C)]
+pub struct WorldInfo {
+    pub arena: [f32; 2],
+    pub deposit_center: [f32; 2],
+    pub deposit_radius: f32,
+    pub robot_radius: f32,
+    pub object_radius: f32,
+    /// Objects whose centre is within this distance of a robot's centre can be picked.
+    pub reach: f32,
+    pub max_speed: f32,
+    pub max_accel: f32,
+    pub tick_s: f32,
+    pub pick_time_s: f32,
+    pub drop_time_s: f32,
+    pub switch_time_s: f32,
+    pub time_limit_s: f32,
+}
+
+/// One robot as everyone sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct RobotView {
+    pub position: [f32; 2],
+    pub velocity: [f32; 2],
+    /// Heading in radians; the plow points this way.
+    pub heading: f32,
+    /// Seconds left of a role switch or a pick/drop, 0 when free to act.
+    pub busy_s: f32,
+    pub capability: u8,
+    pub role: u8,
+    /// 1 while the robot is alive.
+    pub alive: u8,
+    /// Objects carried now.
+    pub carrying: u8,
+    /// The role being switched to while `busy_s` counts down a switch, else equal to `role`.
+    pub target_role: u8,
+    pub _reserved: [u8; 3],
+}
+
+/// One object as everyone sees it. Object ids are indices and never change.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct ObjectView {
+    pub position: [f32; 2],
+    pub state: u8,
+    /// The carrying robot's id while `state` is `Carried`.
+    pub carrier: u8,
+    pub _reserved: [u8; 2],
+}
+
+/// World → robots, once per tick: everything a robot may sense.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+pub struct Sensation {
+    pub stamp: Stamp,
+    pub sim_time_s: f64,
+    pub info: WorldInfo,
+    pub episode: u8,
+    pub robot_count: u8,
+    pub object_count: u16,
+    pub objects_deposited: u16,
+    pub _reserved: [u8; 2],
+    pub robots: [RobotView; MAX_ROBOTS],
+    pub objects: [ObjectView; MAX_OBJECTS],
+}
+
+impl Default for Sensation {
+    fn default() -> Self {
+        Self {
+            stamp: Stamp::default(),
+            sim_time_s: 0.0,
+            info: WorldInfo::default(),
+            episode: EpisodeStatus::Running as u8,
+            robot_count: 0,
+            object_count: 0,
+            objects_deposited: 0,
+            _reserved: [0; 2],
+            robots: [RobotView::default(); MAX_ROBOTS],
+            objects: [ObjectView::default(); MAX_OBJECTS],
+        }
+    }
+}
+
+impl Sensation {
+    /// The robots that exist in this arena.
+    pub fn robots(&self) -> &[RobotView] {
+        &self.robots[..(self.robot_count as usize).min(MAX_ROBOTS)]
+    }
+
+    /// The objects that exist in this arena, deposited ones included.
+    pub fn objects(&self) -> &[ObjectView] {
+        &self.objects[..(self.object_count as usize).min(MAX_OBJECTS)]
+    }
+
+    pub fn status(&self) -> EpisodeStatus {
+        EpisodeStatus::from_code(self.episode).unwrap_or(EpisodeStatus::Running)
+    }
+}
+
+/// Robot → world, once per tick (lockstep) or whenever it decides (realtime).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct Command {
+    /// `stamp.tick` is the tick of the sensation this command answers.
+    pub stamp: Stamp,
+    pub robot_id: u32,
+    /// The sender's process id, reported in the summary.
+    pub pid: u32,
+    /// Desired velocity in m/s; the world's servo tracks it with bounded force.
+    pub velocity: [f32; 2],
+    pub action: u8,
+    /// The role to switch to, for `Action::SwitchRole`.
+    pub role: u8,
+    /// How many entries of `pick` are used, for `Action::Pick`.
+    pub pick_count: u8,
+    pub _reserved: u8,
+    pub pick: [u16; MAX_PICK],
+    pub _reserved2: [u8; 4],
+}
+
+impl Command {
+    /// A command that only drives.
+    pub fn drive(robot_id: usize, velocity: [f32; 2]) -> Self {
+        Self {
+            robot_id: robot_id as u32,
+            velocity,
+            action: Action::Move as u8,
+            ..Self::default()
+        }
+    }
+
+    /// Stop and pick the given objects.
+    pub fn pick(robot_id: usize, objects: &[usize]) -> Self {
+        let mut command = Self::drive(robot_id, [0.0, 0.0]);
+        command.action = Action::Pick as u8;
+        command.pick_count = objects.len().min(MAX_PICK) as u8;
+        for (slot, &object) in command.pick.iter_mut().zip(objects) {
+            *slot = object as u16;
+        }
+        command
+    }
+
+    /// Stop and drop what is carried.
+    pub fn drop_all(robot_id: usize) -> Self {
+        let mut command = Self::drive(robot_id, [0.0, 0.0]);
+        command.action = Action::Drop as u8;
+        command
+    }
+
+    /// Stop and start switching to `role`.
+    pub fn switch_role(robot_id: usize, role: Role) -> Self {
+        let mut command = Self::drive(robot_id, [0.0, 0.0]);
+        command.action = Action::SwitchRole as u8;
+        command.role = role as u8;
+        command
+    }
+}
