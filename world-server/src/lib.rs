@@ -1,0 +1,14 @@
+//! The world of thinkalike: the foraging field and its rules, as a pure library.
+//!
+//! [`scenario`] loads an arena; [`rules`] decides what robots may do; [`physics`] moves
+//! bodies with rapier2d; [`world`] ties them into one deterministic tick function from
+//! commands to sensation; [`liveness`] decides which robots are dead; [`summary`] is the
+//! episode's report. The world-server binary is a thin IPC shell around this library,
+//! and the experiments run the same library in-process.
+
+pub mod liveness;
+pub mod physics;
+pub mod rules;
+pub mod scenario;
+pub mod summary;
+pub mod world;
