@@ -46,10 +46,18 @@ pub type EventService = event::PortFactory<ipc::Service>;
 const MAX_NODES: usize = MAX_ROBOTS + 4;
 
 /// The iceoryx2 configuration of a namespace: its own file prefix isolates the team.
+///
+/// Automatic dead-node cleanup is off: by default every node created or dropped anywhere
+/// in the namespace would sweep away a dead robot's node before the world-server could
+/// see it die, and a sweep racing a starting node can remove that node's fresh resources.
+/// The world-server alone looks for dead nodes, attributes each death to its robot and
+/// cleans up after it.
 pub fn config(namespace: &Namespace) -> Result<Config, IpcError> {
     let mut config = Config::default();
     config.global.prefix = FileName::new(namespace.file_prefix().as_bytes())
         .map_err(|e| ipc_error("namespace file prefix")(&e))?;
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
     Ok(config)
 }
 

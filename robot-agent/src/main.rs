@@ -1,1 +1,244 @@
-fn main() {}
+//! robot-agent: one robot as its own process.
+//!
+//! A thin iceoryx2 shell around the `robot_agent` library. It sleeps on a WaitSet until
+//! the world's sensation event wakes it, validates the newest sensation, asks its policy
+//! for a command, and publishes the command on its own command service. It exits 0 when
+//! the episode is over, 2 on bad input, 3 when the world-server goes silent, 4 when the
+//! world declared it dead (it stopped answering in time).
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::Parser;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
+use iceoryx2::waitset::WaitSetRunResult;
+use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
+use protocol::limits::MAX_ROBOTS;
+use protocol::team::{TeamBody, TeamMessage};
+use protocol::validate::validate_sensation;
+use protocol::{clock, Command, Namespace, Sensation, Stamp};
+use robot_agent::policy::{self, Policy};
+use tracing::{debug, info, warn};
+
+#[derive(Debug, Parser)]
+#[command(version, about = "A thinkalike robot: one robot-agent process per robot")]
+struct Cli {
+    /// This robot's id: its index in the scenario's robot list.
+    #[arg(long)]
+    id: usize,
+    /// Namespace prefixing every service (default: $THINKALIKE_NAMESPACE, else "thinkalike").
+    #[arg(long)]
+    namespace: Option<String>,
+    /// Decision policy.
+    #[arg(long, default_value = "greedy")]
+    policy: String,
+    /// Give up when no sensation arrives for this long, s.
+    #[arg(long, default_value_t = 30.0)]
+    world_timeout_s: f64,
+}
+
+/// How long the WaitSet sleeps before the robot looks around anyway.
+const WAKE_CHECK: Duration = Duration::from_millis(100);
+
+enum Exit {
+    EpisodeOver,
+    Terminated,
+    WorldSilent,
+    DeclaredDead,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_tracing(cli.id);
+    let namespace = match Namespace::resolve(cli.namespace.as_deref()) {
+        Ok(ns) => ns,
+        Err(e) => return bad_input(&format!("--namespace: {e}")),
+    };
+    if cli.id >= MAX_ROBOTS {
+        return bad_input(&format!("--id: {} is out of range (at most {})", cli.id, MAX_ROBOTS - 1));
+    }
+    if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
+        return bad_input("--world-timeout-s: must be a positive number of seconds");
+    }
+    let policy = match policy::by_name(&cli.policy) {
+        Ok(p) => p,
+        Err(e) => return bad_input(&format!("--policy: {e}")),
+    };
+    match run(&cli, &namespace, policy) {
+        Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
+        Ok(Exit::WorldSilent) => ExitCode::from(3),
+        Ok(Exit::DeclaredDead) => ExitCode::from(4),
+        Err(e) => {
+            eprintln!("robot-agent {}: {e}", cli.id);
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn bad_input(message: &str) -> ExitCode {
+    eprintln!("robot-agent: {message}");
+    ExitCode::from(2)
+}
+
+fn init_tracing(id: usize) {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("THINKALIKE_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,iceoryx2=warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    debug!(robot = id, "tracing up");
+}
+
+struct Outbox {
+    id: usize,
+    commands: Publisher<ipc::Service, Command, ()>,
+    command_ready: Notifier<ipc::Service>,
+    team: Publisher<ipc::Service, [u8], ()>,
+}
+
+impl Outbox {
+    fn send_command(&self, mut command: Command, tick: u64) -> Result<(), IpcError> {
+        command.stamp = Stamp {
+            tick,
+            monotonic_ns: clock::monotonic_ns(),
+        };
+        command.pid = std::process::id();
+        self.commands
+            .send_copy(command)
+            .map_err(|e| ipc_error("send command")(&e))?;
+        self.command_ready
+            .notify()
+            .map_err(|e| ipc_error("notify the world")(&e))?;
+        Ok(())
+    }
+
+    fn send_team(&self, tick: u64, body: TeamBody) -> Result<(), IpcError> {
+        let message = TeamMessage {
+            sender: self.id as u32,
+            stamp: Stamp {
+                tick,
+                monotonic_ns: clock::monotonic_ns(),
+            },
+            body,
+        };
+        let bytes = message.encode().map_err(|e| ipc_error("encode team message")(&e))?;
+        let sample = self
+            .team
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| ipc_error("loan team sample")(&e))?;
+        sample
+            .write_from_slice(&bytes)
+            .send()
+            .map_err(|e| ipc_error("send team message")(&e))?;
+        Ok(())
+    }
+}
+
+fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<Exit, IpcError> {
+    let id = cli.id;
+    let node = services::node(namespace, &namespace.robot_node(id))?;
+    let sensations = services::sensation_service(&node, namespace)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| ipc_error("subscribe to sensation")(&e))?;
+    let wake = services::sensation_event(&node, namespace)?
+        .listener_builder()
+        .create()
+        .map_err(|e| ipc_error("create sensation listener")(&e))?;
+    let outbox = Outbox {
+        id,
+        commands: services::command_service(&node, namespace, id)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ipc_error(format!("create robot {id}'s command publisher (is robot {id} already running?)"))(&e))?,
+        command_ready: services::command_event(&node, namespace)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| ipc_error("create command notifier")(&e))?,
+        team: services::team_service(&node, namespace)?
+            .publisher_builder()
+            .initial_max_slice_len(TEAM_SLICE_LEN)
+            .create()
+            .map_err(|e| ipc_error("create team publisher")(&e))?,
+    };
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| ipc_error("create WaitSet")(&e))?;
+    let _guard = waitset
+        .attach_notification(&wake)
+        .map_err(|e| ipc_error("attach sensation listener")(&e))?;
+    info!(robot = id, namespace = %namespace, policy = policy.name(), "robot-agent up");
+
+    let mut answered: Option<u64> = None;
+    let mut last_digest: Option<u64> = None;
+    let mut last_heard = Instant::now();
+    let mut rejected = 0u64;
+    loop {
+        let result = waitset
+            .wait_and_process_once_with_timeout(
+                |_| {
+                    let _ = wake.try_wait(|_| {});
+                    CallbackProgression::Continue
+                },
+                WAKE_CHECK,
+            )
+            .map_err(|e| ipc_error("wait for sensation")(&e))?;
+        if matches!(result, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            info!(robot = id, "terminated by signal");
+            return Ok(Exit::Terminated);
+        }
+        let mut newest: Option<Sensation> = None;
+        while let Some(sample) = sensations
+            .receive()
+            .map_err(|e| ipc_error("receive sensation")(&e))?
+        {
+            newest = Some(*sample.payload());
+        }
+        let Some(sensation) = newest else {
+            if last_heard.elapsed().as_secs_f64() > cli.world_timeout_s {
+                warn!(robot = id, "no sensation for {} s; giving up", cli.world_timeout_s);
+                return Ok(Exit::WorldSilent);
+            }
+            continue;
+        };
+        last_heard = Instant::now();
+        if let Err(reason) = validate_sensation(&sensation) {
+            rejected += 1;
+            warn!(robot = id, rejected, "dropped a sensation: {reason}");
+            continue;
+        }
+        if id >= sensation.robot_count as usize {
+            return Err(IpcError {
+                what: "--id".into(),
+                detail: format!("robot {id} is not in this arena of {} robots", sensation.robot_count),
+            });
+        }
+        let tick = sensation.stamp.tick;
+        if sensation.robots[id].alive == 0 {
+            warn!(robot = id, tick, "the world declared this robot dead; leaving");
+            return Ok(Exit::DeclaredDead);
+        }
+        if sensation.status().is_over() {
+            info!(robot = id, status = ?sensation.status(), tick, "episode over");
+            return Ok(Exit::EpisodeOver);
+        }
+        if answered == Some(tick) {
+            continue;
+        }
+        if answered.is_none() {
+            // Said once the world is known to be up, so that its team subscriber hears it.
+            outbox.send_team(tick, TeamBody::Hello { policy: policy.name().into() })?;
+        }
+        let decision = policy.decide(&sensation, id);
+        outbox.send_command(decision.command, tick)?;
+        answered = Some(tick);
+        if last_digest != Some(decision.plan_digest) {
+            last_digest = Some(decision.plan_digest);
+            debug!(robot = id, tick, digest = format_args!("{:016x}", decision.plan_digest), "plan");
+            outbox.send_team(tick, TeamBody::PlanDigest { digest: decision.plan_digest })?;
+        }
+    }
+}

@@ -1,0 +1,139 @@
+//! Low-level motion: turning "go there" into a desired velocity, and a right-of-way rule.
+//!
+//! The arrival controller brakes in time for the acceleration limit. The right-of-way
+//! rule keeps robots from deadlocking: when another robot is close ahead, the robot of
+//! lower priority (higher id) yields, slowing and veering right; everyone veers right
+//! around busy or stopped robots. Both robots of a head-on pair veer right, so they pass.
+
+use protocol::{RobotView, Sensation};
+
+pub type Vec2 = [f32; 2];
+
+pub fn sub(a: Vec2, b: Vec2) -> Vec2 {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+pub fn length(v: Vec2) -> f32 {
+    v[0].hypot(v[1])
+}
+
+pub fn distance(a: Vec2, b: Vec2) -> f32 {
+    length(sub(a, b))
+}
+
+pub fn scale(v: Vec2, k: f32) -> Vec2 {
+    [v[0] * k, v[1] * k]
+}
+
+fn rotate(v: Vec2, angle: f32) -> Vec2 {
+    let (s, c) = angle.sin_cos();
+    [v[0] * c - v[1] * s, v[0] * s + v[1] * c]
+}
+
+/// The velocity that takes `from` to within `stop_at` of `target`, braking in time.
+pub fn approach(from: Vec2, target: Vec2, stop_at: f32, max_speed: f32, max_accel: f32) -> Vec2 {
+    let offset = sub(target, from);
+    let d = length(offset);
+    let remaining = d - stop_at;
+    if remaining <= 0.0 || d < 1e-6 {
+        return [0.0, 0.0];
+    }
+    // Brake with 80% of the acceleration limit, to keep a margin for the servo.
+    let speed = max_speed.min((2.0 * 0.8 * max_accel * remaining).sqrt());
+    scale(offset, speed / d)
+}
+
+/// Adjusts robot `me`'s desired velocity for the robots around it.
+pub fn right_of_way(sensation: &Sensation, me: usize, desired: Vec2) -> Vec2 {
+    let robots = sensation.robots();
+    let mine = &robots[me];
+    let radius = sensation.info.robot_radius;
+    let speed = length(desired);
+    if speed < 1e-4 {
+        return desired;
+    }
+    let heading = scale(desired, 1.0 / speed);
+    let mut adjusted = desired;
+    for (id, other) in robots.iter().enumerate() {
+        if id == me || other.alive == 0 {
+            continue;
+        }
+        let offset = sub(other.position, mine.position);
+        let d = length(offset);
+        let watch = radius * 5.0;
+        if d >= watch || d < 1e-6 {
+            continue;
+        }
+        let ahead = (offset[0] * heading[0] + offset[1] * heading[1]) / d;
+        if ahead < 0.3 {
+            continue; // beside or behind: not in the way
+        }
+        let closeness = 1.0 - (d - 2.0 * radius).max(0.0) / (watch - 2.0 * radius);
+        let yields = other_has_way(other, id, me);
+        let veer = if yields { 1.1 } else { 0.6 } * closeness;
+        adjusted = rotate(adjusted, -veer);
+        if yields {
+            adjusted = scale(adjusted, 1.0 - 0.7 * closeness);
+        }
+    }
+    adjusted
+}
+
+/// Whether `other` (robot `other_id`) has the right of way over robot `me`.
+fn other_has_way(other: &RobotView, other_id: usize, me: usize) -> bool {
+    let stopped = length(other.velocity) < 0.02 || other.busy_s > 0.0;
+    stopped || other_id < me
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::RobotView;
+
+    fn sensation(robots: &[(Vec2, Vec2)]) -> Sensation {
+        let mut s = Sensation::default();
+        s.info.robot_radius = 0.15;
+        s.robot_count = robots.len() as u8;
+        for (slot, &(position, velocity)) in s.robots.iter_mut().zip(robots) {
+            *slot = RobotView {
+                position,
+                velocity,
+                alive: 1,
+                ..RobotView::default()
+            };
+        }
+        s
+    }
+
+    #[test]
+    fn approach_brakes_to_a_stop_at_the_stop_distance() {
+        let far = approach([0.0, 0.0], [5.0, 0.0], 0.2, 0.5, 1.0);
+        assert!((far[0] - 0.5).abs() < 1e-6 && far[1] == 0.0);
+        let near = approach([4.75, 0.0], [5.0, 0.0], 0.2, 0.5, 1.0);
+        assert!(near[0] > 0.0 && near[0] < 0.5);
+        assert_eq!(approach([4.85, 0.0], [5.0, 0.0], 0.2, 0.5, 1.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_lower_priority_robot_yields_in_a_head_on_meeting() {
+        let s = sensation(&[
+            ([0.0, 0.0], [0.5, 0.0]),
+            ([0.5, 0.0], [-0.5, 0.0]),
+        ]);
+        let first = right_of_way(&s, 0, [0.5, 0.0]);
+        let second = right_of_way(&s, 1, [-0.5, 0.0]);
+        assert!(length(second) < length(first), "robot 1 slows down for robot 0");
+        assert!(first[1] < 0.0, "robot 0 veers right (to -y when heading +x)");
+        assert!(second[1] > 0.0, "robot 1 veers right (to +y when heading -x)");
+    }
+
+    #[test]
+    fn robots_beside_or_behind_do_not_matter() {
+        let s = sensation(&[
+            ([0.0, 0.0], [0.5, 0.0]),
+            ([-0.4, 0.0], [0.5, 0.0]),
+        ]);
+        assert!(right_of_way(&s, 1, [0.5, 0.0])[1] != 0.0, "robot 0 is ahead of robot 1");
+        assert_eq!(right_of_way(&s, 0, [0.5, 0.0]), [0.5, 0.0]);
+    }
+}

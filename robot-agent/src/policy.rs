@@ -1,0 +1,47 @@
+//! The decision policy interface shared by every robot behaviour.
+
+use protocol::{Command, Sensation};
+
+/// What a policy decided for one sensation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    pub command: Command,
+    /// The digest of the team plan this decision follows. Think-alike robots that see
+    /// the same sensation compute the same digest.
+    pub plan_digest: u64,
+}
+
+/// A robot's decision process: sensation in, command out. Implementations must be
+/// deterministic functions of their inputs and their own seeded state.
+pub trait Policy: Send {
+    /// The name used by `--policy`.
+    fn name(&self) -> &'static str;
+
+    /// Decides robot `me`'s command for `sensation`, which has been validated.
+    fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision;
+}
+
+/// The policies `--policy` accepts.
+pub const POLICY_NAMES: [&str; 1] = ["greedy"];
+
+/// Builds the policy named `name`, or says which names exist.
+pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
+    match name {
+        "greedy" => Ok(Box::new(crate::greedy::Greedy)),
+        other => Err(format!(
+            "unknown policy `{other}`; expected one of: {}",
+            POLICY_NAMES.join(", ")
+        )),
+    }
+}
+
+/// FNV-1a, the digest used for plans.
+pub fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for word in words {
+        for byte in word.to_le_bytes() {
+            hash = (hash ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    hash
+}

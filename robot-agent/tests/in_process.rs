@@ -1,0 +1,56 @@
+//! The greedy baseline forages the shipped scenarios to completion in-process, on the
+//! same world library the world-server runs.
+
+use protocol::validate::{validate_command, validate_sensation};
+use robot_agent::policy::{by_name, Policy};
+use world_server::scenario::ScenarioSpec;
+use world_server::world::World;
+
+fn run(team: usize, seed: u64) -> world_server::summary::Summary {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/default.toml");
+    let spec = ScenarioSpec::from_file(&path)
+        .unwrap()
+        .with_default_team(team)
+        .unwrap();
+    let mut world = World::new(spec.build(seed));
+    let mut brains: Vec<Box<dyn Policy>> = (0..team).map(|_| by_name("greedy").unwrap()).collect();
+    while !world.status().is_over() {
+        let sensation = world.sensation();
+        validate_sensation(&sensation).unwrap();
+        let objects = sensation.object_count as usize;
+        let commands: Vec<_> = brains
+            .iter_mut()
+            .enumerate()
+            .map(|(me, brain)| {
+                let command = brain.decide(&sensation, me).command;
+                Some(validate_command(&command, me, objects).unwrap())
+            })
+            .collect();
+        world.step(&commands);
+        let (free, carried, deposited) = world.object_census();
+        assert_eq!(free + carried + deposited, objects, "no object is ever lost");
+    }
+    world.summary(0.0, "in-process", "greedy", 0)
+}
+
+#[test]
+fn a_greedy_team_of_three_completes_the_default_scenario() {
+    for seed in [1, 2, 3] {
+        let summary = run(3, seed);
+        assert!(summary.completed, "seed {seed}: {}", summary.to_json());
+        assert_eq!(summary.objects_deposited, summary.objects_total);
+    }
+}
+
+#[test]
+fn a_greedy_team_of_eight_completes_the_default_scenario() {
+    let summary = run(8, 4);
+    assert!(summary.completed, "{}", summary.to_json());
+}
+
+#[test]
+fn in_process_episodes_are_deterministic() {
+    let a = run(3, 9);
+    let b = run(3, 9);
+    assert_eq!(a, b);
+}

@@ -1,0 +1,52 @@
+//! A passive observer of a running team: it subscribes to the sensation like a robot
+//! would, so a test can act at a precise moment of the episode (a tick, a robot
+//! carrying objects) instead of after a wall-clock sleep.
+
+#![allow(dead_code)]
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::Node;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+use protocol::ipc as services;
+use protocol::{Namespace, Sensation};
+
+pub struct Observer {
+    // Field order matters: ports drop before their node.
+    subscriber: Subscriber<ipc::Service, Sensation, ()>,
+    pub node: Node<ipc::Service>,
+    pub namespace: Namespace,
+}
+
+impl Observer {
+    pub fn new(namespace: &str) -> Self {
+        let namespace = Namespace::new(namespace).unwrap();
+        let node = services::node(&namespace, &format!("{namespace}/observer")).unwrap();
+        let subscriber = services::sensation_service(&node, &namespace)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        Self {
+            subscriber,
+            node,
+            namespace,
+        }
+    }
+
+    /// Waits until a sensation satisfies `condition`; panics after `timeout`.
+    pub fn wait_for(&self, timeout: Duration, condition: impl Fn(&Sensation) -> bool) -> Sensation {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(sample) = self.subscriber.receive().unwrap() {
+                let sensation = *sample.payload();
+                if condition(&sensation) {
+                    return sensation;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        panic!("the awaited moment did not come within {timeout:?}");
+    }
+}

@@ -1,0 +1,118 @@
+//! The world-server command line, and the episode setup it resolves to.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use protocol::Namespace;
+use world_server::scenario::{Scenario, ScenarioSpec};
+
+/// The default scenario, built in so that the binary runs from anywhere.
+const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+
+#[derive(Debug, Parser)]
+#[command(version, about = "The thinkalike world-server: a rapier2d foraging field over iceoryx2")]
+pub struct Cli {
+    /// Scenario TOML file (default: the built-in scenarios/default.toml).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Episode seed (default: the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Replace the scenario's robots by the default mix for this many robots.
+    #[arg(long)]
+    team_size: Option<usize>,
+    /// Namespace prefixing every service (default: $THINKALIKE_NAMESPACE, else "thinkalike").
+    #[arg(long)]
+    namespace: Option<String>,
+    /// Run on a fixed wall-clock rate instead of lockstep.
+    #[arg(long)]
+    realtime: bool,
+    /// With --realtime: how many times faster than real time.
+    #[arg(long, default_value_t = 1.0)]
+    speedup: f64,
+    /// Override the scenario's lockstep timeout, s.
+    #[arg(long)]
+    lockstep_timeout_s: Option<f32>,
+    /// Override the scenario's start-up timeout, s.
+    #[arg(long)]
+    startup_timeout_s: Option<f32>,
+    /// Also write the JSON summary to this file.
+    #[arg(long)]
+    summary_file: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    Lockstep,
+    Realtime { speedup: f64 },
+}
+
+impl Clock {
+    pub fn label(self) -> &'static str {
+        match self {
+            Clock::Lockstep => "lockstep",
+            Clock::Realtime { .. } => "realtime",
+        }
+    }
+}
+
+/// Everything an episode run needs, checked.
+#[derive(Debug)]
+pub struct Setup {
+    pub namespace: Namespace,
+    pub scenario: Scenario,
+    pub clock: Clock,
+    pub summary_file: Option<PathBuf>,
+}
+
+impl Cli {
+    pub fn setup(&self) -> Result<Setup, String> {
+        let namespace =
+            Namespace::resolve(self.namespace.as_deref()).map_err(|e| format!("--namespace: {e}"))?;
+        let mut spec = match &self.scenario {
+            Some(path) => ScenarioSpec::from_file(path)
+                .map_err(|e| format!("{}: {e}", path.display()))?,
+            None => ScenarioSpec::from_toml(DEFAULT_SCENARIO)
+                .map_err(|e| format!("built-in scenario: {e}"))?,
+        };
+        if let Some(n) = self.team_size {
+            spec = spec
+                .with_default_team(n)
+                .map_err(|e| format!("--team-size {n}: {e}"))?;
+        }
+        if let Some(t) = self.lockstep_timeout_s {
+            spec.timing.lockstep_timeout_s = positive("--lockstep-timeout-s", t)?;
+        }
+        if let Some(t) = self.startup_timeout_s {
+            spec.timing.startup_timeout_s = positive("--startup-timeout-s", t)?;
+        }
+        let clock = if self.realtime {
+            if !(self.speedup.is_finite() && self.speedup > 0.0 && self.speedup <= 1000.0) {
+                return Err(format!(
+                    "--speedup: {} is not within (0, 1000]",
+                    self.speedup
+                ));
+            }
+            Clock::Realtime {
+                speedup: self.speedup,
+            }
+        } else {
+            Clock::Lockstep
+        };
+        let seed = self.seed.unwrap_or(spec.seed);
+        Ok(Setup {
+            namespace,
+            scenario: spec.build(seed),
+            clock,
+            summary_file: self.summary_file.clone(),
+        })
+    }
+}
+
+fn positive(flag: &str, value: f32) -> Result<f32, String> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("{flag}: must be a positive number of seconds (got {value})"))
+    }
+}

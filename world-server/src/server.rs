@@ -1,0 +1,407 @@
+//! The world-server's IPC shell: runs a [`World`] over iceoryx2.
+//!
+//! Each tick it publishes the sensation and wakes the robots through an event; it then
+//! waits (on a WaitSet, woken by the robots' command event) for the live robots'
+//! commands. Every received command is validated and checked against the publisher
+//! bound to its robot before the world sees it. Deaths are detected two ways: iceoryx2's
+//! dead-node detection (a killed process), and the liveness timeouts (a robot that never
+//! starts, or stops answering).
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::node::{Node, NodeState, NodeView};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ipc, CallbackProgression};
+use protocol::ipc::{self as services, ipc_error, IpcError};
+use protocol::team::{TeamBody, TeamMessage};
+use protocol::validate::{validate_command, ValidCommand};
+use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
+use tracing::{debug, info, warn};
+use world_server::liveness::{DeathCause, Liveness};
+use world_server::summary::Summary;
+use world_server::world::World;
+
+use crate::cli::{Clock, Setup};
+
+/// How long one wait on the WaitSet may last before the loop looks around again.
+const POLL: Duration = Duration::from_millis(20);
+/// How often a waiting world re-sends its wake-up event and looks for dead nodes.
+const RECHECK: Duration = Duration::from_millis(200);
+
+pub struct Outcome {
+    pub summary: Summary,
+    pub interrupted: bool,
+}
+
+impl Outcome {
+    pub fn exit_code(&self) -> u8 {
+        if self.interrupted {
+            130
+        } else if self.summary.completed {
+            0
+        } else {
+            1
+        }
+    }
+}
+
+struct Ports {
+    node: Node<ipc::Service>,
+    sensation: Publisher<ipc::Service, Sensation, ()>,
+    wake_robots: Notifier<ipc::Service>,
+    commands: Vec<Subscriber<ipc::Service, Command, ()>>,
+    command_ready: Listener<ipc::Service>,
+    team: Subscriber<ipc::Service, [u8], ()>,
+}
+
+fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
+    let node = services::node(namespace, &namespace.world_node())?;
+    let sensation = services::sensation_service(&node, namespace)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| ipc_error("create sensation publisher (is another world-server running in this namespace?)")(&e))?;
+    let wake_robots = services::sensation_event(&node, namespace)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| ipc_error("create sensation notifier")(&e))?;
+    let commands = (0..robots)
+        .map(|id| {
+            services::command_service(&node, namespace, id)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| ipc_error(format!("subscribe to robot {id}'s commands"))(&e))
+        })
+        .collect::<Result<_, _>>()?;
+    let command_ready = services::command_event(&node, namespace)?
+        .listener_builder()
+        .create()
+        .map_err(|e| ipc_error("create command listener")(&e))?;
+    let team = services::team_service(&node, namespace)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| ipc_error("subscribe to the team channel")(&e))?;
+    Ok(Ports {
+        node,
+        sensation,
+        wake_robots,
+        commands,
+        command_ready,
+        team,
+    })
+}
+
+/// The world and everything the shell tracks around it.
+struct Session<'a> {
+    setup: &'a Setup,
+    ports: Ports,
+    world: World,
+    liveness: Liveness<UniquePublisherId>,
+    /// The newest valid command of each robot not yet applied.
+    pending: Vec<Option<ValidCommand>>,
+    invalid_messages: u64,
+    policies: Vec<String>,
+    started: Instant,
+    last_recheck: Instant,
+    interrupted: bool,
+}
+
+pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
+    let robots = setup.scenario.robots.len();
+    let ports = open_ports(&setup.namespace, robots)?;
+    let timing = &setup.scenario.timing;
+    let mut session = Session {
+        ports,
+        world: World::new(setup.scenario.clone()),
+        liveness: Liveness::new(
+            robots,
+            timing.startup_timeout_s as f64,
+            timing.lockstep_timeout_s as f64,
+        ),
+        pending: vec![None; robots],
+        invalid_messages: 0,
+        policies: Vec::new(),
+        started: Instant::now(),
+        last_recheck: Instant::now(),
+        interrupted: false,
+        setup,
+    };
+    info!(
+        namespace = %setup.namespace, scenario = %setup.scenario.name, seed = setup.scenario.seed,
+        robots, objects = setup.scenario.objects.len(), clock = setup.clock.label(),
+        "world-server up"
+    );
+    match setup.clock {
+        Clock::Lockstep => session.run_lockstep()?,
+        Clock::Realtime { speedup } => session.run_realtime(speedup)?,
+    }
+    session.finish()
+}
+
+impl Session<'_> {
+    fn now_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    fn run_lockstep(&mut self) -> Result<(), IpcError> {
+        while !self.world.status().is_over() && !self.interrupted {
+            self.check_termination();
+            self.publish_sensation()?;
+            let tick = self.world.tick();
+            let since = if tick == 0 { 0.0 } else { self.now_s() };
+            while !self.liveness.waiting_on(tick).is_empty() && !self.interrupted {
+                self.wait_for_commands(POLL)?;
+                self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
+            }
+            if self.world.status().is_over() {
+                break; // the last robot died while we waited
+            }
+            let commands: Vec<Option<ValidCommand>> = std::mem::replace(
+                &mut self.pending,
+                vec![None; self.world.robot_count()],
+            )
+            .into_iter()
+            .map(|c| c.filter(|c| c.stamp.tick == tick))
+            .collect();
+            self.step(&commands);
+        }
+        Ok(())
+    }
+
+    fn run_realtime(&mut self, speedup: f64) -> Result<(), IpcError> {
+        let period = Duration::from_secs_f64(self.setup.scenario.physics.tick_s as f64 / speedup);
+        // Start once every robot has answered (or was declared dead), as in lockstep.
+        self.publish_sensation()?;
+        while !self.liveness.waiting_on(0).is_empty() && !self.interrupted {
+            self.wait_for_commands(POLL)?;
+            self.housekeeping(|live, now| live.overdue_for_tick(0, 0.0, now))?;
+        }
+        let start = self.now_s();
+        let mut next = Instant::now() + period;
+        while !self.world.status().is_over() && !self.interrupted {
+            while Instant::now() < next && !self.interrupted {
+                self.wait_for_commands(next.saturating_duration_since(Instant::now()).min(POLL))?;
+            }
+            next += period;
+            self.housekeeping(|live, now| live.overdue_silent(start, now))?;
+            let commands = std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
+            self.step(&commands);
+            self.publish_sensation()?;
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, commands: &[Option<ValidCommand>]) {
+        for refused in self.world.step(commands) {
+            debug!(robot = refused.robot, tick = self.world.tick(), "action refused: {}", refused.refusal);
+        }
+    }
+
+    fn publish_sensation(&mut self) -> Result<(), IpcError> {
+        let mut sensation = self.world.sensation();
+        sensation.stamp.monotonic_ns = clock::monotonic_ns();
+        let sample = self
+            .ports
+            .sensation
+            .loan_uninit()
+            .map_err(|e| ipc_error("loan sensation sample")(&e))?;
+        sample
+            .write_payload(sensation)
+            .send()
+            .map_err(|e| ipc_error("send sensation")(&e))?;
+        self.wake_robots()
+    }
+
+    fn wake_robots(&mut self) -> Result<(), IpcError> {
+        self.ports
+            .wake_robots
+            .notify()
+            .map(|_| ())
+            .map_err(|e| ipc_error("notify robots")(&e))
+    }
+
+    /// Blocks until a robot signals a command (or `timeout`), then takes in every command.
+    fn wait_for_commands(&mut self, timeout: Duration) -> Result<(), IpcError> {
+        self.ports
+            .command_ready
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| ipc_error("wait for commands")(&e))?;
+        self.receive_commands();
+        self.receive_team_messages();
+        Ok(())
+    }
+
+    /// Notes a SIGINT or SIGTERM, which iceoryx2's signal handling caught.
+    fn check_termination(&mut self) {
+        if self.ports.node.wait(Duration::ZERO).is_err() && !self.interrupted {
+            warn!("termination requested; ending the episode");
+            self.interrupted = true;
+        }
+    }
+
+    fn receive_commands(&mut self) {
+        let now = self.now_s();
+        let object_count = self.setup.scenario.objects.len();
+        for robot in 0..self.ports.commands.len() {
+            loop {
+                let sample = match self.ports.commands[robot].receive() {
+                    Ok(Some(sample)) => sample,
+                    Ok(None) => break,
+                    Err(e) => {
+                        warn!(robot, "receiving a command failed: {e:?}");
+                        break;
+                    }
+                };
+                let origin = sample.origin();
+                let command = *sample.payload();
+                drop(sample);
+                let verdict = validate_command(&command, robot, object_count)
+                    .map_err(|r| r.to_string())
+                    .and_then(|valid| {
+                        self.liveness
+                            .admit(robot, &origin)
+                            .map(|()| valid)
+                            .map_err(|i| i.to_string())
+                    });
+                match verdict {
+                    Ok(valid) => {
+                        self.world.record_pid(robot, valid.pid);
+                        self.liveness.answered(robot, valid.stamp.tick, now);
+                        self.pending[robot] = Some(valid);
+                    }
+                    Err(reason) => {
+                        self.invalid_messages += 1;
+                        warn!(robot, "dropped a command: {reason}");
+                    }
+                }
+            }
+        }
+    }
+
+    fn receive_team_messages(&mut self) {
+        while let Ok(Some(sample)) = self.ports.team.receive() {
+            match TeamMessage::decode(sample.payload()) {
+                Ok(TeamMessage {
+                    body: TeamBody::Hello { policy },
+                    ..
+                }) => {
+                    if !self.policies.contains(&policy) {
+                        self.policies.push(policy);
+                    }
+                }
+                Ok(_) => {}
+                Err(reason) => {
+                    self.invalid_messages += 1;
+                    warn!("dropped a team message: {reason}");
+                }
+            }
+        }
+    }
+
+    /// Every `RECHECK`: wakes the robots again, finds dead nodes, applies timeouts.
+    fn housekeeping(
+        &mut self,
+        overdue: impl Fn(&Liveness<UniquePublisherId>, f64) -> Vec<(usize, DeathCause)>,
+    ) -> Result<(), IpcError> {
+        if self.last_recheck.elapsed() < RECHECK {
+            return Ok(());
+        }
+        self.last_recheck = Instant::now();
+        self.check_termination();
+        // Re-send the current sensation: a robot that connected late, or missed the
+        // sample, gets it now; robots answer each tick once.
+        self.publish_sensation()?;
+        for robot in self.dead_robot_nodes() {
+            self.declare_dead(robot, DeathCause::ProcessDied);
+        }
+        for (robot, cause) in overdue(&self.liveness, self.now_s()) {
+            self.declare_dead(robot, cause);
+        }
+        Ok(())
+    }
+
+    /// Robots of this namespace whose iceoryx2 node is dead, among those that have
+    /// started; their stale resources are cleaned up on the way. Robots that never sent a
+    /// command are left to the start-up timeout: a node that is still being created can
+    /// look dead for a moment, and must not be swept away.
+    fn dead_robot_nodes(&self) -> Vec<usize> {
+        let namespace = &self.setup.namespace;
+        let mut dead = Vec::new();
+        let listed = Node::<ipc::Service>::list(self.ports.node.config(), |state| {
+            if let NodeState::Dead(view) = state {
+                let robot = view
+                    .details()
+                    .as_ref()
+                    .and_then(|d| namespace.robot_of_node(d.name().as_str()))
+                    .filter(|&r| r < self.world.robot_count() && self.liveness.has_started(r));
+                if let Some(robot) = robot {
+                    dead.push(robot);
+                    if let Err(e) = view.try_remove_stale_resources() {
+                        warn!(robot, "cleaning up a dead node failed: {e:?}");
+                    }
+                }
+            }
+            CallbackProgression::Continue
+        });
+        if let Err(e) = listed {
+            warn!("listing nodes failed: {e:?}");
+        }
+        dead
+    }
+
+    /// At the end: cleans up every dead node of the namespace, started or not.
+    fn sweep_dead_nodes(&self) {
+        let listed = Node::<ipc::Service>::list(self.ports.node.config(), |state| {
+            if let NodeState::Dead(view) = state {
+                if let Err(e) = view.try_remove_stale_resources() {
+                    warn!("cleaning up a dead node failed: {e:?}");
+                }
+            }
+            CallbackProgression::Continue
+        });
+        if let Err(e) = listed {
+            warn!("listing nodes failed: {e:?}");
+        }
+    }
+
+    fn declare_dead(&mut self, robot: usize, cause: DeathCause) {
+        if self.liveness.mark_dead(robot) && self.world.declare_dead(robot, &cause.to_string()) {
+            warn!(robot, tick = self.world.tick(), "robot declared dead: {cause}");
+            self.pending[robot] = None;
+        }
+    }
+
+    fn finish(mut self) -> Result<Outcome, IpcError> {
+        if self.interrupted && !self.world.status().is_over() {
+            self.world.time_out();
+        }
+        // Tell the robots the episode is over; they exit when they see it.
+        self.publish_sensation()?;
+        self.sweep_dead_nodes();
+        let status = self.world.status();
+        let policy = if self.policies.is_empty() {
+            "unknown".to_owned()
+        } else {
+            self.policies.join("+")
+        };
+        let summary = self.world.summary(
+            self.started.elapsed().as_secs_f64(),
+            self.setup.clock.label(),
+            &policy,
+            self.invalid_messages,
+        );
+        let (free, carried, deposited) = self.world.object_census();
+        info!(
+            status = ?status, ticks = summary.ticks, sim_time_s = summary.sim_time_s,
+            wall_time_s = summary.wall_time_s, free, carried, deposited, "episode over"
+        );
+        debug_assert!(status != EpisodeStatus::Running);
+        Ok(Outcome {
+            summary,
+            interrupted: self.interrupted,
+        })
+    }
+}
