@@ -12,20 +12,34 @@ use observer::Observer;
 
 fn assert_clean(team: Team) {
     let leftovers = team.shutdown();
-    assert!(leftovers.is_empty(), "leftover shared memory: {leftovers:?}");
+    assert!(
+        leftovers.is_empty(),
+        "leftover shared memory: {leftovers:?}"
+    );
 }
 
 fn assert_every_object_deposited_once(summary: &serde_json::Value) {
     let total = summary["objects_total"].as_u64().unwrap();
-    assert_eq!(summary["objects_deposited"].as_u64(), Some(total), "{summary:#}");
-    assert_eq!(deposited_by_robots(summary), total, "each object counted once: {summary:#}");
+    assert_eq!(
+        summary["objects_deposited"].as_u64(),
+        Some(total),
+        "{summary:#}"
+    );
+    assert_eq!(
+        deposited_by_robots(summary),
+        total,
+        "each object counted once: {summary:#}"
+    );
 }
 
 #[test]
 fn a_team_of_three_completes_the_default_scenario_as_separate_processes() {
     let mut team = Team::start("three", &["--team-size", "3"], &[0, 1, 2]);
     let (status, summary) = team.wait_summary();
-    assert!(status.success(), "world-server exit {status:?}: {summary:#}");
+    assert!(
+        status.success(),
+        "world-server exit {status:?}: {summary:#}"
+    );
     assert_eq!(summary["completed"], true);
     assert_every_object_deposited_once(&summary);
     let pids: HashSet<u64> = robots(&summary)
@@ -37,7 +51,10 @@ fn a_team_of_three_completes_the_default_scenario_as_separate_processes() {
     assert_eq!(summary["policy"], "greedy");
     assert_eq!(summary["invalid_messages"], 0);
     let exits = team.wait_all_robots();
-    assert!(exits.iter().all(|s| s.is_some_and(|s| s.success())), "robots exit 0: {exits:?}");
+    assert!(
+        exits.iter().all(|s| s.is_some_and(|s| s.success())),
+        "robots exit 0: {exits:?}"
+    );
     assert_clean(team);
 }
 
@@ -56,7 +73,10 @@ fn two_lockstep_runs_with_the_same_seed_give_the_same_episode() {
     };
     let first = run("det-a");
     let second = run("det-b");
-    assert_eq!(first, second, "same ticks, deposits, final positions and state digest");
+    assert_eq!(
+        first, second,
+        "same ticks, deposits, final positions and state digest"
+    );
     assert!(first["ticks"].as_u64().unwrap() > 100);
 }
 
@@ -77,7 +97,10 @@ fn a_robot_killed_while_carrying_drops_its_objects_and_the_rest_complete() {
     assert_eq!(dead["alive"], false);
     let death = &summary["deaths"][0];
     assert_eq!(death["robot"], victim);
-    assert!(death["reason"].as_str().unwrap().contains("process died"), "{death}");
+    assert!(
+        death["reason"].as_str().unwrap().contains("process died"),
+        "{death}"
+    );
     assert!(death["tick"].as_u64().unwrap() >= moment.stamp.tick);
     assert_clean(team);
 }
@@ -113,7 +136,9 @@ fn a_robot_that_stops_answering_is_declared_dead_after_the_lockstep_timeout() {
     assert!(reason.contains("stopped answering"), "{reason}");
     // Resumed, the robot sees that it was declared dead, and leaves by itself.
     team.signal_robot(0, libc::SIGCONT);
-    let exit = team.wait_robot(0, Duration::from_secs(60)).expect("the resumed robot exits");
+    let exit = team
+        .wait_robot(0, Duration::from_secs(60))
+        .expect("the resumed robot exits");
     assert_eq!(exit.code(), Some(4));
     assert_clean(team);
 }

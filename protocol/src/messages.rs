@@ -143,9 +143,14 @@ pub enum EpisodeStatus {
 
 impl EpisodeStatus {
     pub fn from_code(code: u8) -> Option<Self> {
-        [Self::Running, Self::Completed, Self::TimedOut, Self::TeamLost]
-            .get(code as usize)
-            .copied()
+        [
+            Self::Running,
+            Self::Completed,
+            Self::TimedOut,
+            Self::TeamLost,
+        ]
+        .get(code as usize)
+        .copied()
     }
 
     pub fn is_over(self) -> bool {

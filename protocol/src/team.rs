@@ -82,6 +82,9 @@ mod tests {
         };
         let rejection = TeamMessage::decode(&spoofed.encode().unwrap()).unwrap_err();
         assert_eq!(rejection.field, "sender");
-        assert_eq!(TeamMessage::decode(&[0xff; 3]).unwrap_err().field, "team message");
+        assert_eq!(
+            TeamMessage::decode(&[0xff; 3]).unwrap_err().field,
+            "team message"
+        );
     }
 }

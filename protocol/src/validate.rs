@@ -204,8 +204,7 @@ fn validate_info(sensation: &Sensation) -> Result<(), Rejection> {
             info.time_limit_s,
         ],
     )?;
-    if info.tick_s <= 0.0 || info.max_speed <= 0.0 || info.arena[0] <= 0.0 || info.arena[1] <= 0.0
-    {
+    if info.tick_s <= 0.0 || info.max_speed <= 0.0 || info.arena[0] <= 0.0 || info.arena[1] <= 0.0 {
         return Err(Rejection::new(
             "info",
             "tick_s, max_speed and arena must be positive",
@@ -272,9 +271,11 @@ mod tests {
     use crate::messages::{ObjectView, RobotView};
 
     fn good_sensation() -> Sensation {
-        let mut s = Sensation::default();
-        s.robot_count = 2;
-        s.object_count = 3;
+        let mut s = Sensation {
+            robot_count: 2,
+            object_count: 3,
+            ..Sensation::default()
+        };
         s.info.arena = [10.0, 10.0];
         s.info.tick_s = 0.05;
         s.info.max_speed = 0.5;

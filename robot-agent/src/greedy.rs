@@ -174,7 +174,13 @@ fn parking_spot(sensation: &Sensation, me: usize) -> Vec2 {
 fn drive_to(sensation: &Sensation, me: usize, target: Vec2, stop_at: f32) -> Command {
     let info = &sensation.info;
     let robot = &sensation.robots[me];
-    let desired = approach(robot.position, target, stop_at, info.max_speed, info.max_accel);
+    let desired = approach(
+        robot.position,
+        target,
+        stop_at,
+        info.max_speed,
+        info.max_accel,
+    );
     Command::drive(me, right_of_way(sensation, me, desired))
 }
 
@@ -272,7 +278,10 @@ mod tests {
     #[test]
     fn flexible_robots_switch_to_p1_and_fixed_sweepers_park() {
         let s = sensation(
-            &[([5.0, 5.0], Capability::SweepOrPick1), ([5.5, 5.0], Capability::S)],
+            &[
+                ([5.0, 5.0], Capability::SweepOrPick1),
+                ([5.5, 5.0], Capability::S),
+            ],
             &[[2.0, 2.0]],
         );
         let flexible = Greedy.decide(&s, 0).command;

@@ -23,7 +23,10 @@ use robot_agent::policy::{self, Policy};
 use tracing::{debug, info, warn};
 
 #[derive(Debug, Parser)]
-#[command(version, about = "A thinkalike robot: one robot-agent process per robot")]
+#[command(
+    version,
+    about = "A thinkalike robot: one robot-agent process per robot"
+)]
 struct Cli {
     /// This robot's id: its index in the scenario's robot list.
     #[arg(long)]
@@ -57,7 +60,11 @@ fn main() -> ExitCode {
         Err(e) => return bad_input(&format!("--namespace: {e}")),
     };
     if cli.id >= MAX_ROBOTS {
-        return bad_input(&format!("--id: {} is out of range (at most {})", cli.id, MAX_ROBOTS - 1));
+        return bad_input(&format!(
+            "--id: {} is out of range (at most {})",
+            cli.id,
+            MAX_ROBOTS - 1
+        ));
     }
     if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
         return bad_input("--world-timeout-s: must be a positive number of seconds");
@@ -124,7 +131,9 @@ impl Outbox {
             },
             body,
         };
-        let bytes = message.encode().map_err(|e| ipc_error("encode team message")(&e))?;
+        let bytes = message
+            .encode()
+            .map_err(|e| ipc_error("encode team message")(&e))?;
         let sample = self
             .team
             .loan_slice_uninit(bytes.len())
@@ -153,7 +162,11 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         commands: services::command_service(&node, namespace, id)?
             .publisher_builder()
             .create()
-            .map_err(|e| ipc_error(format!("create robot {id}'s command publisher (is robot {id} already running?)"))(&e))?,
+            .map_err(|e| {
+                ipc_error(format!(
+                    "create robot {id}'s command publisher (is robot {id} already running?)"
+                ))(&e)
+            })?,
         command_ready: services::command_event(&node, namespace)?
             .notifier_builder()
             .create()
@@ -186,7 +199,10 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
                 WAKE_CHECK,
             )
             .map_err(|e| ipc_error("wait for sensation")(&e))?;
-        if matches!(result, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        if matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        ) {
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);
         }
@@ -199,7 +215,10 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         }
         let Some(sensation) = newest else {
             if last_heard.elapsed().as_secs_f64() > cli.world_timeout_s {
-                warn!(robot = id, "no sensation for {} s; giving up", cli.world_timeout_s);
+                warn!(
+                    robot = id,
+                    "no sensation for {} s; giving up", cli.world_timeout_s
+                );
                 return Ok(Exit::WorldSilent);
             }
             continue;
@@ -213,12 +232,18 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         if id >= sensation.robot_count as usize {
             return Err(IpcError {
                 what: "--id".into(),
-                detail: format!("robot {id} is not in this arena of {} robots", sensation.robot_count),
+                detail: format!(
+                    "robot {id} is not in this arena of {} robots",
+                    sensation.robot_count
+                ),
             });
         }
         let tick = sensation.stamp.tick;
         if sensation.robots[id].alive == 0 {
-            warn!(robot = id, tick, "the world declared this robot dead; leaving");
+            warn!(
+                robot = id,
+                tick, "the world declared this robot dead; leaving"
+            );
             return Ok(Exit::DeclaredDead);
         }
         if sensation.status().is_over() {
@@ -230,15 +255,30 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         }
         if answered.is_none() {
             // Said once the world is known to be up, so that its team subscriber hears it.
-            outbox.send_team(tick, TeamBody::Hello { policy: policy.name().into() })?;
+            outbox.send_team(
+                tick,
+                TeamBody::Hello {
+                    policy: policy.name().into(),
+                },
+            )?;
         }
         let decision = policy.decide(&sensation, id);
         outbox.send_command(decision.command, tick)?;
         answered = Some(tick);
         if last_digest != Some(decision.plan_digest) {
             last_digest = Some(decision.plan_digest);
-            debug!(robot = id, tick, digest = format_args!("{:016x}", decision.plan_digest), "plan");
-            outbox.send_team(tick, TeamBody::PlanDigest { digest: decision.plan_digest })?;
+            debug!(
+                robot = id,
+                tick,
+                digest = format_args!("{:016x}", decision.plan_digest),
+                "plan"
+            );
+            outbox.send_team(
+                tick,
+                TeamBody::PlanDigest {
+                    digest: decision.plan_digest,
+                },
+            )?;
         }
     }
 }

@@ -116,24 +116,30 @@ mod tests {
 
     #[test]
     fn the_lower_priority_robot_yields_in_a_head_on_meeting() {
-        let s = sensation(&[
-            ([0.0, 0.0], [0.5, 0.0]),
-            ([0.5, 0.0], [-0.5, 0.0]),
-        ]);
+        let s = sensation(&[([0.0, 0.0], [0.5, 0.0]), ([0.5, 0.0], [-0.5, 0.0])]);
         let first = right_of_way(&s, 0, [0.5, 0.0]);
         let second = right_of_way(&s, 1, [-0.5, 0.0]);
-        assert!(length(second) < length(first), "robot 1 slows down for robot 0");
-        assert!(first[1] < 0.0, "robot 0 veers right (to -y when heading +x)");
-        assert!(second[1] > 0.0, "robot 1 veers right (to +y when heading -x)");
+        assert!(
+            length(second) < length(first),
+            "robot 1 slows down for robot 0"
+        );
+        assert!(
+            first[1] < 0.0,
+            "robot 0 veers right (to -y when heading +x)"
+        );
+        assert!(
+            second[1] > 0.0,
+            "robot 1 veers right (to +y when heading -x)"
+        );
     }
 
     #[test]
     fn robots_beside_or_behind_do_not_matter() {
-        let s = sensation(&[
-            ([0.0, 0.0], [0.5, 0.0]),
-            ([-0.4, 0.0], [0.5, 0.0]),
-        ]);
-        assert!(right_of_way(&s, 1, [0.5, 0.0])[1] != 0.0, "robot 0 is ahead of robot 1");
+        let s = sensation(&[([0.0, 0.0], [0.5, 0.0]), ([-0.4, 0.0], [0.5, 0.0])]);
+        assert!(
+            right_of_way(&s, 1, [0.5, 0.0])[1] != 0.0,
+            "robot 0 is ahead of robot 1"
+        );
         assert_eq!(right_of_way(&s, 0, [0.5, 0.0]), [0.5, 0.0]);
     }
 }

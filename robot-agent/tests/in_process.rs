@@ -28,7 +28,11 @@ fn run(team: usize, seed: u64) -> world_server::summary::Summary {
             .collect();
         world.step(&commands);
         let (free, carried, deposited) = world.object_census();
-        assert_eq!(free + carried + deposited, objects, "no object is ever lost");
+        assert_eq!(
+            free + carried + deposited,
+            objects,
+            "no object is ever lost"
+        );
     }
     world.summary(0.0, "in-process", "greedy", 0)
 }

@@ -4,6 +4,7 @@
 
 #![allow(dead_code)] // each test file uses a different part of the harness
 
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -16,17 +17,41 @@ pub const EPISODE_DEADLINE: Duration = Duration::from_secs(240);
 
 static NEXT: AtomicUsize = AtomicUsize::new(0);
 
+/// A command whose process is killed if this test process dies first, so that even an
+/// aborted test run leaves no orphans.
+fn child_command(program: PathBuf) -> Command {
+    let mut command = Command::new(program);
+    // SAFETY: prctl is async-signal-safe and touches only the child being spawned.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+    command
+}
+
 /// A namespace no other test (or run) uses.
 pub fn unique_namespace(test: &str) -> String {
     let n = NEXT.fetch_add(1, Ordering::SeqCst);
-    let short: String = test.chars().filter(|c| c.is_ascii_alphanumeric()).take(16).collect();
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(16)
+        .collect();
     format!("t{}-{n}-{short}", std::process::id())
 }
 
 /// The directory holding the workspace's binaries (next to this test executable).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    exe.parent().and_then(Path::parent).expect("target profile dir").to_path_buf()
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target profile dir")
+        .to_path_buf()
 }
 
 pub fn binary(name: &str) -> PathBuf {
@@ -40,7 +65,9 @@ pub fn binary(name: &str) -> PathBuf {
 }
 
 pub fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name)
 }
 
 /// A team of real processes in one namespace.
@@ -55,7 +82,7 @@ impl Team {
     /// Starts the world-server with `world_args` and the robots whose ids are in `robots`.
     pub fn start(test: &str, world_args: &[&str], robots: &[usize]) -> Self {
         let namespace = unique_namespace(test);
-        let world = Command::new(binary("world-server"))
+        let world = child_command(binary("world-server"))
             .args(["--namespace", &namespace])
             .args(world_args)
             .stdout(Stdio::piped())
@@ -79,7 +106,7 @@ impl Team {
         if self.robots.len() <= id {
             self.robots.resize_with(id + 1, || None);
         }
-        let child = Command::new(binary("robot-agent"))
+        let child = child_command(binary("robot-agent"))
             .args(["--id", &id.to_string(), "--namespace", &self.namespace])
             .args(extra)
             .stdout(Stdio::null())
@@ -154,7 +181,10 @@ impl Team {
     }
 
     fn end_children(&mut self) {
-        let children = self.world.iter_mut().chain(self.robots.iter_mut().flatten());
+        let children = self
+            .world
+            .iter_mut()
+            .chain(self.robots.iter_mut().flatten());
         for child in children {
             if child.try_wait().ok().flatten().is_none() {
                 // SIGCONT first, so that a stopped child can die.
@@ -196,7 +226,9 @@ pub fn leftovers(namespace: &str) -> Vec<PathBuf> {
 }
 
 fn collect(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
     for entry in entries.flatten() {
         let path = entry.path();
         if path.is_dir() {

@@ -10,7 +10,10 @@ use world_server::scenario::{Scenario, ScenarioSpec};
 const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 
 #[derive(Debug, Parser)]
-#[command(version, about = "The thinkalike world-server: a rapier2d foraging field over iceoryx2")]
+#[command(
+    version,
+    about = "The thinkalike world-server: a rapier2d foraging field over iceoryx2"
+)]
 pub struct Cli {
     /// Scenario TOML file (default: the built-in scenarios/default.toml).
     #[arg(long)]
@@ -36,6 +39,9 @@ pub struct Cli {
     /// Override the scenario's start-up timeout, s.
     #[arg(long)]
     startup_timeout_s: Option<f32>,
+    /// Fail unless the scenario has exactly this many robots (for launch scripts).
+    #[arg(long)]
+    expect_robots: Option<usize>,
     /// Also write the JSON summary to this file.
     #[arg(long)]
     summary_file: Option<PathBuf>,
@@ -67,11 +73,12 @@ pub struct Setup {
 
 impl Cli {
     pub fn setup(&self) -> Result<Setup, String> {
-        let namespace =
-            Namespace::resolve(self.namespace.as_deref()).map_err(|e| format!("--namespace: {e}"))?;
+        let namespace = Namespace::resolve(self.namespace.as_deref())
+            .map_err(|e| format!("--namespace: {e}"))?;
         let mut spec = match &self.scenario {
-            Some(path) => ScenarioSpec::from_file(path)
-                .map_err(|e| format!("{}: {e}", path.display()))?,
+            Some(path) => {
+                ScenarioSpec::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?
+            }
             None => ScenarioSpec::from_toml(DEFAULT_SCENARIO)
                 .map_err(|e| format!("built-in scenario: {e}"))?,
         };
@@ -99,6 +106,14 @@ impl Cli {
         } else {
             Clock::Lockstep
         };
+        if let Some(expected) = self.expect_robots {
+            if spec.robots.len() != expected {
+                return Err(format!(
+                    "--expect-robots {expected}: the scenario has {} robots",
+                    spec.robots.len()
+                ));
+            }
+        }
         let seed = self.seed.unwrap_or(spec.seed);
         Ok(Setup {
             namespace,
@@ -113,6 +128,8 @@ fn positive(flag: &str, value: f32) -> Result<f32, String> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(format!("{flag}: must be a positive number of seconds (got {value})"))
+        Err(format!(
+            "{flag}: must be a positive number of seconds (got {value})"
+        ))
     }
 }

@@ -137,7 +137,12 @@ impl<P: PartialEq + Clone> Liveness<P> {
     }
 
     /// Lockstep: the robots still missing for `tick` after waiting since `since_s`.
-    pub fn overdue_for_tick(&self, tick: u64, since_s: f64, now_s: f64) -> Vec<(usize, DeathCause)> {
+    pub fn overdue_for_tick(
+        &self,
+        tick: u64,
+        since_s: f64,
+        now_s: f64,
+    ) -> Vec<(usize, DeathCause)> {
         self.waiting_on(tick)
             .into_iter()
             .filter_map(|id| {
@@ -199,7 +204,10 @@ mod tests {
         live.answered(0, 0, 1.0);
         live.answered(1, 0, 1.0);
         assert_eq!(live.waiting_on(0), vec![2]);
-        assert!(live.overdue_for_tick(0, 0.0, 5.0).is_empty(), "start-up is slower");
+        assert!(
+            live.overdue_for_tick(0, 0.0, 5.0).is_empty(),
+            "start-up is slower"
+        );
         assert_eq!(
             live.overdue_for_tick(0, 0.0, 10.5),
             vec![(2, DeathCause::NeverStarted)]

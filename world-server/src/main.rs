@@ -30,7 +30,10 @@ fn main() -> ExitCode {
             println!("{json}");
             if let Some(path) = &setup.summary_file {
                 if let Err(e) = std::fs::write(path, format!("{json}\n")) {
-                    eprintln!("world-server: cannot write summary to {}: {e}", path.display());
+                    eprintln!(
+                        "world-server: cannot write summary to {}: {e}",
+                        path.display()
+                    );
                     return ExitCode::from(2);
                 }
             }

@@ -275,7 +275,10 @@ mod tests {
         down.set_plow(0, true);
         run(&mut down, [0.4, 0.0], 100);
         let pushed = down.object_position(0)[0];
-        assert!(pushed > 2.5, "a lowered plow pushes the object along, got {pushed}");
+        assert!(
+            pushed > 2.5,
+            "a lowered plow pushes the object along, got {pushed}"
+        );
 
         // An object beside the robot's path is swept by the wide plow, missed by the hull.
         let s = scenario("[[2.0, 2.23]]", robots);
@@ -297,7 +300,10 @@ mod tests {
         let mut physics = Physics::new(&s);
         physics.lift_object(0);
         run(&mut physics, [0.4, 0.0], 60);
-        assert!(physics.robot_pose(0).position[0] > 1.6, "drove through the lifted object");
+        assert!(
+            physics.robot_pose(0).position[0] > 1.6,
+            "drove through the lifted object"
+        );
         assert_eq!(physics.object_position(0), [1.5, 2.0]);
         physics.place_object(0, [3.0, 3.0]);
         physics.step(&[[0.0, 0.0]]);

@@ -402,7 +402,10 @@ mod tests {
             episode_status(4, 5, 600.0, 600.0, 3),
             EpisodeStatus::TimedOut
         );
-        assert_eq!(episode_status(4, 5, 10.0, 600.0, 0), EpisodeStatus::TeamLost);
+        assert_eq!(
+            episode_status(4, 5, 10.0, 600.0, 0),
+            EpisodeStatus::TeamLost
+        );
         assert_eq!(
             episode_status(5, 5, 700.0, 600.0, 0),
             EpisodeStatus::Completed,

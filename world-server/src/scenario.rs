@@ -314,7 +314,10 @@ impl ScenarioSpec {
                 if positions.is_empty() || positions.len() > MAX_OBJECTS {
                     return Err(ScenarioError::new(
                         "objects.positions",
-                        format!("{} objects is not within 1..={MAX_OBJECTS}", positions.len()),
+                        format!(
+                            "{} objects is not within 1..={MAX_OBJECTS}",
+                            positions.len()
+                        ),
                     ));
                 }
                 for (i, &p) in positions.iter().enumerate() {
@@ -329,7 +332,10 @@ impl ScenarioSpec {
         if self.robots.is_empty() || self.robots.len() > MAX_ROBOTS {
             return Err(ScenarioError::new(
                 "robots",
-                format!("{} robots is not within 1..={MAX_ROBOTS}", self.robots.len()),
+                format!(
+                    "{} robots is not within 1..={MAX_ROBOTS}",
+                    self.robots.len()
+                ),
             ));
         }
         for (i, robot) in self.robots.iter().enumerate() {
@@ -617,7 +623,10 @@ mod tests {
         let both = error_of(&MINIMAL.replace("count = 18", "count = 1\npositions = [[1.0, 1.0]]"));
         assert_eq!(both.key, "objects");
         let missing = error_of(&MINIMAL.replace("[deposit]", "[depot]"));
-        assert!(missing.key == "depot" || missing.key == "deposit", "{missing}");
+        assert!(
+            missing.key == "depot" || missing.key == "deposit",
+            "{missing}"
+        );
         let syntax = error_of("[arena\nwidth = ");
         assert_eq!(syntax.key, "(syntax)");
         let mut physics = MINIMAL.to_owned();

@@ -29,6 +29,8 @@ use crate::cli::{Clock, Setup};
 
 /// How long one wait on the WaitSet may last before the loop looks around again.
 const POLL: Duration = Duration::from_millis(20);
+/// Shorter waits only poll: see `wait_for_commands`.
+const MIN_WAIT: Duration = Duration::from_millis(1);
 /// How often a waiting world re-sends its wake-up event and looks for dead nodes.
 const RECHECK: Duration = Duration::from_millis(200);
 
@@ -63,7 +65,11 @@ fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
     let sensation = services::sensation_service(&node, namespace)?
         .publisher_builder()
         .create()
-        .map_err(|e| ipc_error("create sensation publisher (is another world-server running in this namespace?)")(&e))?;
+        .map_err(|e| {
+            ipc_error(
+                "create sensation publisher (is another world-server running in this namespace?)",
+            )(&e)
+        })?;
     let wake_robots = services::sensation_event(&node, namespace)?
         .notifier_builder()
         .create()
@@ -159,13 +165,11 @@ impl Session<'_> {
             if self.world.status().is_over() {
                 break; // the last robot died while we waited
             }
-            let commands: Vec<Option<ValidCommand>> = std::mem::replace(
-                &mut self.pending,
-                vec![None; self.world.robot_count()],
-            )
-            .into_iter()
-            .map(|c| c.filter(|c| c.stamp.tick == tick))
-            .collect();
+            let commands: Vec<Option<ValidCommand>> =
+                std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()])
+                    .into_iter()
+                    .map(|c| c.filter(|c| c.stamp.tick == tick))
+                    .collect();
             self.step(&commands);
         }
         Ok(())
@@ -187,7 +191,8 @@ impl Session<'_> {
             }
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
-            let commands = std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
+            let commands =
+                std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
             self.step(&commands);
             self.publish_sensation()?;
         }
@@ -196,7 +201,12 @@ impl Session<'_> {
 
     fn step(&mut self, commands: &[Option<ValidCommand>]) {
         for refused in self.world.step(commands) {
-            debug!(robot = refused.robot, tick = self.world.tick(), "action refused: {}", refused.refusal);
+            debug!(
+                robot = refused.robot,
+                tick = self.world.tick(),
+                "action refused: {}",
+                refused.refusal
+            );
         }
     }
 
@@ -225,10 +235,16 @@ impl Session<'_> {
 
     /// Blocks until a robot signals a command (or `timeout`), then takes in every command.
     fn wait_for_commands(&mut self, timeout: Duration) -> Result<(), IpcError> {
-        self.ports
-            .command_ready
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| ipc_error("wait for commands")(&e))?;
+        // The socket underneath takes its timeout in whole microseconds, and a zero
+        // timeout means none at all: a wait shorter than that would block forever.
+        // A wait with (almost) no time left only looks.
+        let listener = &self.ports.command_ready;
+        if timeout < MIN_WAIT {
+            listener.try_wait(|_| {})
+        } else {
+            listener.timed_wait(|_| {}, timeout)
+        }
+        .map_err(|e| ipc_error("wait for commands")(&e))?;
         self.receive_commands();
         self.receive_team_messages();
         Ok(())
@@ -369,7 +385,11 @@ impl Session<'_> {
 
     fn declare_dead(&mut self, robot: usize, cause: DeathCause) {
         if self.liveness.mark_dead(robot) && self.world.declare_dead(robot, &cause.to_string()) {
-            warn!(robot, tick = self.world.tick(), "robot declared dead: {cause}");
+            warn!(
+                robot,
+                tick = self.world.tick(),
+                "robot declared dead: {cause}"
+            );
             self.pending[robot] = None;
         }
     }

@@ -350,7 +350,8 @@ impl World {
 
     /// Objects accounted for: free, carried and deposited always add up to the total.
     pub fn object_census(&self) -> (usize, usize, usize) {
-        let count = |wanted: fn(&ObjectStatus) -> bool| self.objects.iter().filter(|o| wanted(o)).count();
+        let count =
+            |wanted: fn(&ObjectStatus) -> bool| self.objects.iter().filter(|o| wanted(o)).count();
         (
             count(|o| matches!(o, ObjectStatus::Free)),
             count(|o| matches!(o, ObjectStatus::Carried(_))),
@@ -359,7 +360,13 @@ impl World {
     }
 
     /// The episode's report. `wall_time_s`, `clock` and `policy` come from the shell.
-    pub fn summary(&self, wall_time_s: f64, clock: &str, policy: &str, invalid_messages: u64) -> Summary {
+    pub fn summary(
+        &self,
+        wall_time_s: f64,
+        clock: &str,
+        policy: &str,
+        invalid_messages: u64,
+    ) -> Summary {
         let robots = self
             .robots
             .iter()
@@ -368,7 +375,11 @@ impl World {
                 id,
                 pid: self.pids[id],
                 capability: robot.capability.label().to_owned(),
-                roles_taken: robot.roles_taken.iter().map(|r| r.label().to_owned()).collect(),
+                roles_taken: robot
+                    .roles_taken
+                    .iter()
+                    .map(|r| r.label().to_owned())
+                    .collect(),
                 objects_deposited: robot.objects_deposited,
                 alive: robot.alive,
                 final_position: self.physics.robot_pose(id).position,
@@ -530,7 +541,9 @@ mod tests {
             "[[robots]]\ncapability = \"S/P1\"\nstart = [3.0, 3.0]",
         );
         assert_eq!(w.sensation().robots[0].role, Role::S as u8);
-        assert!(w.step(&[valid(Command::switch_role(0, Role::P1), 1)]).is_empty());
+        assert!(w
+            .step(&[valid(Command::switch_role(0, Role::P1), 1)])
+            .is_empty());
         let during = w.sensation().robots[0];
         assert_eq!(during.role, Role::S as u8);
         assert_eq!(during.target_role, Role::P1 as u8);

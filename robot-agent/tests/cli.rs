@@ -1,0 +1,61 @@
+//! The robot-agent's command line: bad input gets a clear error and exit code 2.
+
+use std::process::Command;
+
+fn robot_agent(args: &[&str]) -> (Option<i32>, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_robot-agent"))
+        .args(args)
+        .output()
+        .expect("run robot-agent");
+    (
+        output.status.code(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn an_unknown_policy_is_refused_listing_the_known_ones() {
+    let (code, stderr) = robot_agent(&["--id", "0", "--namespace", "cli-x", "--policy", "psychic"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("psychic") && stderr.contains("greedy"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn bad_ids_and_namespaces_are_refused() {
+    let (code, stderr) = robot_agent(&["--id", "400", "--namespace", "cli-x"]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("--id"), "{stderr}");
+    let (code, stderr) = robot_agent(&["--id", "0", "--namespace", "a b"]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("--namespace"), "{stderr}");
+    let (code, _) = robot_agent(&["--namespace", "cli-x"]);
+    assert_eq!(code, Some(2), "--id is required");
+}
+
+#[test]
+fn a_robot_gives_up_when_no_world_appears() {
+    let ns = format!("cli-alone-{}", std::process::id());
+    let (code, stderr) =
+        robot_agent(&["--id", "0", "--namespace", &ns, "--world-timeout-s", "0.5"]);
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(stderr.contains("no sensation"), "{stderr}");
+    // The robot cleaned up its own services; only iceoryx2's per-namespace management
+    // segment persists by design, and nobody else uses this namespace.
+    let prefix = format!("iox2_{ns}_");
+    let left: Vec<_> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with(&prefix))
+        .collect();
+    for name in &left {
+        let _ = std::fs::remove_file(format!("/dev/shm/{name}"));
+    }
+    assert!(
+        left.iter().all(|name| name.ends_with(".global_mgmt")),
+        "leftover shared memory: {left:?}"
+    );
+}
