@@ -95,7 +95,9 @@ cleanup() {
   rm -f "$summary"
 }
 trap cleanup EXIT
-trap 'echo "team.sh: interrupted" >&2; exit 130' INT TERM
+interrupted=0
+# On Ctrl-C or SIGTERM: stop the episode, but still print what the world-server reports.
+trap 'interrupted=1' INT TERM
 
 "$bin/world-server" "${world_args[@]}" >"$summary" &
 world_pid=$!
@@ -108,6 +110,12 @@ done
 set +e
 wait "$world_pid"
 status=$?
+if ((interrupted)); then
+  echo "team.sh: interrupted; stopping the team" >&2
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
+  wait "$world_pid"
+  status=130
+fi
 set -e
 cat "$summary"
 if ((status == 0)); then

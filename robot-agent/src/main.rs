@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
@@ -199,10 +200,18 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
                 WAKE_CHECK,
             )
             .map_err(|e| ipc_error("wait for sensation")(&e))?;
-        if matches!(
+        // The WaitSet also reports "interrupt" when any signal (a SIGCONT after a SIGSTOP,
+        // say) breaks its wait; only a SIGINT or SIGTERM that iceoryx2 caught ends us.
+        let signalled = matches!(
             result,
             WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) {
+        );
+        if signalled
+            && matches!(
+                node.wait(Duration::ZERO),
+                Err(NodeWaitFailure::TerminationRequest)
+            )
+        {
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);
         }

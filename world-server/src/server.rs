@@ -10,8 +10,8 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::{Node, NodeState, NodeView};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::node::{Node, NodeState, NodeView, NodeWaitFailure};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -239,12 +239,17 @@ impl Session<'_> {
         // timeout means none at all: a wait shorter than that would block forever.
         // A wait with (almost) no time left only looks.
         let listener = &self.ports.command_ready;
-        if timeout < MIN_WAIT {
+        let waited = if timeout < MIN_WAIT {
             listener.try_wait(|_| {})
         } else {
             listener.timed_wait(|_| {}, timeout)
+        };
+        match waited {
+            Ok(_) => {}
+            // A signal broke the wait: see whether it asks us to stop.
+            Err(ListenerWaitError::InterruptSignal) => self.check_termination(),
+            Err(e) => return Err(ipc_error("wait for commands")(&e)),
         }
-        .map_err(|e| ipc_error("wait for commands")(&e))?;
         self.receive_commands();
         self.receive_team_messages();
         Ok(())
@@ -252,7 +257,11 @@ impl Session<'_> {
 
     /// Notes a SIGINT or SIGTERM, which iceoryx2's signal handling caught.
     fn check_termination(&mut self) {
-        if self.ports.node.wait(Duration::ZERO).is_err() && !self.interrupted {
+        let requested = matches!(
+            self.ports.node.wait(Duration::ZERO),
+            Err(NodeWaitFailure::TerminationRequest)
+        );
+        if requested && !self.interrupted {
             warn!("termination requested; ending the episode");
             self.interrupted = true;
         }
@@ -413,6 +422,10 @@ impl Session<'_> {
             &policy,
             self.invalid_messages,
         );
+        let mut summary = summary;
+        if self.interrupted {
+            summary.status = "interrupted".into();
+        }
         let (free, carried, deposited) = self.world.object_census();
         info!(
             status = ?status, ticks = summary.ticks, sim_time_s = summary.sim_time_s,

@@ -28,7 +28,7 @@ pub struct DeathRecord {
 pub struct Summary {
     pub scenario: String,
     pub completed: bool,
-    /// "completed", "timed_out" or "team_lost".
+    /// "completed", "timed_out", "team_lost" or "interrupted".
     pub status: String,
     pub objects_total: usize,
     pub objects_deposited: usize,
