@@ -10,8 +10,9 @@
 
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
-use crate::motion::{approach, distance, right_of_way, Vec2};
+use crate::motion::{distance, Vec2};
 use crate::policy::{fnv1a, Decision, Policy};
+use crate::task::{self, Progress, Task};
 
 pub struct Greedy;
 
@@ -110,52 +111,31 @@ fn digest(claims: &[Option<Claim>]) -> u64 {
 /// Robot `me`'s command, following its claim.
 fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Command {
     let robot = &sensation.robots[me];
-    let info = &sensation.info;
     if robot.busy_s > 0.0 || sensation.status().is_over() {
         return Command::drive(me, [0.0, 0.0]);
     }
-    if robot.carrying > 0 {
-        return deliver(sensation, me);
-    }
-    let capability = Capability::from_code(robot.capability);
-    if capability == Some(Capability::SweepOrPick1) && robot.role == Role::S as u8 {
-        return Command::switch_role(me, Role::P1);
-    }
-    let Some(claim) = claim else {
-        return drive_to(sensation, me, parking_spot(sensation, me), 0.05);
+    let mut task = if robot.carrying > 0 {
+        Task::CarryToDeposit
+    } else if Capability::from_code(robot.capability) == Some(Capability::SweepOrPick1)
+        && robot.role == Role::S as u8
+    {
+        Task::SwitchRole { role: Role::P1 }
+    } else if let Some(claim) = claim {
+        Task::Pick {
+            objects: claim.objects.clone(),
+        }
+    } else {
+        Task::GoTo {
+            target: parking_spot(sensation, me),
+            tolerance: 0.05,
+        }
     };
-    let positions: Vec<Vec2> = claim
-        .objects
-        .iter()
-        .map(|&o| sensation.objects[o].position)
-        .collect();
-    let all_in_reach = positions
-        .iter()
-        .all(|&p| distance(robot.position, p) <= info.reach * 0.9);
-    if all_in_reach {
-        return Command::pick(me, &claim.objects);
+    match task::step(&mut task, sensation, me) {
+        (_, Progress::Done) if task == Task::CarryToDeposit => {
+            task::step(&mut Task::Drop, sensation, me).0
+        }
+        (command, _) => command,
     }
-    let target = centroid(&positions);
-    let contact = info.robot_radius + info.object_radius + 0.02;
-    let stop_at = if positions.len() > 1 { 0.0 } else { contact };
-    drive_to(sensation, me, target, stop_at)
-}
-
-/// Carry what is held into the deposit zone and drop it there.
-fn deliver(sensation: &Sensation, me: usize) -> Command {
-    let robot = &sensation.robots[me];
-    let info = &sensation.info;
-    let centre = info.deposit_center;
-    if distance(robot.position, centre) <= info.deposit_radius * 0.8 {
-        return Command::drop_all(me);
-    }
-    // Aim for a point halfway into the zone on the robot's own side, so that robots
-    // coming from different directions do not crowd the centre.
-    let offset = crate::motion::sub(robot.position, centre);
-    let d = distance(robot.position, centre).max(1e-6);
-    let k = info.deposit_radius * 0.5 / d;
-    let target = [centre[0] + offset[0] * k, centre[1] + offset[1] * k];
-    drive_to(sensation, me, target, 0.0)
 }
 
 /// Where an idle robot waits: on a ring just outside the deposit zone, one slot per id.
@@ -169,27 +149,6 @@ fn parking_spot(sensation: &Sensation, me: usize) -> Vec2 {
         (cx + ring * angle.cos()).clamp(margin, info.arena[0] - margin),
         (cy + ring * angle.sin()).clamp(margin, info.arena[1] - margin),
     ]
-}
-
-fn drive_to(sensation: &Sensation, me: usize, target: Vec2, stop_at: f32) -> Command {
-    let info = &sensation.info;
-    let robot = &sensation.robots[me];
-    let desired = approach(
-        robot.position,
-        target,
-        stop_at,
-        info.max_speed,
-        info.max_accel,
-    );
-    Command::drive(me, right_of_way(sensation, me, desired))
-}
-
-fn centroid(points: &[Vec2]) -> Vec2 {
-    let n = points.len().max(1) as f32;
-    let (x, y) = points
-        .iter()
-        .fold((0.0, 0.0), |(x, y), p| (x + p[0], y + p[1]));
-    [x / n, y / n]
 }
 
 #[cfg(test)]
