@@ -1,1 +1,11 @@
+//! The think-alike brain: the decision framework of Sun, Mao, Kralik and Ray (sections
+//! III–IV, Table I), as a pure, deterministic library with no IO and no clocks.
+//!
+//! Built so far:
+//! - [`schedule`]: Progressive Reschedule's task allocation — Least Workload (LPT), Brute
+//!   Force with symmetry pruning, and an exact branch-and-bound allocator.
+//! - [`perception`]: Neural Perception (eq. 7–8) — a competitive-learning network that
+//!   groups object positions into entities, with k-means for comparison.
 
+pub mod perception;
+pub mod schedule;
