@@ -8,7 +8,13 @@ fn main() {
             let t = std::time::Instant::now();
             let best = brain::schedule::exact(robots, &costs).unwrap();
             let lpt = brain::schedule::least_workload(robots, &costs).unwrap();
-            println!("n={n} m={robots} exact={:.4} lpt={:.4} floor={:.4} {:?}", best.makespan, lpt.makespan, costs.iter().sum::<f64>()/robots as f64, t.elapsed());
+            println!(
+                "n={n} m={robots} exact={:.4} lpt={:.4} floor={:.4} {:?}",
+                best.makespan,
+                lpt.makespan,
+                costs.iter().sum::<f64>() / robots as f64,
+                t.elapsed()
+            );
         }
     }
 }
