@@ -1,0 +1,133 @@
+//! forage-lab's command-line interface, end to end.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn forage_lab(args: &[&str]) -> (Option<i32>, String, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_forage-lab"))
+        .args(args)
+        .output()
+        .expect("run forage-lab");
+    (
+        output.status.code(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+fn input_file(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("forage-lab-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+#[test]
+fn schedule_answers_each_line_in_order() {
+    let path = input_file(
+        "tasks.jsonl",
+        "{\"robots\": 2, \"costs\": [3, 3, 2, 2, 2]}\n\n{\"robots\": 3, \"costs\": [5.5]}\n",
+    );
+    let (code, stdout, stderr) = forage_lab(&["schedule", "--input", &path]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let lines: Vec<Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["lpt"]["makespan"], 7.0);
+    assert_eq!(lines[0]["exact"]["makespan"], 6.0);
+    assert_eq!(lines[0]["brute"]["makespan"], 6.0);
+    assert_eq!(lines[0]["exact"]["assignment"].as_array().unwrap().len(), 2);
+    assert!(lines[0]["lpt"]["micros"].as_f64().unwrap() >= 0.0);
+    assert_eq!(lines[1]["exact"]["makespan"], 5.5);
+}
+
+#[test]
+fn schedule_leaves_brute_force_out_beyond_its_limit() {
+    let costs: Vec<String> = (1..=13).map(|c| c.to_string()).collect();
+    let path = input_file(
+        "big.jsonl",
+        &format!("{{\"robots\": 3, \"costs\": [{}]}}\n", costs.join(",")),
+    );
+    let (code, stdout, _) = forage_lab(&["schedule", "--input", &path]);
+    assert_eq!(code, Some(0));
+    let line: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert!(line.get("brute").is_none());
+    assert_eq!(line["exact"]["makespan"], 31.0); // 91 / 3 rounded up to a feasible load
+}
+
+#[test]
+fn schedule_errors_name_the_line_and_problem() {
+    let path = input_file(
+        "bad.jsonl",
+        "{\"robots\": 2, \"costs\": [1]}\n{\"robots\": 0, \"costs\": [1]}\n",
+    );
+    let (code, stdout, stderr) = forage_lab(&["schedule", "--input", &path]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains(":2:") && stderr.contains("robots"),
+        "{stderr}"
+    );
+    assert_eq!(
+        stdout.lines().count(),
+        1,
+        "the good line before it was answered"
+    );
+    let path = input_file("neg.jsonl", "{\"robots\": 2, \"costs\": [1, -4]}\n");
+    let (code, _, stderr) = forage_lab(&["schedule", "--input", &path]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("costs[1]"), "{stderr}");
+    let path = input_file("typo.jsonl", "{\"robot\": 2, \"costs\": [1]}\n");
+    let (code, _, stderr) = forage_lab(&["schedule", "--input", &path]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("robot"), "{stderr}");
+}
+
+#[test]
+fn cluster_groups_points_within_the_pick_radius() {
+    let path = input_file(
+        "points.json",
+        r#"{"pick_radius": 0.35, "arena": [10, 10], "note": "ignored",
+            "points": [[2, 2], [2.1, 2.05], [8, 8], [5, 1]]}"#,
+    );
+    let (code, stdout, stderr) = forage_lab(&["cluster", "--input", &path]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let out: Value = serde_json::from_str(stdout.trim()).unwrap();
+    let members: Vec<Vec<u64>> = out["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            e["members"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|m| m.as_u64().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(members, vec![vec![0, 1], vec![2], vec![3]]);
+    let centre = &out["entities"][0]["center"];
+    assert!((centre[0].as_f64().unwrap() - 2.05).abs() < 1e-9);
+}
+
+#[test]
+fn cluster_errors_name_the_field() {
+    let path = input_file(
+        "bad-points.json",
+        r#"{"pick_radius": -1, "arena": [10, 10], "points": []}"#,
+    );
+    let (code, _, stderr) = forage_lab(&["cluster", "--input", &path]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("pick_radius"), "{stderr}");
+    let path = input_file("missing.json", r#"{"pick_radius": 1, "points": []}"#);
+    let (code, _, stderr) = forage_lab(&["cluster", "--input", &path]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("arena"), "{stderr}");
+    let (code, _, stderr) = forage_lab(&["cluster", "--input", "/nonexistent.json"]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("cannot read"), "{stderr}");
+}
