@@ -4,8 +4,13 @@
 //! Built so far:
 //! - [`schedule`]: Progressive Reschedule's task allocation — Least Workload (LPT), Brute
 //!   Force with symmetry pruning, and an exact branch-and-bound allocator.
+//! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
+//! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
+//!   and rewards as the negative increase of the team objective.
 //! - [`perception`]: Neural Perception (eq. 7–8) — a competitive-learning network that
 //!   groups object positions into entities, with k-means for comparison.
 
+pub mod hybrid_state;
+pub mod model;
 pub mod perception;
 pub mod schedule;

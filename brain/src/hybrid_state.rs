@@ -1,0 +1,101 @@
+//! The hybrid state s̃ = [o, e] (section III, eq. 5).
+//!
+//! `o` is the object count of each perceived entity, `e` the number of robots in each role
+//! (P2, P1, S). Homogeneous robots are not told apart, and locations are tracked by the
+//! planning model but are not part of the state, as in the paper: this keeps the state
+//! space small and lets one Q-table serve both task planning and role emergence.
+
+/// The roles a state counts robots in, in key order.
+pub const ROLES: [Role; 3] = [Role::P2, Role::P1, Role::S];
+
+/// A robot role within the planning model (mirrors the protocol's roles).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Role {
+    P2,
+    P1,
+    S,
+}
+
+impl Role {
+    /// Objects one collect takes at most.
+    pub fn capacity(self) -> u32 {
+        match self {
+            Role::P2 => 2,
+            Role::P1 => 1,
+            Role::S => 0,
+        }
+    }
+
+    pub fn index(self) -> usize {
+        match self {
+            Role::P2 => 0,
+            Role::P1 => 1,
+            Role::S => 2,
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Role::P2 => "P2",
+            Role::P1 => "P1",
+            Role::S => "S",
+        }
+    }
+}
+
+/// s̃ = [o, e].
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct HybridState {
+    /// Objects per entity, in entity order.
+    pub objects: Vec<u32>,
+    /// Robots per role, in [`ROLES`] order.
+    pub roles: [u32; 3],
+}
+
+/// A compact, hashable key of a hybrid state: one byte per entity count (saturating at
+/// 255, far above any entity a pick radius holds), then the three role counts.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StateKey(Box<[u8]>);
+
+impl HybridState {
+    pub fn key(&self) -> StateKey {
+        let byte = |v: u32| v.min(255) as u8;
+        let bytes: Vec<u8> = self
+            .objects
+            .iter()
+            .map(|&o| byte(o))
+            .chain(self.roles.iter().map(|&r| byte(r)))
+            .collect();
+        StateKey(bytes.into_boxed_slice())
+    }
+
+    /// The completion state O_n: no object left.
+    pub fn is_complete(&self) -> bool {
+        self.objects.iter().all(|&o| o == 0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_distinguish_states_and_only_states() {
+        let a = HybridState {
+            objects: vec![2, 1, 0],
+            roles: [2, 0, 1],
+        };
+        let b = HybridState {
+            objects: vec![2, 1, 0],
+            roles: [2, 1, 0],
+        };
+        assert_ne!(a.key(), b.key(), "a role switch is a new state");
+        assert_eq!(a.key(), a.clone().key());
+        assert!(!a.is_complete());
+        assert!(HybridState {
+            objects: vec![0, 0],
+            roles: [1, 0, 0]
+        }
+        .is_complete());
+    }
+}

@@ -1,0 +1,369 @@
+//! EX and RS at the planning stage (section IV): an internal model of the team in which
+//! pseudo-actions are executed, and the reward that feeds Q-learning.
+//!
+//! Robot positions, roles and busy times are tracked here, outside the state key. An
+//! action is taken by the robot of its role that is free first (ties by id); its cost
+//! comes from distances, the speed, and the pick, drop and switch times. RS defines the
+//! reward as the negative increase of the team objective: the team completion time (the
+//! slowest member's) for [`Goal::Time`], or the total distance driven for
+//! [`Goal::Energy`]. An episode's return is then −(completion time) or −(distance).
+
+use crate::hybrid_state::{HybridState, Role};
+
+pub type Point = [f64; 2];
+
+pub fn distance(a: Point, b: Point) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// A robot's static capability within the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Capability {
+    P2,
+    SweepOrPick1,
+    P1,
+    S,
+}
+
+impl Capability {
+    pub fn allows(self, role: Role) -> bool {
+        matches!(
+            (self, role),
+            (Capability::P2, Role::P2)
+                | (Capability::P1, Role::P1)
+                | (Capability::S, Role::S)
+                | (Capability::SweepOrPick1, Role::S | Role::P1)
+        )
+    }
+}
+
+/// The team objective the rewards measure; switchable at run time (the DP → RS path).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Goal {
+    /// Minimize the team completion time (the slowest robot's).
+    Time,
+    /// Minimize the total distance driven.
+    Energy,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelRobot {
+    pub capability: Capability,
+    pub role: Role,
+    pub position: Point,
+    /// When the robot finishes everything given to it so far, s from now.
+    pub busy_until: f64,
+    pub distance: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelEntity {
+    pub position: Point,
+    pub count: u32,
+    /// A sweep into this entity ends at this time; collecting it waits for that.
+    pub ready_at: f64,
+}
+
+/// Timing and geometry of the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelParams {
+    pub deposit: Point,
+    pub deposit_radius: f64,
+    pub speed: f64,
+    /// Pushing with the plow is slower than driving: speed × this factor.
+    pub sweep_speed_factor: f64,
+    pub pick_time: f64,
+    pub drop_time: f64,
+    pub switch_time: f64,
+}
+
+/// A pseudo-action of the team.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PlanAction {
+    /// A robot in `role` collects up to its capacity from `entity` and deposits it.
+    Collect { entity: usize, role: Role },
+    /// A sweeper pushes entity `from` onto entity `to`, merging them.
+    Sweep { from: usize, to: usize },
+    /// A flexible (S/P1) robot switches to `to`.
+    Switch { to: Role },
+}
+
+/// What one action did in the model: who did it, from when to when, and the reward.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub robot: usize,
+    pub start: f64,
+    pub end: f64,
+    /// The action's own duration: its cost for rescheduling.
+    pub cost: f64,
+    pub reward: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamModel {
+    pub robots: Vec<ModelRobot>,
+    pub entities: Vec<ModelEntity>,
+    pub params: ModelParams,
+    pub goal: Goal,
+}
+
+/// How many nearest entities a sweep may target; more would only slow learning down.
+const SWEEP_TARGETS: usize = 3;
+
+impl TeamModel {
+    pub fn state(&self) -> HybridState {
+        let mut roles = [0; 3];
+        for robot in &self.robots {
+            roles[robot.role.index()] += 1;
+        }
+        HybridState {
+            objects: self.entities.iter().map(|e| e.count).collect(),
+            roles,
+        }
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.entities.iter().all(|e| e.count == 0)
+    }
+
+    /// The team objective so far.
+    pub fn objective(&self) -> f64 {
+        match self.goal {
+            Goal::Time => self.makespan(),
+            Goal::Energy => self.robots.iter().map(|r| r.distance).sum(),
+        }
+    }
+
+    pub fn makespan(&self) -> f64 {
+        self.robots.iter().map(|r| r.busy_until).fold(0.0, f64::max)
+    }
+
+    /// Every action possible in the current state, in a fixed order.
+    pub fn actions(&self) -> Vec<PlanAction> {
+        let has = |role: Role| self.robots.iter().any(|r| r.role == role);
+        let live: Vec<usize> = (0..self.entities.len())
+            .filter(|&e| self.entities[e].count > 0)
+            .collect();
+        let mut actions = Vec::new();
+        for role in [Role::P2, Role::P1] {
+            if has(role) {
+                actions.extend(live.iter().map(|&entity| PlanAction::Collect { entity, role }));
+            }
+        }
+        if has(Role::S) {
+            for &from in &live {
+                for to in self.nearest(from, &live) {
+                    actions.push(PlanAction::Sweep { from, to });
+                }
+            }
+        }
+        let flexible = |role: Role| {
+            self.robots
+                .iter()
+                .any(|r| r.capability == Capability::SweepOrPick1 && r.role == role)
+        };
+        if flexible(Role::S) {
+            actions.push(PlanAction::Switch { to: Role::P1 });
+        }
+        if flexible(Role::P1) && live.len() >= 2 {
+            actions.push(PlanAction::Switch { to: Role::S });
+        }
+        actions
+    }
+
+    fn nearest(&self, from: usize, live: &[usize]) -> Vec<usize> {
+        let here = self.entities[from].position;
+        let mut others: Vec<(f64, usize)> = live
+            .iter()
+            .filter(|&&e| e != from)
+            .map(|&e| (distance(here, self.entities[e].position), e))
+            .collect();
+        others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        others.into_iter().take(SWEEP_TARGETS).map(|(_, e)| e).collect()
+    }
+
+    /// The robot that takes an action of `role`: the one free first, ties by id. For a
+    /// switch, the flexible robot in the other role.
+    fn performer(&self, action: &PlanAction) -> Option<usize> {
+        let wanted = |r: &ModelRobot| match action {
+            PlanAction::Collect { role, .. } => r.role == *role,
+            PlanAction::Sweep { .. } => r.role == Role::S,
+            PlanAction::Switch { to } => {
+                r.capability == Capability::SweepOrPick1 && r.role != *to && r.capability.allows(*to)
+            }
+        };
+        (0..self.robots.len())
+            .filter(|&i| wanted(&self.robots[i]))
+            .min_by(|&a, &b| {
+                self.robots[a]
+                    .busy_until
+                    .total_cmp(&self.robots[b].busy_until)
+                    .then(a.cmp(&b))
+            })
+    }
+
+    /// Where a robot drops: on the deposit zone's edge towards `from`.
+    fn drop_point(&self, from: Point) -> Point {
+        let p = &self.params;
+        let d = distance(from, p.deposit);
+        if d <= p.deposit_radius * 0.5 {
+            return from;
+        }
+        let k = (d - p.deposit_radius * 0.5) / d;
+        [from[0] + (p.deposit[0] - from[0]) * k, from[1] + (p.deposit[1] - from[1]) * k]
+    }
+
+    /// Executes `action` (EX) and returns what it did, with its reward (RS), or None if
+    /// the action is not possible now.
+    pub fn apply(&mut self, action: &PlanAction) -> Option<Outcome> {
+        let robot = self.performer(action)?;
+        let before = self.objective();
+        let (start, end, cost, travelled) = match *action {
+            PlanAction::Collect { entity, role } => self.collect(robot, entity, role)?,
+            PlanAction::Sweep { from, to } => self.sweep(robot, from, to)?,
+            PlanAction::Switch { to } => {
+                let r = &mut self.robots[robot];
+                r.role = to;
+                let start = r.busy_until;
+                (start, start + self.params.switch_time, self.params.switch_time, 0.0)
+            }
+        };
+        let r = &mut self.robots[robot];
+        r.busy_until = end;
+        r.distance += travelled;
+        Some(Outcome {
+            robot,
+            start,
+            end,
+            cost,
+            reward: -(self.objective() - before),
+        })
+    }
+
+    fn collect(&mut self, robot: usize, entity: usize, role: Role) -> Option<(f64, f64, f64, f64)> {
+        let target = self.entities.get(entity).filter(|e| e.count > 0)?.clone();
+        let p = self.params.clone();
+        let r = &self.robots[robot];
+        let to_entity = distance(r.position, target.position);
+        let drop_at = self.drop_point(target.position);
+        let back = distance(target.position, drop_at);
+        let arrive = (r.busy_until + to_entity / p.speed).max(target.ready_at);
+        let end = arrive + p.pick_time + back / p.speed + p.drop_time;
+        let start = r.busy_until;
+        self.entities[entity].count -= role.capacity().min(target.count);
+        self.robots[robot].position = drop_at;
+        Some((start, end, end - start, to_entity + back))
+    }
+
+    fn sweep(&mut self, robot: usize, from: usize, to: usize) -> Option<(f64, f64, f64, f64)> {
+        if from == to || self.entities.get(from)?.count == 0 || self.entities.get(to)?.count == 0 {
+            return None;
+        }
+        let p = self.params.clone();
+        let (a, b) = (self.entities[from].position, self.entities[to].position);
+        let r = &self.robots[robot];
+        let approach = distance(r.position, a);
+        let push = distance(a, b);
+        let start = r.busy_until;
+        let end = start + approach / p.speed + push / (p.speed * p.sweep_speed_factor);
+        let moved = self.entities[from].count;
+        self.entities[from].count = 0;
+        let target = &mut self.entities[to];
+        target.count += moved;
+        target.ready_at = target.ready_at.max(end);
+        self.robots[robot].position = b;
+        Some((start, end, end - start, approach + push))
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub fn params() -> ModelParams {
+        ModelParams {
+            deposit: [5.0, 5.0],
+            deposit_radius: 1.0,
+            speed: 0.5,
+            sweep_speed_factor: 0.6,
+            pick_time: 1.0,
+            drop_time: 0.5,
+            switch_time: 2.0,
+        }
+    }
+
+    pub fn model(robots: &[(Capability, Role)], entities: &[(Point, u32)]) -> TeamModel {
+        TeamModel {
+            robots: robots
+                .iter()
+                .map(|&(capability, role)| ModelRobot {
+                    capability,
+                    role,
+                    position: [5.0, 5.0],
+                    busy_until: 0.0,
+                    distance: 0.0,
+                })
+                .collect(),
+            entities: entities
+                .iter()
+                .map(|&(position, count)| ModelEntity {
+                    position,
+                    count,
+                    ready_at: 0.0,
+                })
+                .collect(),
+            params: params(),
+            goal: Goal::Time,
+        }
+    }
+
+    #[test]
+    fn a_collect_costs_the_trip_there_the_pick_and_the_trip_back() {
+        let mut m = model(&[(Capability::P2, Role::P2)], &[([9.0, 5.0], 3)]);
+        let outcome = m.apply(&PlanAction::Collect { entity: 0, role: Role::P2 }).unwrap();
+        // 4 m out at 0.5 m/s, pick 1 s, 3.5 m back to the zone's half radius, drop 0.5 s.
+        assert!((outcome.end - (8.0 + 1.0 + 7.0 + 0.5)).abs() < 1e-9, "{outcome:?}");
+        assert!((outcome.reward + outcome.end).abs() < 1e-9, "reward = −makespan increase");
+        assert_eq!(m.entities[0].count, 1, "P2 takes two");
+    }
+
+    #[test]
+    fn sweeps_merge_entities_and_collects_wait_for_them() {
+        let mut m = model(
+            &[(Capability::P2, Role::P2), (Capability::S, Role::S)],
+            &[([8.0, 5.0], 1), ([8.0, 6.0], 1)],
+        );
+        let sweep = m.apply(&PlanAction::Sweep { from: 1, to: 0 }).unwrap();
+        assert_eq!(m.state().objects, vec![2, 0]);
+        let collect = m.apply(&PlanAction::Collect { entity: 0, role: Role::P2 }).unwrap();
+        let p = params();
+        let arrive = collect.end - p.pick_time - p.drop_time - 2.5 / p.speed;
+        assert!(arrive >= sweep.end - 1e-9, "the collect waited for the sweep");
+        assert!(m.is_complete());
+    }
+
+    #[test]
+    fn actions_follow_roles_and_capabilities() {
+        let m = model(
+            &[(Capability::P2, Role::P2), (Capability::SweepOrPick1, Role::S)],
+            &[([8.0, 5.0], 1), ([2.0, 5.0], 2)],
+        );
+        let actions = m.actions();
+        assert!(actions.contains(&PlanAction::Collect { entity: 1, role: Role::P2 }));
+        assert!(!actions.iter().any(|a| matches!(a, PlanAction::Collect { role: Role::P1, .. })));
+        assert!(actions.contains(&PlanAction::Sweep { from: 0, to: 1 }));
+        assert!(actions.contains(&PlanAction::Switch { to: Role::P1 }));
+        let mut switched = m.clone();
+        switched.apply(&PlanAction::Switch { to: Role::P1 }).unwrap();
+        assert_eq!(switched.state().roles, [1, 1, 0]);
+        assert!(switched.actions().contains(&PlanAction::Collect { entity: 0, role: Role::P1 }));
+    }
+
+    #[test]
+    fn the_energy_goal_rewards_distance_not_time() {
+        let mut m = model(&[(Capability::P1, Role::P1)], &[([9.0, 5.0], 1)]);
+        m.goal = Goal::Energy;
+        let outcome = m.apply(&PlanAction::Collect { entity: 0, role: Role::P1 }).unwrap();
+        assert!((outcome.reward + 7.5).abs() < 1e-9, "4 m out, 3.5 m back: {outcome:?}");
+    }
+}
