@@ -7,10 +7,13 @@
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
 //! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
 //!   and rewards as the negative increase of the team objective.
+//! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
+//!   learning budget, anytime.
 //! - [`perception`]: Neural Perception (eq. 7–8) — a competitive-learning network that
 //!   groups object positions into entities, with k-means for comparison.
 
 pub mod hybrid_state;
 pub mod model;
 pub mod perception;
+pub mod q_learning;
 pub mod schedule;
