@@ -217,6 +217,11 @@ impl TeamModel {
     /// the action is not possible now.
     pub fn apply(&mut self, action: &PlanAction) -> Option<Outcome> {
         let robot = self.performer(action)?;
+        self.apply_by(robot, action)
+    }
+
+    /// Executes `action` by robot `robot`, whatever its load (for a rescheduled plan).
+    pub fn apply_by(&mut self, robot: usize, action: &PlanAction) -> Option<Outcome> {
         let before = self.objective();
         let (start, end, cost, travelled) = match *action {
             PlanAction::Collect { entity, role } => self.collect(robot, entity, role)?,

@@ -1,0 +1,270 @@
+//! One planning pass of Table I: Q-learning over the hybrid state in the team model,
+//! then Progressive Reschedule of the best policy π* into per-robot task lists.
+//!
+//! π*'s actions are replayed in the model to learn each action's role and cost. Role
+//! switches stay with the flexible robot the model gave them to and come first in its
+//! list. Every other task goes to a robot of its role by Least Workload (LPT on the
+//! costs). The per-robot lists are then simulated in the model (sweeps before collects,
+//! and a collect of a swept entity waits for its sweep) to predict the team completion
+//! time. The plan's digest is what think-alike robots compare.
+
+use crate::hybrid_state::Role;
+use crate::model::{PlanAction, TeamModel};
+use crate::q_learning::{self, Environment, Learned, LearningConfig, QTable};
+use crate::schedule;
+
+/// The team model as a learning environment, with rewards scaled to about −1 per episode
+/// so that one temperature schedule suits every arena.
+#[derive(Clone)]
+struct Scaled {
+    model: TeamModel,
+    scale: f64,
+}
+
+impl Environment for Scaled {
+    type Key = crate::hybrid_state::StateKey;
+    type Action = PlanAction;
+    fn key(&self) -> Self::Key {
+        self.model.state().key()
+    }
+    fn actions(&self) -> Vec<PlanAction> {
+        self.model.actions()
+    }
+    fn step(&mut self, action: PlanAction) -> f64 {
+        self.model
+            .apply(&action)
+            .map_or(-1e3, |outcome| outcome.reward / self.scale)
+    }
+    fn is_terminal(&self) -> bool {
+        self.model.is_complete()
+    }
+}
+
+/// The reward scale: the objective of a naive plan (each object collected alone by the
+/// first robot able to), an upper estimate of any sensible plan's objective.
+fn reward_scale(model: &TeamModel) -> f64 {
+    let mut naive = model.clone();
+    while !naive.is_complete() {
+        let Some(action) = naive
+            .actions()
+            .into_iter()
+            .find(|a| matches!(a, PlanAction::Collect { .. } | PlanAction::Switch { to: Role::P1 }))
+        else {
+            break;
+        };
+        naive.apply(&action);
+    }
+    naive.objective().max(1.0)
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub digest: u64,
+    pub predicted_completion_s: f64,
+    /// `tasks[robot]`, in execution order.
+    pub tasks: Vec<Vec<PlanAction>>,
+    /// Each robot's role once its switches are done.
+    pub roles: Vec<Role>,
+    pub learning_episodes: u32,
+    pub q_states: usize,
+    pub best_actions: Vec<PlanAction>,
+}
+
+/// ES → NP happened upstream; this is DP → reschedule for the model's current state.
+pub fn plan(
+    model: &TeamModel,
+    config: &LearningConfig,
+    table: &mut QTable<crate::hybrid_state::StateKey, PlanAction>,
+) -> Plan {
+    let start = Scaled {
+        scale: reward_scale(model),
+        model: model.clone(),
+    };
+    let learned: Learned<PlanAction> = q_learning::learn(&start, config, table);
+    let (tasks, roles) = reschedule(model, &learned.best_actions);
+    let predicted_completion_s = simulate(model, &tasks);
+    Plan {
+        digest: digest(&tasks, &roles),
+        predicted_completion_s,
+        tasks,
+        roles,
+        learning_episodes: learned.episodes,
+        q_states: learned.q_states,
+        best_actions: learned.best_actions,
+    }
+}
+
+/// Progressive Reschedule: π*'s tasks shared among each role's robots by Least Workload.
+pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction>>, Vec<Role>) {
+    let mut replay = model.clone();
+    let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
+    let mut by_role: Vec<(Role, PlanAction, f64)> = Vec::new();
+    for action in best {
+        let Some(outcome) = replay.apply(action) else { continue };
+        match action {
+            PlanAction::Switch { .. } => tasks[outcome.robot].push(*action),
+            PlanAction::Collect { role, .. } => by_role.push((*role, *action, outcome.cost)),
+            PlanAction::Sweep { .. } => by_role.push((Role::S, *action, outcome.cost)),
+        }
+    }
+    let roles: Vec<Role> = replay.robots.iter().map(|r| r.role).collect();
+    for role in crate::hybrid_state::ROLES {
+        let members: Vec<usize> = (0..roles.len()).filter(|&r| roles[r] == role).collect();
+        let work: Vec<&(Role, PlanAction, f64)> = by_role.iter().filter(|t| t.0 == role).collect();
+        if members.is_empty() || work.is_empty() {
+            continue;
+        }
+        let costs: Vec<f64> = work.iter().map(|t| t.2).collect();
+        let allocation = schedule::least_workload(members.len(), &costs)
+            .expect("costs from the model are finite and non-negative");
+        for (slot, assigned) in allocation.assignment.iter().enumerate() {
+            let robot = members[slot];
+            // Longest first, as LPT assigned them; sweeps before any collect.
+            let mut mine: Vec<usize> = assigned.clone();
+            mine.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+            tasks[robot].extend(mine.into_iter().map(|t| work[t].1));
+        }
+    }
+    (tasks, roles)
+}
+
+/// The team completion time of per-robot task lists in the model.
+pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
+    let mut m = model.clone();
+    let phase = |a: &PlanAction| match a {
+        PlanAction::Switch { .. } => 0,
+        PlanAction::Sweep { .. } => 1,
+        PlanAction::Collect { .. } => 2,
+    };
+    for wanted in 0..3 {
+        for (robot, list) in tasks.iter().enumerate() {
+            for action in list.iter().filter(|a| phase(a) == wanted) {
+                m.apply_by(robot, action);
+            }
+        }
+    }
+    m.makespan()
+}
+
+fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    let mut feed = |word: u64| {
+        for byte in word.to_le_bytes() {
+            hash = (hash ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (robot, list) in tasks.iter().enumerate() {
+        feed(robot as u64);
+        feed(roles[robot].index() as u64);
+        for action in list {
+            match *action {
+                PlanAction::Collect { entity, role } => {
+                    feed(1);
+                    feed(entity as u64);
+                    feed(role.index() as u64);
+                }
+                PlanAction::Sweep { from, to } => {
+                    feed(2);
+                    feed(from as u64);
+                    feed(to as u64);
+                }
+                PlanAction::Switch { to } => {
+                    feed(3);
+                    feed(to.index() as u64);
+                }
+            }
+        }
+    }
+    hash
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::model;
+    use crate::model::Capability;
+    use crate::q_learning::Budget;
+
+    fn heterogeneous() -> TeamModel {
+        model(
+            &[
+                (Capability::P2, Role::P2),
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+            ],
+            &[
+                ([1.0, 1.0], 2),
+                ([9.0, 1.0], 1),
+                ([9.0, 9.0], 3),
+                ([1.0, 9.0], 1),
+                ([5.0, 9.5], 2),
+            ],
+        )
+    }
+
+    #[test]
+    fn a_plan_collects_every_object_and_is_deterministic() {
+        let config = LearningConfig {
+            budget: Budget::Episodes(200),
+            seed: 3,
+            ..LearningConfig::default()
+        };
+        let m = heterogeneous();
+        let a = plan(&m, &config, &mut QTable::default());
+        let b = plan(&m, &config, &mut QTable::default());
+        assert_eq!(a, b, "same view and seed, same plan");
+        let mut after = m.clone();
+        for action in &a.best_actions {
+            after.apply(action);
+        }
+        assert!(after.is_complete(), "π* completes the task");
+        assert!(a.predicted_completion_s > 0.0 && a.predicted_completion_s.is_finite());
+        assert_eq!(a.learning_episodes, 200);
+        assert!(a.q_states > 1);
+        let collects: usize = a
+            .tasks
+            .iter()
+            .flatten()
+            .filter(|t| matches!(t, PlanAction::Collect { .. }))
+            .count();
+        assert!(collects >= 5, "every entity is collected at least once");
+    }
+
+    #[test]
+    fn more_budget_does_not_make_the_best_episode_worse() {
+        let m = heterogeneous();
+        let run = |episodes| {
+            let config = LearningConfig {
+                budget: Budget::Episodes(episodes),
+                seed: 1,
+                ..LearningConfig::default()
+            };
+            let scale = reward_scale(&m);
+            let start = Scaled {
+                model: m.clone(),
+                scale,
+            };
+            q_learning::learn(&start, &config, &mut QTable::default()).best_return
+        };
+        assert!(run(400) >= run(40), "anytime: the best so far only improves");
+    }
+
+    #[test]
+    fn lpt_shares_a_roles_tasks_between_its_robots() {
+        let m = model(
+            &[(Capability::P1, Role::P1), (Capability::P1, Role::P1)],
+            &[([9.0, 5.0], 1), ([1.0, 5.0], 1)],
+        );
+        let best = vec![
+            PlanAction::Collect { entity: 0, role: Role::P1 },
+            PlanAction::Collect { entity: 1, role: Role::P1 },
+        ];
+        let (tasks, roles) = reschedule(&m, &best);
+        assert_eq!(roles, vec![Role::P1, Role::P1]);
+        assert_eq!(tasks[0].len(), 1);
+        assert_eq!(tasks[1].len(), 1);
+        let alone = simulate(&m, &[best.clone(), vec![]]);
+        let shared = simulate(&m, &tasks);
+        assert!(shared < alone);
+    }
+}
