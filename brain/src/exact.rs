@@ -90,7 +90,8 @@ fn lower_bound(model: &TeamModel) -> f64 {
                     .filter(|r| r.capability.allows(Role::P1) || r.capability.allows(Role::P2))
                     .map(|r| {
                         let out = distance(r.position, at) / p.speed;
-                        let back = (distance(at, p.deposit) - p.deposit_radius * 0.5).max(0.0) / p.speed;
+                        let back =
+                            (distance(at, p.deposit) - p.deposit_radius * 0.5).max(0.0) / p.speed;
                         r.busy_until + out + p.pick_time + back + p.drop_time
                     })
                     .fold(f64::INFINITY, f64::min)
@@ -137,7 +138,10 @@ mod tests {
     #[test]
     fn q_learning_reaches_the_optimum_on_small_foraging_instances() {
         let m = model(
-            &[(Capability::P2, Role::P2), (Capability::SweepOrPick1, Role::S)],
+            &[
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+            ],
             &[([2.0, 2.0], 2), ([8.0, 2.0], 1), ([8.0, 8.5], 1)],
         );
         let best = optimum(&m).unwrap();

@@ -1,25 +1,32 @@
 //! The think-alike brain: the decision framework of Sun, Mao, Kralik and Ray (sections
 //! III–IV, Table I), as a pure, deterministic library with no IO and no clocks.
 //!
-//! Built so far:
-//! - [`schedule`]: Progressive Reschedule's task allocation — Least Workload (LPT), Brute
-//!   Force with symmetry pruning, and an exact branch-and-bound allocator.
-//! - [`exact`]: the exact reference — exhaustive search of the planning model for small
-//!   instances, to measure the Q-learning gap.
+//! The modules, in the order of the framework's cycle:
+//! - [`sensation`]: ES — the sensation as the robot's view, with optional, seeded
+//!   perception noise.
+//! - [`perception`]: NP (eq. 7–8) — a competitive-learning network groups object
+//!   positions into entities; k-means for comparison.
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
 //! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
 //!   and rewards as the negative increase of the team objective.
 //! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
 //!   learning budget, anytime.
-//! - [`plan`]: one pass of Table I — learn, then Progressive Reschedule of π* into
-//!   per-robot task lists, with the predicted completion time and the plan digest.
-//! - [`perception`]: Neural Perception (eq. 7–8) — a competitive-learning network that
-//!   groups object positions into entities, with k-means for comparison.
+//! - [`schedule`]: Progressive Reschedule's allocators — Least Workload (LPT), Brute Force
+//!   with symmetry pruning, and an exact branch and bound.
+//! - [`plan`]: one pass of Table I — learn, then reschedule π* into per-robot task lists,
+//!   with the predicted completion time and the plan digest.
+//! - [`relearn`]: the inconsistencies between perceptions that raise the re-learning flag.
+//! - [`exact`]: the exact reference — exhaustive search of the planning model for small
+//!   instances, to measure the Q-learning gap.
+//! - [`pipeline`]: ES → NP → DP in one call.
 
 pub mod exact;
 pub mod hybrid_state;
 pub mod model;
 pub mod perception;
+pub mod pipeline;
 pub mod plan;
 pub mod q_learning;
+pub mod relearn;
 pub mod schedule;
+pub mod sensation;

@@ -48,6 +48,8 @@ pub enum Goal {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelRobot {
+    /// The robot's id in the arena.
+    pub id: usize,
     pub capability: Capability,
     pub role: Role,
     pub position: Point,
@@ -111,6 +113,63 @@ pub struct TeamModel {
 const SWEEP_TARGETS: usize = 3;
 
 impl TeamModel {
+    /// The model of a view whose free objects NP grouped into `entities`. Dead robots are
+    /// left out; a robot that carries objects first delivers them.
+    pub fn from_view(
+        view: &crate::sensation::View,
+        entities: &[crate::perception::Entity],
+        goal: Goal,
+        sweep_speed_factor: f64,
+    ) -> Self {
+        let info = &view.info;
+        let params = ModelParams {
+            deposit: [info.deposit_center[0] as f64, info.deposit_center[1] as f64],
+            deposit_radius: info.deposit_radius as f64,
+            speed: info.max_speed as f64,
+            sweep_speed_factor,
+            pick_time: info.pick_time_s as f64,
+            drop_time: info.drop_time_s as f64,
+            switch_time: info.switch_time_s as f64,
+        };
+        let robots = view
+            .robots
+            .iter()
+            .filter(|r| r.alive)
+            .map(|r| {
+                let mut busy_until = r.busy_s;
+                let mut position = r.position;
+                if r.carrying > 0 {
+                    let d = (distance(r.position, params.deposit) - params.deposit_radius * 0.5)
+                        .max(0.0);
+                    busy_until += d / params.speed + params.drop_time;
+                    position = params.deposit;
+                }
+                ModelRobot {
+                    id: r.id,
+                    capability: r.capability,
+                    role: r.role,
+                    position,
+                    busy_until,
+                    distance: 0.0,
+                }
+            })
+            .collect();
+        let entities = entities
+            .iter()
+            .map(|e| ModelEntity {
+                position: e.center,
+                count: e.members.len() as u32,
+                ready_at: 0.0,
+            })
+            .collect();
+        Self {
+            robots,
+            entities,
+            params,
+            goal,
+        }
+    }
+
     pub fn state(&self) -> HybridState {
         let mut roles = [0; 3];
         for robot in &self.robots {
@@ -147,7 +206,10 @@ impl TeamModel {
         let mut actions = Vec::new();
         for role in [Role::P2, Role::P1] {
             if has(role) {
-                actions.extend(live.iter().map(|&entity| PlanAction::Collect { entity, role }));
+                actions.extend(
+                    live.iter()
+                        .map(|&entity| PlanAction::Collect { entity, role }),
+                );
             }
         }
         if has(Role::S) {
@@ -179,7 +241,11 @@ impl TeamModel {
             .map(|&e| (distance(here, self.entities[e].position), e))
             .collect();
         others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        others.into_iter().take(SWEEP_TARGETS).map(|(_, e)| e).collect()
+        others
+            .into_iter()
+            .take(SWEEP_TARGETS)
+            .map(|(_, e)| e)
+            .collect()
     }
 
     /// The robot that takes an action of `role`: the one free first, ties by id. For a
@@ -189,7 +255,9 @@ impl TeamModel {
             PlanAction::Collect { role, .. } => r.role == *role,
             PlanAction::Sweep { .. } => r.role == Role::S,
             PlanAction::Switch { to } => {
-                r.capability == Capability::SweepOrPick1 && r.role != *to && r.capability.allows(*to)
+                r.capability == Capability::SweepOrPick1
+                    && r.role != *to
+                    && r.capability.allows(*to)
             }
         };
         (0..self.robots.len())
@@ -210,7 +278,10 @@ impl TeamModel {
             return from;
         }
         let k = (d - p.deposit_radius * 0.5) / d;
-        [from[0] + (p.deposit[0] - from[0]) * k, from[1] + (p.deposit[1] - from[1]) * k]
+        [
+            from[0] + (p.deposit[0] - from[0]) * k,
+            from[1] + (p.deposit[1] - from[1]) * k,
+        ]
     }
 
     /// Executes `action` (EX) and returns what it did, with its reward (RS), or None if
@@ -230,7 +301,12 @@ impl TeamModel {
                 let r = &mut self.robots[robot];
                 r.role = to;
                 let start = r.busy_until;
-                (start, start + self.params.switch_time, self.params.switch_time, 0.0)
+                (
+                    start,
+                    start + self.params.switch_time,
+                    self.params.switch_time,
+                    0.0,
+                )
             }
         };
         let r = &mut self.robots[robot];
@@ -301,7 +377,9 @@ pub(crate) mod tests {
         TeamModel {
             robots: robots
                 .iter()
-                .map(|&(capability, role)| ModelRobot {
+                .enumerate()
+                .map(|(id, &(capability, role))| ModelRobot {
+                    id,
                     capability,
                     role,
                     position: [5.0, 5.0],
@@ -325,10 +403,21 @@ pub(crate) mod tests {
     #[test]
     fn a_collect_costs_the_trip_there_the_pick_and_the_trip_back() {
         let mut m = model(&[(Capability::P2, Role::P2)], &[([9.0, 5.0], 3)]);
-        let outcome = m.apply(&PlanAction::Collect { entity: 0, role: Role::P2 }).unwrap();
+        let outcome = m
+            .apply(&PlanAction::Collect {
+                entity: 0,
+                role: Role::P2,
+            })
+            .unwrap();
         // 4 m out at 0.5 m/s, pick 1 s, 3.5 m back to the zone's half radius, drop 0.5 s.
-        assert!((outcome.end - (8.0 + 1.0 + 7.0 + 0.5)).abs() < 1e-9, "{outcome:?}");
-        assert!((outcome.reward + outcome.end).abs() < 1e-9, "reward = −makespan increase");
+        assert!(
+            (outcome.end - (8.0 + 1.0 + 7.0 + 0.5)).abs() < 1e-9,
+            "{outcome:?}"
+        );
+        assert!(
+            (outcome.reward + outcome.end).abs() < 1e-9,
+            "reward = −makespan increase"
+        );
         assert_eq!(m.entities[0].count, 1, "P2 takes two");
     }
 
@@ -340,35 +429,64 @@ pub(crate) mod tests {
         );
         let sweep = m.apply(&PlanAction::Sweep { from: 1, to: 0 }).unwrap();
         assert_eq!(m.state().objects, vec![2, 0]);
-        let collect = m.apply(&PlanAction::Collect { entity: 0, role: Role::P2 }).unwrap();
+        let collect = m
+            .apply(&PlanAction::Collect {
+                entity: 0,
+                role: Role::P2,
+            })
+            .unwrap();
         let p = params();
         let arrive = collect.end - p.pick_time - p.drop_time - 2.5 / p.speed;
-        assert!(arrive >= sweep.end - 1e-9, "the collect waited for the sweep");
+        assert!(
+            arrive >= sweep.end - 1e-9,
+            "the collect waited for the sweep"
+        );
         assert!(m.is_complete());
     }
 
     #[test]
     fn actions_follow_roles_and_capabilities() {
         let m = model(
-            &[(Capability::P2, Role::P2), (Capability::SweepOrPick1, Role::S)],
+            &[
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+            ],
             &[([8.0, 5.0], 1), ([2.0, 5.0], 2)],
         );
         let actions = m.actions();
-        assert!(actions.contains(&PlanAction::Collect { entity: 1, role: Role::P2 }));
-        assert!(!actions.iter().any(|a| matches!(a, PlanAction::Collect { role: Role::P1, .. })));
+        assert!(actions.contains(&PlanAction::Collect {
+            entity: 1,
+            role: Role::P2
+        }));
+        assert!(!actions
+            .iter()
+            .any(|a| matches!(a, PlanAction::Collect { role: Role::P1, .. })));
         assert!(actions.contains(&PlanAction::Sweep { from: 0, to: 1 }));
         assert!(actions.contains(&PlanAction::Switch { to: Role::P1 }));
         let mut switched = m.clone();
-        switched.apply(&PlanAction::Switch { to: Role::P1 }).unwrap();
+        switched
+            .apply(&PlanAction::Switch { to: Role::P1 })
+            .unwrap();
         assert_eq!(switched.state().roles, [1, 1, 0]);
-        assert!(switched.actions().contains(&PlanAction::Collect { entity: 0, role: Role::P1 }));
+        assert!(switched.actions().contains(&PlanAction::Collect {
+            entity: 0,
+            role: Role::P1
+        }));
     }
 
     #[test]
     fn the_energy_goal_rewards_distance_not_time() {
         let mut m = model(&[(Capability::P1, Role::P1)], &[([9.0, 5.0], 1)]);
         m.goal = Goal::Energy;
-        let outcome = m.apply(&PlanAction::Collect { entity: 0, role: Role::P1 }).unwrap();
-        assert!((outcome.reward + 7.5).abs() < 1e-9, "4 m out, 3.5 m back: {outcome:?}");
+        let outcome = m
+            .apply(&PlanAction::Collect {
+                entity: 0,
+                role: Role::P1,
+            })
+            .unwrap();
+        assert!(
+            (outcome.reward + 7.5).abs() < 1e-9,
+            "4 m out, 3.5 m back: {outcome:?}"
+        );
     }
 }

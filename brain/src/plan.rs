@@ -45,11 +45,12 @@ impl Environment for Scaled {
 fn reward_scale(model: &TeamModel) -> f64 {
     let mut naive = model.clone();
     while !naive.is_complete() {
-        let Some(action) = naive
-            .actions()
-            .into_iter()
-            .find(|a| matches!(a, PlanAction::Collect { .. } | PlanAction::Switch { to: Role::P1 }))
-        else {
+        let Some(action) = naive.actions().into_iter().find(|a| {
+            matches!(
+                a,
+                PlanAction::Collect { .. } | PlanAction::Switch { to: Role::P1 }
+            )
+        }) else {
             break;
         };
         naive.apply(&action);
@@ -100,7 +101,9 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
     let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
     let mut by_role: Vec<(Role, PlanAction, f64)> = Vec::new();
     for action in best {
-        let Some(outcome) = replay.apply(action) else { continue };
+        let Some(outcome) = replay.apply(action) else {
+            continue;
+        };
         match action {
             PlanAction::Switch { .. } => tasks[outcome.robot].push(*action),
             PlanAction::Collect { role, .. } => by_role.push((*role, *action, outcome.cost)),
@@ -246,7 +249,10 @@ mod tests {
             };
             q_learning::learn(&start, &config, &mut QTable::default()).best_return
         };
-        assert!(run(400) >= run(40), "anytime: the best so far only improves");
+        assert!(
+            run(400) >= run(40),
+            "anytime: the best so far only improves"
+        );
     }
 
     #[test]
@@ -256,8 +262,14 @@ mod tests {
             &[([9.0, 5.0], 1), ([1.0, 5.0], 1)],
         );
         let best = vec![
-            PlanAction::Collect { entity: 0, role: Role::P1 },
-            PlanAction::Collect { entity: 1, role: Role::P1 },
+            PlanAction::Collect {
+                entity: 0,
+                role: Role::P1,
+            },
+            PlanAction::Collect {
+                entity: 1,
+                role: Role::P1,
+            },
         ];
         let (tasks, roles) = reschedule(&m, &best);
         assert_eq!(roles, vec![Role::P1, Role::P1]);

@@ -31,7 +31,9 @@ pub trait Environment: Clone {
 pub enum LearningRate {
     Constant(f64),
     /// α = 1 / (1 + visits)^ω; ω ∈ (0.5, 1] satisfies eq. 3.
-    Visits { omega: f64 },
+    Visits {
+        omega: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -346,7 +348,8 @@ mod tests {
     fn a_visit_count_learning_rate_satisfies_eq_3() {
         // Σ 1/n^ω diverges and Σ 1/n^(2ω) converges for ω ∈ (0.5, 1].
         let omega: f64 = 0.8;
-        let partial = |power: f64, n: u32| (1..=n).map(|k| 1.0 / (k as f64).powf(power)).sum::<f64>();
+        let partial =
+            |power: f64, n: u32| (1..=n).map(|k| 1.0 / (k as f64).powf(power)).sum::<f64>();
         assert!(partial(omega, 100_000) > 2.0 * partial(omega, 1_000));
         assert!(partial(2.0 * omega, 100_000) - partial(2.0 * omega, 1_000) < 0.03);
     }

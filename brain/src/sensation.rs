@@ -1,0 +1,220 @@
+//! ES, Environmental Sensation (section IV): the sensation turned into the robot's view.
+//!
+//! A view holds the objects still lying out, the other robots' positions, roles and loads,
+//! and the arena's facts. Perception noise is optional, per robot, drawn from the robot's
+//! own seeded RNG, in three kinds: Gaussian position noise (sigma, m), missed detections
+//! (a probability per object) and role misreads (a probability per robot). With noise off
+//! no random number is drawn at all, so every robot's view is identical bit for bit.
+
+use protocol::{Capability as WireCapability, ObjectState, Role as WireRole, Sensation, WorldInfo};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::hybrid_state::Role;
+use crate::model::Capability;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NoiseModel {
+    pub position_sigma: f64,
+    pub miss_probability: f64,
+    pub role_misread_probability: f64,
+}
+
+impl NoiseModel {
+    pub fn is_off(&self) -> bool {
+        self.position_sigma == 0.0
+            && self.miss_probability == 0.0
+            && self.role_misread_probability == 0.0
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeenObject {
+    pub id: usize,
+    pub position: [f64; 2],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeenRobot {
+    pub id: usize,
+    pub position: [f64; 2],
+    pub capability: Capability,
+    pub role: Role,
+    pub alive: bool,
+    /// Objects it carries now.
+    pub carrying: u32,
+    /// Seconds until it can act again.
+    pub busy_s: f64,
+}
+
+/// What one robot perceives of the world at one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    pub tick: u64,
+    /// Free objects only: carried and deposited ones are not there to plan with.
+    pub objects: Vec<SeenObject>,
+    /// Ids of objects seen carried or deposited.
+    pub taken: Vec<usize>,
+    pub robots: Vec<SeenRobot>,
+    pub info: WorldInfo,
+}
+
+pub fn capability(code: u8) -> Capability {
+    match WireCapability::from_code(code) {
+        Some(WireCapability::P2) => Capability::P2,
+        Some(WireCapability::SweepOrPick1) => Capability::SweepOrPick1,
+        Some(WireCapability::P1) => Capability::P1,
+        _ => Capability::S,
+    }
+}
+
+pub fn role(code: u8) -> Role {
+    match WireRole::from_code(code) {
+        Some(WireRole::P2) => Role::P2,
+        Some(WireRole::P1) => Role::P1,
+        _ => Role::S,
+    }
+}
+
+pub fn wire_role(role: Role) -> WireRole {
+    match role {
+        Role::P2 => WireRole::P2,
+        Role::P1 => WireRole::P1,
+        Role::S => WireRole::S,
+    }
+}
+
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.gen_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// The view of a (validated) sensation, through `noise`.
+pub fn sense(sensation: &Sensation, noise: &NoiseModel, rng: &mut ChaCha8Rng) -> View {
+    let mut objects = Vec::new();
+    let mut taken = Vec::new();
+    for (id, object) in sensation.objects().iter().enumerate() {
+        if object.state != ObjectState::Free as u8 {
+            taken.push(id);
+            continue;
+        }
+        if noise.miss_probability > 0.0 && rng.gen_bool(noise.miss_probability.min(1.0)) {
+            continue;
+        }
+        let mut position = [object.position[0] as f64, object.position[1] as f64];
+        if noise.position_sigma > 0.0 {
+            position[0] += noise.position_sigma * gaussian(rng);
+            position[1] += noise.position_sigma * gaussian(rng);
+        }
+        objects.push(SeenObject { id, position });
+    }
+    let robots = sensation
+        .robots()
+        .iter()
+        .enumerate()
+        .map(|(id, robot)| {
+            let mut seen_role = role(robot.target_role);
+            if noise.role_misread_probability > 0.0
+                && rng.gen_bool(noise.role_misread_probability.min(1.0))
+            {
+                seen_role = crate::hybrid_state::ROLES[(seen_role.index() + 1) % 3];
+            }
+            SeenRobot {
+                id,
+                position: [robot.position[0] as f64, robot.position[1] as f64],
+                capability: capability(robot.capability),
+                role: seen_role,
+                alive: robot.alive == 1,
+                carrying: robot.carrying as u32,
+                busy_s: robot.busy_s as f64,
+            }
+        })
+        .collect();
+    View {
+        tick: sensation.stamp.tick,
+        objects,
+        taken,
+        robots,
+        info: sensation.info,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::{ObjectView, RobotView};
+    use rand::SeedableRng;
+
+    fn sensation() -> Sensation {
+        let mut s = Sensation::default();
+        s.robot_count = 2;
+        s.object_count = 3;
+        s.robots[0] = RobotView {
+            alive: 1,
+            capability: WireCapability::P2 as u8,
+            ..RobotView::default()
+        };
+        s.robots[1] = RobotView {
+            alive: 1,
+            capability: WireCapability::SweepOrPick1 as u8,
+            role: WireRole::S as u8,
+            target_role: WireRole::S as u8,
+            ..RobotView::default()
+        };
+        for (i, object) in s.objects[..3].iter_mut().enumerate() {
+            *object = ObjectView {
+                position: [i as f32, 1.0],
+                ..ObjectView::default()
+            };
+        }
+        s.objects[2].state = ObjectState::Deposited as u8;
+        s
+    }
+
+    #[test]
+    fn without_noise_every_robot_sees_the_same_view() {
+        let s = sensation();
+        let a = sense(
+            &s,
+            &NoiseModel::default(),
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        let b = sense(
+            &s,
+            &NoiseModel::default(),
+            &mut ChaCha8Rng::seed_from_u64(2),
+        );
+        assert_eq!(a, b);
+        assert_eq!(a.objects.len(), 2, "deposited objects are not seen");
+        assert_eq!(a.robots[1].role, Role::S);
+    }
+
+    #[test]
+    fn noise_comes_from_the_robots_own_rng() {
+        let s = sensation();
+        let noise = NoiseModel {
+            position_sigma: 0.1,
+            miss_probability: 0.0,
+            role_misread_probability: 0.0,
+        };
+        let a = sense(&s, &noise, &mut ChaCha8Rng::seed_from_u64(1));
+        let again = sense(&s, &noise, &mut ChaCha8Rng::seed_from_u64(1));
+        let other = sense(&s, &noise, &mut ChaCha8Rng::seed_from_u64(2));
+        assert_eq!(a, again);
+        assert_ne!(a.objects, other.objects);
+        let blind = NoiseModel {
+            miss_probability: 1.0,
+            ..NoiseModel::default()
+        };
+        assert!(sense(&s, &blind, &mut ChaCha8Rng::seed_from_u64(1))
+            .objects
+            .is_empty());
+        let confused = NoiseModel {
+            role_misread_probability: 1.0,
+            ..NoiseModel::default()
+        };
+        let view = sense(&s, &confused, &mut ChaCha8Rng::seed_from_u64(1));
+        assert_ne!(view.robots[1].role, Role::S);
+    }
+}
