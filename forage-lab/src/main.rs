@@ -3,11 +3,14 @@
 //! Today it exposes the brain's allocators and perception on plain files:
 //! - `forage-lab schedule --input FILE.jsonl`: LPT, exact and (for small n) brute-force
 //!   allocations, one JSON line out per line in;
-//! - `forage-lab cluster --input FILE.json`: the competitive-learning entities of a point set.
+//! - `forage-lab cluster --input FILE.json`: the competitive-learning entities of a point set;
+//! - `forage-lab plan --scenario FILE --seed S [--budget EPISODES]`: one planning pass of
+//!   the brain on a scenario's initial state.
 //!
 //! Bad input gets an error naming the line and field, and exit code 2.
 
 mod cluster;
+mod plan;
 mod schedule;
 
 use std::path::PathBuf;
@@ -39,6 +42,18 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Run ES → NP → DP → reschedule once on a scenario's initial state.
+    Plan {
+        /// Scenario TOML file.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Episode seed (layout and learning).
+        #[arg(long)]
+        seed: u64,
+        /// Learning budget T_b, in episodes.
+        #[arg(long, default_value_t = plan::DEFAULT_BUDGET)]
+        budget: u32,
+    },
 }
 
 fn main() -> ExitCode {
@@ -46,6 +61,11 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Schedule { input } => schedule::run(input),
         Command::Cluster { input, seed } => cluster::run(input, *seed),
+        Command::Plan {
+            scenario,
+            seed,
+            budget,
+        } => plan::run(scenario, *seed, *budget),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,70 @@
+//! `forage-lab plan`: one pass of ES → NP → DP → reschedule on a scenario's initial state.
+
+use std::path::Path;
+
+use brain::model::PlanAction;
+use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
+use brain::q_learning::{Budget, QTable};
+use brain::sensation::{sense, NoiseModel};
+use rand_chacha::rand_core::SeedableRng;
+use serde::Serialize;
+use serde_json::{json, Value};
+use world_server::scenario::ScenarioSpec;
+use world_server::world::World;
+
+pub const DEFAULT_BUDGET: u32 = 400;
+
+#[derive(Serialize)]
+struct Output {
+    digest: String,
+    predicted_completion_s: f64,
+    tasks: Vec<Vec<Value>>,
+    roles: Vec<&'static str>,
+    learning_episodes: u32,
+    q_states: usize,
+}
+
+fn describe(action: &PlanAction, team: &TeamPlan) -> Value {
+    match *action {
+        PlanAction::Collect { entity, role } => json!({
+            "action": "collect", "entity": entity, "objects": team.object_ids[entity],
+            "role": role.label(),
+        }),
+        PlanAction::Sweep { from, to } => json!({
+            "action": "sweep", "from": from, "to": to,
+            "objects": team.object_ids[from], "onto": team.object_ids[to],
+        }),
+        PlanAction::Switch { to } => json!({"action": "switch", "role": to.label()}),
+    }
+}
+
+pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
+    if budget == 0 {
+        return Err("--budget: must be at least 1 episode".into());
+    }
+    let spec = ScenarioSpec::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let world = World::new(spec.build(seed));
+    let sensation = world.sensation();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let view = sense(&sensation, &NoiseModel::default(), &mut rng);
+    let mut config = BrainConfig::default();
+    config.learning.budget = Budget::Episodes(budget);
+    config.learning.seed = seed;
+    let team = perceive_and_plan(&view, &config, &mut QTable::default());
+    let mut tasks = vec![Vec::new(); view.robots.len()];
+    let mut roles: Vec<&'static str> = view.robots.iter().map(|r| r.role.label()).collect();
+    for (slot, &robot) in team.robot_ids.iter().enumerate() {
+        tasks[robot] = team.plan.tasks[slot].iter().map(|a| describe(a, &team)).collect();
+        roles[robot] = team.plan.roles[slot].label();
+    }
+    let output = Output {
+        digest: format!("{:016x}", team.plan.digest),
+        predicted_completion_s: team.plan.predicted_completion_s,
+        tasks,
+        roles,
+        learning_episodes: team.plan.learning_episodes,
+        q_states: team.plan.q_states,
+    };
+    println!("{}", serde_json::to_string_pretty(&output).expect("plans serialize"));
+    Ok(())
+}
