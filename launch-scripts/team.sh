@@ -33,7 +33,7 @@ shift
 
 seed=""
 scenario=""
-policy="greedy"
+policy="hybrid-q"
 realtime=()
 namespace="team-$$"
 summary_file=""

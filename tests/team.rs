@@ -7,7 +7,7 @@ mod observer;
 use std::collections::HashSet;
 use std::time::Duration;
 
-use common::{deposited_by_robots, robots, Team};
+use common::{deposited_by_robots, plan_sequences, robots, Team};
 use observer::Observer;
 
 fn assert_clean(team: Team) {
@@ -48,8 +48,17 @@ fn a_team_of_three_completes_the_default_scenario_as_separate_processes() {
         .collect();
     assert_eq!(pids.len(), 3, "one process per robot: {summary:#}");
     assert!(!pids.contains(&(std::process::id() as u64)));
-    assert_eq!(summary["policy"], "greedy");
+    assert_eq!(
+        summary["policy"], "hybrid-q",
+        "the brain is the default policy"
+    );
     assert_eq!(summary["invalid_messages"], 0);
+    let plans = plan_sequences(&summary);
+    assert!(plans[0].len() >= 2, "a first plan at least: {plans:?}");
+    assert!(
+        plans.iter().all(|p| p == &plans[0]),
+        "zero noise: every robot made the same plans at the same ticks: {plans:?}"
+    );
     let exits = team.wait_all_robots();
     assert!(
         exits.iter().all(|s| s.is_some_and(|s| s.success())),
@@ -144,12 +153,13 @@ fn a_robot_that_stops_answering_is_declared_dead_after_the_lockstep_timeout() {
 }
 
 #[test]
-fn a_realtime_run_completes() {
+fn a_greedy_team_completes_in_realtime() {
     let args = ["--team-size", "3", "--realtime", "--speedup", "25"];
-    let mut team = Team::start("realtime", &args, &[0, 1, 2]);
+    let mut team = Team::start_with("realtime", &args, &[0, 1, 2], &["--policy", "greedy"]);
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "{summary:#}");
     assert_eq!(summary["clock"], "realtime");
+    assert_eq!(summary["policy"], "greedy");
     assert_every_object_deposited_once(&summary);
     assert_clean(team);
 }

@@ -147,9 +147,11 @@ mod tests {
     use rand::SeedableRng;
 
     fn sensation() -> Sensation {
-        let mut s = Sensation::default();
-        s.robot_count = 2;
-        s.object_count = 3;
+        let mut s = Sensation {
+            robot_count: 2,
+            object_count: 3,
+            ..Sensation::default()
+        };
         s.robots[0] = RobotView {
             alive: 1,
             capability: WireCapability::P2 as u8,

@@ -54,7 +54,10 @@ pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
     let mut tasks = vec![Vec::new(); view.robots.len()];
     let mut roles: Vec<&'static str> = view.robots.iter().map(|r| r.role.label()).collect();
     for (slot, &robot) in team.robot_ids.iter().enumerate() {
-        tasks[robot] = team.plan.tasks[slot].iter().map(|a| describe(a, &team)).collect();
+        tasks[robot] = team.plan.tasks[slot]
+            .iter()
+            .map(|a| describe(a, &team))
+            .collect();
         roles[robot] = team.plan.roles[slot].label();
     }
     let output = Output {
@@ -65,6 +68,9 @@ pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
         learning_episodes: team.plan.learning_episodes,
         q_states: team.plan.q_states,
     };
-    println!("{}", serde_json::to_string_pretty(&output).expect("plans serialize"));
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&output).expect("plans serialize")
+    );
     Ok(())
 }

@@ -35,8 +35,8 @@ struct Cli {
     /// Namespace prefixing every service (default: $THINKALIKE_NAMESPACE, else "thinkalike").
     #[arg(long)]
     namespace: Option<String>,
-    /// Decision policy.
-    #[arg(long, default_value = "greedy")]
+    /// Decision policy: "hybrid-q" (the brain) or "greedy" (the baseline).
+    #[arg(long, default_value = "hybrid-q")]
     policy: String,
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
@@ -70,7 +70,8 @@ fn main() -> ExitCode {
     if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
         return bad_input("--world-timeout-s: must be a positive number of seconds");
     }
-    let policy = match policy::by_name(&cli.policy) {
+    let options = policy::PolicyOptions::new(cli.id);
+    let policy = match policy::by_name(&cli.policy, &options) {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
     };

@@ -21,13 +21,39 @@ pub trait Policy: Send {
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision;
 }
 
-/// The policies `--policy` accepts.
-pub const POLICY_NAMES: [&str; 1] = ["greedy"];
+/// The policies `--policy` accepts; the first is the default.
+pub const POLICY_NAMES: [&str; 2] = ["hybrid-q", "greedy"];
+
+/// What a policy is built with.
+#[derive(Debug, Clone)]
+pub struct PolicyOptions {
+    /// This robot's id.
+    pub robot: usize,
+    /// The brain's configuration (hybrid-q); its learning seed must be the team's.
+    pub brain: brain::pipeline::BrainConfig,
+    /// Ticks between the start of a (re)plan and its adoption (hybrid-q).
+    pub plan_lag_ticks: u64,
+}
+
+impl PolicyOptions {
+    pub fn new(robot: usize) -> Self {
+        Self {
+            robot,
+            brain: brain::pipeline::BrainConfig::default(),
+            plan_lag_ticks: 4,
+        }
+    }
+}
 
 /// Builds the policy named `name`, or says which names exist.
-pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
+pub fn by_name(name: &str, options: &PolicyOptions) -> Result<Box<dyn Policy>, String> {
     match name {
         "greedy" => Ok(Box::new(crate::greedy::Greedy)),
+        "hybrid-q" => Ok(Box::new(crate::hybrid_q::HybridQ::new(
+            options.brain.clone(),
+            options.robot,
+            options.plan_lag_ticks,
+        ))),
         other => Err(format!(
             "unknown policy `{other}`; expected one of: {}",
             POLICY_NAMES.join(", ")

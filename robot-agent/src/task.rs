@@ -75,6 +75,8 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
             let role = *role as u8;
             if robot.role == role {
                 (stop, Progress::Done)
+            } else if robot.carrying > 0 {
+                (stop, Progress::Failed) // the rules refuse a switch while carrying
             } else if robot.target_role == role {
                 (stop, Progress::Working) // under way
             } else {

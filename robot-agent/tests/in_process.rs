@@ -2,18 +2,24 @@
 //! same world library the world-server runs.
 
 use protocol::validate::{validate_command, validate_sensation};
-use robot_agent::policy::{by_name, Policy};
+use robot_agent::policy::{by_name, Policy, PolicyOptions};
 use world_server::scenario::ScenarioSpec;
 use world_server::world::World;
 
 fn run(team: usize, seed: u64) -> world_server::summary::Summary {
+    run_policy("greedy", team, seed)
+}
+
+fn run_policy(policy: &str, team: usize, seed: u64) -> world_server::summary::Summary {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/default.toml");
     let spec = ScenarioSpec::from_file(&path)
         .unwrap()
         .with_default_team(team)
         .unwrap();
     let mut world = World::new(spec.build(seed));
-    let mut brains: Vec<Box<dyn Policy>> = (0..team).map(|_| by_name("greedy").unwrap()).collect();
+    let mut brains: Vec<Box<dyn Policy>> = (0..team)
+        .map(|me| by_name(policy, &PolicyOptions::new(me)).unwrap())
+        .collect();
     while !world.status().is_over() {
         let sensation = world.sensation();
         validate_sensation(&sensation).unwrap();
@@ -34,7 +40,7 @@ fn run(team: usize, seed: u64) -> world_server::summary::Summary {
             "no object is ever lost"
         );
     }
-    world.summary(0.0, "in-process", "greedy", 0)
+    world.summary(0.0, "in-process", policy, 0)
 }
 
 #[test]
@@ -57,4 +63,12 @@ fn in_process_episodes_are_deterministic() {
     let a = run(3, 9);
     let b = run(3, 9);
     assert_eq!(a, b);
+}
+
+#[test]
+fn a_hybrid_q_team_of_three_completes_the_default_scenario() {
+    for seed in [1, 2] {
+        let summary = run_policy("hybrid-q", 3, seed);
+        assert!(summary.completed, "seed {seed}: {}", summary.to_json());
+    }
 }

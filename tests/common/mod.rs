@@ -79,8 +79,19 @@ pub struct Team {
 }
 
 impl Team {
-    /// Starts the world-server with `world_args` and the robots whose ids are in `robots`.
+    /// Starts the world-server with `world_args` and the robots whose ids are in `robots`,
+    /// with their default policy.
     pub fn start(test: &str, world_args: &[&str], robots: &[usize]) -> Self {
+        Self::start_with(test, world_args, robots, &[])
+    }
+
+    /// Like `start`, with `robot_args` for every robot-agent.
+    pub fn start_with(
+        test: &str,
+        world_args: &[&str],
+        robots: &[usize],
+        robot_args: &[&str],
+    ) -> Self {
         let namespace = unique_namespace(test);
         let world = child_command(binary("world-server"))
             .args(["--namespace", &namespace])
@@ -97,7 +108,7 @@ impl Team {
             world_exit: None,
         };
         for &id in robots {
-            team.start_robot(id, &[]);
+            team.start_robot(id, robot_args);
         }
         team
     }
@@ -254,4 +265,16 @@ pub fn deposited_by_robots(summary: &Value) -> u64 {
         .iter()
         .map(|r| r["objects_deposited"].as_u64().unwrap())
         .sum()
+}
+
+/// Each robot's announced plan digests, in order.
+pub fn plan_sequences(summary: &Value) -> Vec<Vec<String>> {
+    let mut sequences = vec![Vec::new(); robots(summary).len()];
+    for record in summary["plans"].as_array().expect("plans array") {
+        let robot = record["robot"].as_u64().unwrap() as usize;
+        let digest = record["digest"].as_str().unwrap();
+        let tick = record["tick"].as_u64().unwrap();
+        sequences[robot].push(format!("{digest}@{tick}"));
+    }
+    sequences
 }

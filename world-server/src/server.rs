@@ -22,7 +22,7 @@ use protocol::validate::{validate_command, ValidCommand};
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
-use world_server::summary::Summary;
+use world_server::summary::{PlanRecord, Summary};
 use world_server::world::World;
 
 use crate::cli::{Clock, Setup};
@@ -110,6 +110,7 @@ struct Session<'a> {
     pending: Vec<Option<ValidCommand>>,
     invalid_messages: u64,
     policies: Vec<String>,
+    plans: Vec<PlanRecord>,
     started: Instant,
     last_recheck: Instant,
     interrupted: bool,
@@ -130,6 +131,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         pending: vec![None; robots],
         invalid_messages: 0,
         policies: Vec::new(),
+        plans: Vec::new(),
         started: Instant::now(),
         last_recheck: Instant::now(),
         interrupted: false,
@@ -317,7 +319,15 @@ impl Session<'_> {
                         self.policies.push(policy);
                     }
                 }
-                Ok(_) => {}
+                Ok(TeamMessage {
+                    sender,
+                    stamp,
+                    body: TeamBody::PlanDigest { digest },
+                }) => self.plans.push(PlanRecord {
+                    robot: sender as usize,
+                    tick: stamp.tick,
+                    digest: format!("{digest:016x}"),
+                }),
                 Err(reason) => {
                     self.invalid_messages += 1;
                     warn!("dropped a team message: {reason}");
@@ -423,6 +433,10 @@ impl Session<'_> {
             self.invalid_messages,
         );
         let mut summary = summary;
+        self.receive_team_messages();
+        summary.plans = std::mem::take(&mut self.plans);
+        // Robots announce in whatever order the scheduler runs them; the record is by tick.
+        summary.plans.sort_by_key(|p| (p.tick, p.robot));
         if self.interrupted {
             summary.status = "interrupted".into();
         }

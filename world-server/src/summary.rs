@@ -16,6 +16,14 @@ pub struct RobotSummary {
     pub final_position: [f32; 2],
 }
 
+/// A plan digest a robot announced on the team channel, and the tick it was made for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanRecord {
+    pub robot: usize,
+    pub tick: u64,
+    pub digest: String,
+}
+
 /// A robot declared dead, when and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeathRecord {
@@ -47,6 +55,9 @@ pub struct Summary {
     pub invalid_messages: u64,
     /// A digest of every final position, bit for bit: equal digests, equal end states.
     pub state_digest: String,
+    /// Every plan digest the robots announced (think-alike robots announce equal ones).
+    #[serde(default)]
+    pub plans: Vec<PlanRecord>,
 }
 
 impl Summary {

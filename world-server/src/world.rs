@@ -402,6 +402,7 @@ impl World {
             refused_actions: self.refused_actions,
             invalid_messages,
             state_digest: format!("{:016x}", self.state_digest()),
+            plans: Vec::new(),
         }
     }
 

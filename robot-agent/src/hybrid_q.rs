@@ -1,0 +1,309 @@
+//! The think-alike brain as a robot's policy (`--policy hybrid-q`).
+//!
+//! Each tick: ES turns the sensation into this robot's view. If there is no plan yet, or
+//! the perception is inconsistent with the one the plan was made on, the robot starts
+//! relearning — on a worker thread, so it keeps executing its current task meanwhile.
+//! A plan started at tick t is adopted at tick t + `plan_lag_ticks`, whatever the wall
+//! clock says (the robot waits for the worker then if it must). Every robot that saw the
+//! same view at t therefore adopts the same plan at the same tick: in lockstep, runs stay
+//! deterministic across processes.
+//!
+//! The robot executes its own task list of the adopted plan: a collect becomes pick →
+//! carry to the deposit → drop, a sweep becomes a push along a path with the plow down,
+//! a switch becomes a role switch. It knows the other robots' lists without being told.
+//!
+//! Relearning triggers: an object missing, appearing, or displaced beyond the tolerance
+//! from where the plan saw it (compared with the plan's view, so that slow pushes add up;
+//! objects the plan itself sweeps are exempt), a robot that died, a role changed other
+//! than planned, and a plan overdue by half its predicted time plus 10 s with objects
+//! still out. All of these are read off the common sensation, so think-alike robots
+//! trigger together.
+
+use std::collections::VecDeque;
+use std::thread::JoinHandle;
+
+use brain::hybrid_state::{Role, StateKey};
+use brain::model::{distance, PlanAction};
+use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
+use brain::q_learning::QTable;
+use brain::relearn::{inconsistencies, Inconsistency};
+use brain::sensation::{sense, wire_role, View};
+use protocol::{Command, ObjectState, Sensation};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::policy::{Decision, Policy};
+use crate::task::{self, Progress, Task};
+
+type Table = QTable<StateKey, PlanAction>;
+
+struct Pending {
+    adopt_at: u64,
+    worker: JoinHandle<(TeamPlan, Table, View)>,
+}
+
+struct Adopted {
+    team: TeamPlan,
+    view: View,
+    at_time_s: f64,
+}
+
+pub struct HybridQ {
+    config: BrainConfig,
+    plan_lag_ticks: u64,
+    noise_rng: ChaCha8Rng,
+    table: Option<Table>,
+    pending: Option<Pending>,
+    adopted: Option<Adopted>,
+    previous: Option<View>,
+    queue: VecDeque<Step>,
+    current: Option<Task>,
+    replans: u32,
+}
+
+impl HybridQ {
+    /// `seed` seeds NP and DP and must be the same for the whole team; the robot's own
+    /// noise RNG is derived from it and `robot`.
+    pub fn new(config: BrainConfig, robot: usize, plan_lag_ticks: u64) -> Self {
+        let noise_seed =
+            config.learning.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1));
+        Self {
+            config,
+            plan_lag_ticks,
+            noise_rng: ChaCha8Rng::seed_from_u64(noise_seed),
+            table: Some(Table::default()),
+            pending: None,
+            adopted: None,
+            previous: None,
+            queue: VecDeque::new(),
+            current: None,
+            replans: 0,
+        }
+    }
+
+    /// How many plans (first plan and relearnings) this robot has made.
+    pub fn plans_made(&self) -> u32 {
+        self.replans
+    }
+
+    fn start_planning(&mut self, view: View) {
+        let config = self.config.clone();
+        let mut table = self.table.take().unwrap_or_default();
+        let adopt_at = view.tick + self.plan_lag_ticks;
+        let worker = std::thread::spawn(move || {
+            let team = perceive_and_plan(&view, &config, &mut table);
+            (team, table, view)
+        });
+        self.pending = Some(Pending { adopt_at, worker });
+        self.replans += 1;
+    }
+
+    fn adopt_if_due(&mut self, sensation: &Sensation, me: usize) {
+        let due = self
+            .pending
+            .as_ref()
+            .is_some_and(|p| sensation.stamp.tick >= p.adopt_at);
+        if !due {
+            return;
+        }
+        let pending = self.pending.take().expect("due implies pending");
+        let (team, table, view) = pending.worker.join().expect("the planner does not panic");
+        self.table = Some(table);
+        self.queue = team
+            .tasks_of(me)
+            .iter()
+            .flat_map(|action| expand(action, &team))
+            .collect();
+        self.current = None;
+        if sensation.robots[me].carrying > 0 {
+            // The plan counted on this robot delivering what it holds first.
+            self.queue.push_front(Step::Then(Task::Drop));
+            self.queue.push_front(Step::Then(Task::CarryToDeposit));
+        }
+        self.adopted = Some(Adopted {
+            team,
+            view,
+            at_time_s: sensation.sim_time_s,
+        });
+    }
+
+    fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
+        let Some(adopted) = &self.adopted else {
+            return self.pending.is_none(); // no plan yet
+        };
+        if self.pending.is_some() {
+            return false;
+        }
+        let planned_roles = planned_roles(&adopted.team, view);
+        let tolerance = self.config.relearn_tolerance;
+        let swept = swept_objects(&adopted.team);
+        let drifted = inconsistencies(&adopted.view, view, &planned_roles, tolerance)
+            .into_iter()
+            .any(|i| !matches!(i, Inconsistency::Displaced { object, .. } if swept.contains(&object)));
+        let changed = self.previous.as_ref().is_some_and(|previous| {
+            inconsistencies(previous, view, &planned_roles, f64::INFINITY)
+                .iter()
+                .any(|i| !matches!(i, Inconsistency::Displaced { .. }))
+        });
+        let predicted = adopted.team.plan.predicted_completion_s;
+        let overdue = sensation.sim_time_s - adopted.at_time_s > predicted * 1.5 + 10.0;
+        drifted || changed || (overdue && !view.objects.is_empty())
+    }
+
+    fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
+        loop {
+            if self.current.is_none() {
+                match self.queue.pop_front() {
+                    Some(step) => self.current = Some(step.into_task(sensation, me)),
+                    None => return idle(sensation, me),
+                }
+            }
+            let task = self.current.as_mut().expect("set above");
+            let (command, progress) = task::step(task, sensation, me);
+            if progress == Progress::Working {
+                return command;
+            }
+            let picked = matches!(task, Task::Pick { .. }) && progress == Progress::Done;
+            self.current = None;
+            if picked {
+                self.queue.push_front(Step::Then(Task::Drop));
+                self.queue.push_front(Step::Then(Task::CarryToDeposit));
+            }
+        }
+    }
+}
+
+impl Policy for HybridQ {
+    fn name(&self) -> &'static str {
+        "hybrid-q"
+    }
+
+    fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
+        let view = sense(sensation, &self.config.noise, &mut self.noise_rng);
+        self.adopt_if_due(sensation, me);
+        if self.needs_relearning(&view, sensation) && !sensation.status().is_over() {
+            self.start_planning(view.clone());
+        }
+        self.previous = Some(view);
+        let command = self.execute(sensation, me);
+        Decision {
+            command,
+            plan_digest: self.adopted.as_ref().map_or(0, |a| a.team.plan.digest),
+        }
+    }
+}
+
+/// Each robot's expected role: the plan's, for robots in it; as seen, for the rest.
+fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
+    view.robots
+        .iter()
+        .map(|r| {
+            team.robot_ids
+                .iter()
+                .position(|&id| id == r.id)
+                .map_or(r.role, |slot| team.plan.roles[slot])
+        })
+        .collect()
+}
+
+fn swept_objects(team: &TeamPlan) -> Vec<usize> {
+    team.plan
+        .tasks
+        .iter()
+        .flatten()
+        .filter_map(|a| match a {
+            PlanAction::Sweep { from, .. } => Some(team.object_ids[*from].clone()),
+            _ => None,
+        })
+        .flatten()
+        .collect()
+}
+
+/// One entry of the robot's list: a task, or a collect whose objects are chosen when it
+/// starts (the entity's free members nearest the robot, up to the role's capacity).
+enum Step {
+    Collect {
+        members: Vec<usize>,
+        capacity: usize,
+    },
+    Then(Task),
+}
+
+impl Step {
+    fn into_task(self, sensation: &Sensation, me: usize) -> Task {
+        match self {
+            Step::Then(task) => task,
+            Step::Collect { members, capacity } => Task::Pick {
+                objects: choose(&members, capacity, sensation, me),
+            },
+        }
+    }
+}
+
+/// A plan action as the robot's steps. A collect's carry and drop follow its pick only
+/// if the pick succeeds (see `execute`).
+fn expand(action: &PlanAction, team: &TeamPlan) -> Vec<Step> {
+    match *action {
+        PlanAction::Switch { to } => vec![Step::Then(Task::SwitchRole {
+            role: wire_role(to),
+        })],
+        PlanAction::Collect { entity, role } => vec![Step::Collect {
+            members: team.object_ids[entity].clone(),
+            capacity: role.capacity() as usize,
+        }],
+        PlanAction::Sweep { from, to } => {
+            // Approach from behind `from`, then push it to just short of `to`.
+            let a = team.entities[from].center;
+            let b = team.entities[to].center;
+            let d = distance(a, b).max(1e-6);
+            let dir = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+            let behind = [a[0] - dir[0] * 0.35, a[1] - dir[1] * 0.35];
+            let short = [b[0] - dir[0] * 0.25, b[1] - dir[1] * 0.25];
+            vec![Step::Then(Task::Sweep {
+                path: vec![to_f32(behind), to_f32(short)],
+                next: 0,
+            })]
+        }
+    }
+}
+
+fn to_f32(p: [f64; 2]) -> [f32; 2] {
+    [p[0] as f32, p[1] as f32]
+}
+
+/// The free members nearest the robot that lie within reach of the nearest one, up to
+/// `capacity`: objects one pick can take from one place.
+fn choose(members: &[usize], capacity: usize, sensation: &Sensation, me: usize) -> Vec<usize> {
+    use crate::motion::distance as planar;
+    let here = sensation.robots[me].position;
+    let mut free: Vec<(f32, usize)> = members
+        .iter()
+        .filter(|&&o| {
+            o < sensation.object_count as usize
+                && sensation.objects[o].state == ObjectState::Free as u8
+        })
+        .map(|&o| (planar(here, sensation.objects[o].position), o))
+        .collect();
+    free.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let Some(&(_, first)) = free.first() else {
+        return Vec::new();
+    };
+    let anchor = sensation.objects[first].position;
+    free.into_iter()
+        .filter(|&(_, o)| planar(anchor, sensation.objects[o].position) <= sensation.info.reach)
+        .take(capacity.max(1))
+        .map(|(_, o)| o)
+        .collect()
+}
+
+fn idle(sensation: &Sensation, me: usize) -> Command {
+    let robot = &sensation.robots[me];
+    if robot.carrying > 0 {
+        let mut carry = Task::CarryToDeposit;
+        return match task::step(&mut carry, sensation, me) {
+            (_, Progress::Done) => Command::drop_all(me),
+            (command, _) => command,
+        };
+    }
+    Command::drive(me, [0.0, 0.0])
+}
