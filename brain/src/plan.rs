@@ -67,6 +67,8 @@ pub struct Plan {
     /// Each robot's role once its switches are done.
     pub roles: Vec<Role>,
     pub learning_episodes: u32,
+    /// Q-value updates made while learning this plan.
+    pub q_updates: u64,
     pub q_states: usize,
     pub best_actions: Vec<PlanAction>,
 }
@@ -90,6 +92,7 @@ pub fn plan(
         tasks,
         roles,
         learning_episodes: learned.episodes,
+        q_updates: learned.updates,
         q_states: learned.q_states,
         best_actions: learned.best_actions,
     }

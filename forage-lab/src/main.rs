@@ -9,6 +9,7 @@
 //!
 //! Bad input gets an error naming the line and field, and exit code 2.
 
+mod brain_report;
 mod cluster;
 mod plan;
 mod schedule;
@@ -42,6 +43,12 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Measure the brain: planning speed, gap to the exact reference, LPT gap and times.
+    BrainReport {
+        /// Seeds (and a tenfold or twentyfold number of random trials) to measure over.
+        #[arg(long, default_value_t = 5)]
+        seeds: u64,
+    },
     /// Run ES → NP → DP → reschedule once on a scenario's initial state.
     Plan {
         /// Scenario TOML file.
@@ -61,6 +68,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Schedule { input } => schedule::run(input),
         Command::Cluster { input, seed } => cluster::run(input, *seed),
+        Command::BrainReport { seeds } => brain_report::run(*seeds),
         Command::Plan {
             scenario,
             seed,

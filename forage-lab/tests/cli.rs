@@ -131,3 +131,66 @@ fn cluster_errors_name_the_field() {
     assert_eq!(code, Some(2));
     assert!(stderr.contains("cannot read"), "{stderr}");
 }
+
+fn scenario() -> String {
+    format!("{}/../scenarios/default.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn plan_prints_a_deterministic_team_plan() {
+    let args = [
+        "plan",
+        "--scenario",
+        &scenario(),
+        "--seed",
+        "3",
+        "--budget",
+        "60",
+    ];
+    let (code, stdout, stderr) = forage_lab(&args);
+    assert_eq!(code, Some(0), "{stderr}");
+    let plan: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(plan["learning_episodes"], 60);
+    assert!(plan["q_states"].as_u64().unwrap() > 1);
+    assert!(plan["predicted_completion_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(plan["digest"].as_str().unwrap().len(), 16);
+    let tasks = plan["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), 3, "one list per robot");
+    let collected: usize = tasks
+        .iter()
+        .flat_map(|t| t.as_array().unwrap())
+        .filter(|t| t["action"] == "collect")
+        .count();
+    assert!(collected >= 1);
+    assert_eq!(plan["roles"].as_array().unwrap().len(), 3);
+    let (_, again, _) = forage_lab(&args);
+    assert_eq!(stdout, again, "same scenario and seed, same plan");
+}
+
+#[test]
+fn plan_errors_name_the_problem() {
+    let (code, _, stderr) = forage_lab(&[
+        "plan",
+        "--scenario",
+        &scenario(),
+        "--seed",
+        "1",
+        "--budget",
+        "0",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("--budget"), "{stderr}");
+    let bad = input_file("bad.toml", "[arena]\nwidth = 1.0\n");
+    let (code, _, stderr) = forage_lab(&["plan", "--scenario", &bad, "--seed", "1"]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("scenario key"), "{stderr}");
+}
+
+#[test]
+fn brain_report_prints_its_tables() {
+    let (code, stdout, stderr) = forage_lab(&["brain-report", "--seeds", "1"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("Q-updates per second"));
+    assert!(stdout.contains("against the exact reference"));
+    assert!(stdout.contains("| 5 | 15 |"));
+}
