@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Measures team.sh: for each team size, R lockstep episodes of the default scenario.
 #
-#   ./launch-scripts/measure-team.sh [R] [SIZES...]      (default: R=5, sizes 3 8 16)
+#   [POLICY=greedy|hybrid-q] ./launch-scripts/measure-team.sh [R] [SIZES...]
+#                                                  (default: R=5, sizes 3 8 16, hybrid-q)
 #
 # Prints, per size, the median over R runs of: the wall time of the whole team.sh run
 # after the build (process start-up, episode and shutdown), the world-server's own episode
@@ -22,7 +23,8 @@ printf '%-6s %-8s %-14s %-16s %-14s %-10s\n' robots runs team.sh_wall_s episode_
 for n in "${sizes[@]}"; do
   for seed in $(seq 1 "$runs"); do
     start=$(date +%s.%N)
-    "$here/launch-scripts/team.sh" "$n" --seed "$seed" >"$tmp/$n-$seed.json" 2>/dev/null
+    "$here/launch-scripts/team.sh" "$n" --seed "$seed" --policy "${POLICY:-hybrid-q}" \
+      >"$tmp/$n-$seed.json" 2>/dev/null
     end=$(date +%s.%N)
     echo "$start $end" >"$tmp/$n-$seed.time"
   done

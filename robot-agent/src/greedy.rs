@@ -10,7 +10,7 @@
 
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
-use crate::motion::{distance, Vec2};
+use crate::motion::distance;
 use crate::policy::{fnv1a, Decision, Policy};
 use crate::task::{self, Progress, Task};
 
@@ -126,7 +126,7 @@ fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Comma
         }
     } else {
         Task::GoTo {
-            target: parking_spot(sensation, me),
+            target: task::parking_spot(sensation, me),
             tolerance: 0.05,
         }
     };
@@ -138,22 +138,10 @@ fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Comma
     }
 }
 
-/// Where an idle robot waits: on a ring just outside the deposit zone, one slot per id.
-fn parking_spot(sensation: &Sensation, me: usize) -> Vec2 {
-    let info = &sensation.info;
-    let angle = me as f32 * 2.399_963; // the golden angle spreads any number of slots
-    let ring = info.deposit_radius + info.robot_radius * 4.0;
-    let [cx, cy] = info.deposit_center;
-    let margin = info.robot_radius * 2.0;
-    [
-        (cx + ring * angle.cos()).clamp(margin, info.arena[0] - margin),
-        (cy + ring * angle.sin()).clamp(margin, info.arena[1] - margin),
-    ]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::Vec2;
     use protocol::{Action, ObjectView, RobotView};
 
     fn sensation(robots: &[(Vec2, Capability)], objects: &[Vec2]) -> Sensation {

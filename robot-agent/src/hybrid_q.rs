@@ -305,5 +305,9 @@ fn idle(sensation: &Sensation, me: usize) -> Command {
             (command, _) => command,
         };
     }
-    Command::drive(me, [0.0, 0.0])
+    let mut park = Task::GoTo {
+        target: task::parking_spot(sensation, me),
+        tolerance: 0.1,
+    };
+    task::step(&mut park, sensation, me).0
 }

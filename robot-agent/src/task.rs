@@ -142,6 +142,22 @@ pub fn deposit_entry(sensation: &Sensation, me: usize) -> Vec2 {
     [centre[0] + offset[0] * k, centre[1] + offset[1] * k]
 }
 
+/// Where an idle robot waits, out of everyone's way: one slot per id on a ring between
+/// the deposit zone and the walls (the golden angle spreads any number of slots), so that
+/// robots still carrying objects are not walled off from the deposit.
+pub fn parking_spot(sensation: &Sensation, me: usize) -> Vec2 {
+    let info = &sensation.info;
+    let [cx, cy] = info.deposit_center;
+    let margin = info.robot_radius * 2.0;
+    let room = (cx.min(info.arena[0] - cx)).min(cy.min(info.arena[1] - cy));
+    let ring = info.deposit_radius + 0.6 * (room - info.deposit_radius).max(0.0);
+    let angle = me as f32 * 2.399_963;
+    [
+        (cx + ring * angle.cos()).clamp(margin, info.arena[0] - margin),
+        (cy + ring * angle.sin()).clamp(margin, info.arena[1] - margin),
+    ]
+}
+
 /// Drive towards `target` within `stop_at`, with the right-of-way rule applied.
 pub fn drive_to(sensation: &Sensation, me: usize, target: Vec2, stop_at: f32) -> Command {
     let info = &sensation.info;
