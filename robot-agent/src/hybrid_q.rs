@@ -10,7 +10,9 @@
 //!
 //! The robot executes its own task list of the adopted plan: a collect becomes pick →
 //! carry to the deposit → drop, a sweep becomes a push along a path with the plow down,
-//! a switch becomes a role switch. It knows the other robots' lists without being told.
+//! a switch becomes a role switch. It knows the other robots' lists without being told:
+//! a collect of an entity that the sweeper gathers objects onto waits, near it, until the
+//! swept objects have arrived (as far as the common sensation shows), and takes them too.
 //!
 //! Relearning triggers: an object missing, appearing, or displaced beyond the tolerance
 //! from where the plan saw it (compared with the plan's view, so that slow pushes add up;
@@ -109,10 +111,11 @@ impl HybridQ {
         let pending = self.pending.take().expect("due implies pending");
         let (team, table, view) = pending.worker.join().expect("the planner does not panic");
         self.table = Some(table);
+        let deadline_s = sensation.sim_time_s + team.plan.predicted_completion_s;
         self.queue = team
             .tasks_of(me)
             .iter()
-            .flat_map(|action| expand(action, &team))
+            .flat_map(|action| expand(action, &team, deadline_s))
             .collect();
         self.current = None;
         if sensation.robots[me].carrying > 0 {
@@ -153,6 +156,16 @@ impl HybridQ {
     fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
         loop {
             if self.current.is_none() {
+                if let Some(Step::Collect {
+                    wait: Some(gathering),
+                    ..
+                }) = self.queue.front()
+                {
+                    if !gathering.ready(sensation) {
+                        let target = gathering.waiting_point(sensation);
+                        return task::drive_to(sensation, me, target, 0.0);
+                    }
+                }
                 match self.queue.pop_front() {
                     Some(step) => self.current = Some(step.into_task(sensation, me)),
                     None => return idle(sensation, me),
@@ -225,15 +238,51 @@ enum Step {
     Collect {
         members: Vec<usize>,
         capacity: usize,
+        wait: Option<Gathering>,
     },
     Then(Task),
+}
+
+/// A collect of an entity that the plan sweeps other objects onto waits for them: until
+/// every swept object still free lies near the entity, or until the deadline.
+struct Gathering {
+    center: [f32; 2],
+    swept: Vec<usize>,
+    deadline_s: f64,
+}
+
+/// Swept objects count as gathered within this distance of the target entity, m.
+const GATHERED_WITHIN: f32 = 0.6;
+
+impl Gathering {
+    fn ready(&self, sensation: &Sensation) -> bool {
+        sensation.sim_time_s >= self.deadline_s
+            || self.swept.iter().all(|&o| {
+                let object = &sensation.objects[o];
+                object.state != ObjectState::Free as u8
+                    || crate::motion::distance(object.position, self.center) <= GATHERED_WITHIN
+            })
+    }
+
+    /// Wait a little short of the entity, on the deposit's side, out of the sweeper's way.
+    fn waiting_point(&self, sensation: &Sensation) -> [f32; 2] {
+        let deposit = sensation.info.deposit_center;
+        let d = crate::motion::distance(self.center, deposit).max(1e-6);
+        let back = (1.0f32).min(d);
+        [
+            self.center[0] + (deposit[0] - self.center[0]) / d * back,
+            self.center[1] + (deposit[1] - self.center[1]) / d * back,
+        ]
+    }
 }
 
 impl Step {
     fn into_task(self, sensation: &Sensation, me: usize) -> Task {
         match self {
             Step::Then(task) => task,
-            Step::Collect { members, capacity } => Task::Pick {
+            Step::Collect {
+                members, capacity, ..
+            } => Task::Pick {
                 objects: choose(&members, capacity, sensation, me),
             },
         }
@@ -242,15 +291,41 @@ impl Step {
 
 /// A plan action as the robot's steps. A collect's carry and drop follow its pick only
 /// if the pick succeeds (see `execute`).
-fn expand(action: &PlanAction, team: &TeamPlan) -> Vec<Step> {
+fn expand(action: &PlanAction, team: &TeamPlan, deadline_s: f64) -> Vec<Step> {
     match *action {
         PlanAction::Switch { to } => vec![Step::Then(Task::SwitchRole {
             role: wire_role(to),
         })],
-        PlanAction::Collect { entity, role } => vec![Step::Collect {
-            members: team.object_ids[entity].clone(),
-            capacity: role.capacity() as usize,
-        }],
+        PlanAction::Collect { entity, role } => {
+            let swept: Vec<usize> = team
+                .plan
+                .tasks
+                .iter()
+                .flatten()
+                .filter_map(|a| match a {
+                    PlanAction::Sweep { from, to } if *to == entity => {
+                        Some(team.object_ids[*from].clone())
+                    }
+                    _ => None,
+                })
+                .flatten()
+                .collect();
+            let members = team.object_ids[entity]
+                .iter()
+                .chain(&swept)
+                .copied()
+                .collect();
+            let wait = (!swept.is_empty()).then(|| Gathering {
+                center: to_f32(team.entities[entity].center),
+                swept,
+                deadline_s,
+            });
+            vec![Step::Collect {
+                members,
+                capacity: role.capacity() as usize,
+                wait,
+            }]
+        }
         PlanAction::Sweep { from, to } => {
             // Approach from behind `from`, then push it to just short of `to`.
             let a = team.entities[from].center;

@@ -277,7 +277,7 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         answered = Some(tick);
         if last_digest != Some(decision.plan_digest) {
             last_digest = Some(decision.plan_digest);
-            debug!(
+            info!(
                 robot = id,
                 tick,
                 digest = format_args!("{:016x}", decision.plan_digest),

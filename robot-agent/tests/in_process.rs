@@ -11,11 +11,19 @@ fn run(team: usize, seed: u64) -> world_server::summary::Summary {
 }
 
 fn run_policy(policy: &str, team: usize, seed: u64) -> world_server::summary::Summary {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/default.toml");
-    let spec = ScenarioSpec::from_file(&path)
-        .unwrap()
-        .with_default_team(team)
-        .unwrap();
+    let spec = scenario("default.toml").with_default_team(team).unwrap();
+    run_spec(policy, spec, seed)
+}
+
+fn scenario(name: &str) -> ScenarioSpec {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name);
+    ScenarioSpec::from_file(&path).unwrap()
+}
+
+fn run_spec(policy: &str, spec: ScenarioSpec, seed: u64) -> world_server::summary::Summary {
+    let team = spec.robots.len();
     let mut world = World::new(spec.build(seed));
     let mut brains: Vec<Box<dyn Policy>> = (0..team)
         .map(|me| by_name(policy, &PolicyOptions::new(me)).unwrap())
@@ -70,5 +78,21 @@ fn a_hybrid_q_team_of_three_completes_the_default_scenario() {
     for seed in [1, 2] {
         let summary = run_policy("hybrid-q", 3, seed);
         assert!(summary.completed, "seed {seed}: {}", summary.to_json());
+    }
+}
+
+#[test]
+fn the_papers_three_team_configurations_complete_with_the_brain() {
+    // The third robot's roles stay within its capability: P2; S only; S then maybe P1.
+    for (file, allowed) in [
+        ("hosr.toml", vec!["P2"]),
+        ("hefr.toml", vec!["S"]),
+        ("here.toml", vec!["S", "P1"]),
+    ] {
+        let summary = run_spec("hybrid-q", scenario(file), 3);
+        assert!(summary.completed, "{file}: {}", summary.to_json());
+        let roles = &summary.robots[2].roles_taken;
+        assert_eq!(roles[0], allowed[0], "{file}: starts in its initial role");
+        assert!(roles.iter().all(|r| allowed.contains(&r.as_str())), "{file}: {roles:?}");
     }
 }
