@@ -26,6 +26,18 @@ pub enum TeamBody {
     Hello { policy: String },
     /// The digest of the plan the sender computed at `stamp.tick`.
     PlanDigest { digest: u64 },
+    /// Every robot switches its team objective at `from_tick` (the paper's DP → RS path).
+    /// Senders choose `from_tick` far enough ahead that every robot hears it in time.
+    SetGoal { goal: TeamGoal, from_tick: u64 },
+}
+
+/// The team objective the brain optimizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TeamGoal {
+    /// The shortest team completion time.
+    Time,
+    /// The least total distance driven (energy).
+    Energy,
 }
 
 impl TeamMessage {

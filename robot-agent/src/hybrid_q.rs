@@ -14,6 +14,9 @@
 //! a collect of an entity that the sweeper gathers objects onto waits, near it, until the
 //! swept objects have arrived (as far as the common sensation shows), and takes them too.
 //!
+//! A switch of the team goal (time ↔ energy, announced for a tick) takes effect at that
+//! tick and relearns: the paper's DP → RS path.
+//!
 //! Relearning triggers: an object missing, appearing, or displaced beyond the tolerance
 //! from where the plan saw it (compared with the plan's view, so that slow pushes add up;
 //! objects the plan itself sweeps are exempt), a robot that died, a role changed other
@@ -25,7 +28,7 @@ use std::collections::VecDeque;
 use std::thread::JoinHandle;
 
 use brain::hybrid_state::{Role, StateKey};
-use brain::model::{distance, PlanAction};
+use brain::model::{distance, Goal, PlanAction};
 use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
 use brain::q_learning::QTable;
 use brain::relearn::{inconsistencies, Inconsistency};
@@ -61,6 +64,9 @@ pub struct HybridQ {
     queue: VecDeque<Step>,
     current: Option<Task>,
     replans: u32,
+    /// A goal switch announced for a future tick.
+    goal_switch: Option<(Goal, u64)>,
+    replan_requested: bool,
 }
 
 impl HybridQ {
@@ -80,6 +86,8 @@ impl HybridQ {
             queue: VecDeque::new(),
             current: None,
             replans: 0,
+            goal_switch: None,
+            replan_requested: false,
         }
     }
 
@@ -136,6 +144,9 @@ impl HybridQ {
         };
         if self.pending.is_some() {
             return false;
+        }
+        if self.replan_requested {
+            return true;
         }
         let planned_roles = planned_roles(&adopted.team, view);
         let tolerance = self.config.relearn_tolerance;
@@ -194,7 +205,15 @@ impl Policy for HybridQ {
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
         let view = sense(sensation, &self.config.noise, &mut self.noise_rng);
         self.adopt_if_due(sensation, me);
+        if let Some((goal, from_tick)) = self.goal_switch {
+            if sensation.stamp.tick >= from_tick {
+                self.config.goal = goal;
+                self.goal_switch = None;
+                self.replan_requested = true;
+            }
+        }
         if self.needs_relearning(&view, sensation) && !sensation.status().is_over() {
+            self.replan_requested = false;
             self.start_planning(view.clone());
         }
         self.previous = Some(view);
@@ -203,6 +222,10 @@ impl Policy for HybridQ {
             command,
             plan_digest: self.adopted.as_ref().map_or(0, |a| a.team.plan.digest),
         }
+    }
+
+    fn switch_goal(&mut self, goal: Goal, from_tick: u64) {
+        self.goal_switch = Some((goal, from_tick));
     }
 }
 

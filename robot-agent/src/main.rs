@@ -17,7 +17,7 @@ use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
 use protocol::limits::MAX_ROBOTS;
-use protocol::team::{TeamBody, TeamMessage};
+use protocol::team::{TeamBody, TeamGoal, TeamMessage};
 use protocol::validate::validate_sensation;
 use protocol::{clock, Command, Namespace, Sensation, Stamp};
 use robot_agent::policy::{self, Policy};
@@ -38,6 +38,9 @@ struct Cli {
     /// Decision policy: "hybrid-q" (the brain) or "greedy" (the baseline).
     #[arg(long, default_value = "hybrid-q")]
     policy: String,
+    /// The team objective to plan for: "time" (completion time) or "energy" (distance).
+    #[arg(long, default_value = "time")]
+    goal: String,
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     world_timeout_s: f64,
@@ -70,7 +73,12 @@ fn main() -> ExitCode {
     if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
         return bad_input("--world-timeout-s: must be a positive number of seconds");
     }
-    let options = policy::PolicyOptions::new(cli.id);
+    let mut options = policy::PolicyOptions::new(cli.id);
+    options.brain.goal = match cli.goal.as_str() {
+        "time" => brain::model::Goal::Time,
+        "energy" => brain::model::Goal::Energy,
+        other => return bad_input(&format!("--goal: `{other}` is not \"time\" or \"energy\"")),
+    };
     let policy = match policy::by_name(&cli.policy, &options) {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
@@ -179,6 +187,10 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
             .create()
             .map_err(|e| ipc_error("create team publisher")(&e))?,
     };
+    let team_inbox = services::team_service(&node, namespace)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| ipc_error("subscribe to the team channel")(&e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| ipc_error("create WaitSet")(&e))?;
@@ -215,6 +227,23 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         {
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);
+        }
+        while let Ok(Some(sample)) = team_inbox.receive() {
+            match TeamMessage::decode(sample.payload()) {
+                Ok(TeamMessage {
+                    body: TeamBody::SetGoal { goal, from_tick },
+                    ..
+                }) => {
+                    let goal = match goal {
+                        TeamGoal::Time => brain::model::Goal::Time,
+                        TeamGoal::Energy => brain::model::Goal::Energy,
+                    };
+                    info!(robot = id, from_tick, ?goal, "team goal switch announced");
+                    policy.switch_goal(goal, from_tick);
+                }
+                Ok(_) => {}
+                Err(reason) => warn!(robot = id, "dropped a team message: {reason}"),
+            }
         }
         let mut newest: Option<Sensation> = None;
         while let Some(sample) = sensations

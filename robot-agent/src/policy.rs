@@ -19,6 +19,10 @@ pub trait Policy: Send {
 
     /// Decides robot `me`'s command for `sensation`, which has been validated.
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision;
+
+    /// Switches the team objective from tick `from_tick` on. Policies without an
+    /// objective ignore it.
+    fn switch_goal(&mut self, _goal: brain::model::Goal, _from_tick: u64) {}
 }
 
 /// The policies `--policy` accepts; the first is the default.

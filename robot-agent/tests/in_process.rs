@@ -93,6 +93,60 @@ fn the_papers_three_team_configurations_complete_with_the_brain() {
         assert!(summary.completed, "{file}: {}", summary.to_json());
         let roles = &summary.robots[2].roles_taken;
         assert_eq!(roles[0], allowed[0], "{file}: starts in its initial role");
-        assert!(roles.iter().all(|r| allowed.contains(&r.as_str())), "{file}: {roles:?}");
+        assert!(
+            roles.iter().all(|r| allowed.contains(&r.as_str())),
+            "{file}: {roles:?}"
+        );
     }
+}
+
+#[test]
+fn a_goal_switch_replans_every_brain_at_the_announced_tick() {
+    let spec = scenario("here.toml");
+    let mut world = World::new(spec.build(5));
+    let mut brains: Vec<Box<dyn Policy>> = (0..3)
+        .map(|me| by_name("hybrid-q", &PolicyOptions::new(me)).unwrap())
+        .collect();
+    let (announce, switch_at) = (100, 110);
+    let mut digests_before_switch = None;
+    let mut changed_at = None;
+    while !world.status().is_over() {
+        let sensation = world.sensation();
+        let tick = sensation.stamp.tick;
+        if tick == announce {
+            for brain in &mut brains {
+                brain.switch_goal(brain::model::Goal::Energy, switch_at);
+            }
+        }
+        let decisions: Vec<_> = brains
+            .iter_mut()
+            .enumerate()
+            .map(|(me, brain)| brain.decide(&sensation, me))
+            .collect();
+        let digest = decisions[0].plan_digest;
+        assert!(
+            decisions.iter().all(|d| d.plan_digest == digest),
+            "think alike at tick {tick}"
+        );
+        if tick == switch_at - 1 {
+            digests_before_switch = Some(digest);
+        }
+        if tick >= switch_at && changed_at.is_none() && Some(digest) != digests_before_switch {
+            changed_at = Some(tick);
+        }
+        let objects = sensation.object_count as usize;
+        let commands: Vec<_> = decisions
+            .iter()
+            .enumerate()
+            .map(|(me, d)| Some(validate_command(&d.command, me, objects).unwrap()))
+            .collect();
+        world.step(&commands);
+    }
+    assert_eq!(world.status(), protocol::EpisodeStatus::Completed);
+    let lag = PolicyOptions::new(0).plan_lag_ticks;
+    assert_eq!(
+        changed_at,
+        Some(switch_at + lag),
+        "the energy plan is adopted after the lag"
+    );
 }

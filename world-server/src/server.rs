@@ -328,6 +328,10 @@ impl Session<'_> {
                     tick: stamp.tick,
                     digest: format!("{digest:016x}"),
                 }),
+                Ok(TeamMessage {
+                    body: TeamBody::SetGoal { .. },
+                    ..
+                }) => {} // for the robots
                 Err(reason) => {
                     self.invalid_messages += 1;
                     warn!("dropped a team message: {reason}");
