@@ -2,6 +2,7 @@
 //!
 //! - Q-learning speed and plan time: one full planning pass (NP + DP + reschedule) on the
 //!   default scenario's initial state, for seeds 1..=N, at the default budget.
+//! - NP against k-means with the same number of clusters, on the default layouts.
 //! - Gap to the exact reference: random small instances (HeRe team, 3–6 objects), the
 //!   model objective of Q-learning's π* against the exhaustive optimum.
 //! - Least Workload against the exact allocator (and brute force where n ≤ 12): random
@@ -14,6 +15,7 @@ use std::time::Instant;
 use brain::exact::optimum;
 use brain::hybrid_state::Role;
 use brain::model::{Capability, Goal, ModelEntity, ModelParams, ModelRobot, TeamModel};
+use brain::perception::{competitive_entities, kmeans, PerceptionConfig};
 use brain::pipeline::{perceive_and_plan, BrainConfig};
 use brain::plan::plan;
 use brain::q_learning::QTable;
@@ -44,6 +46,7 @@ pub fn run(seeds: u64) -> Result<(), String> {
         return Err("--seeds: must be at least 1".into());
     }
     planning_speed(seeds)?;
+    perception_comparison(seeds)?;
     exact_gap(seeds);
     allocation_gap(seeds);
     Ok(())
@@ -83,6 +86,49 @@ fn planning_speed(seeds: u64) -> Result<(), String> {
     println!("| Q-updates per second | {:.0} |", median(rates));
     println!("| Q-table states | {:.0} |", median(states));
     println!("| predicted completion | {:.1} s |\n", median(predicted));
+    Ok(())
+}
+
+/// NP against k-means with the same number of clusters, on the default scenario's layouts.
+fn perception_comparison(seeds: u64) -> Result<(), String> {
+    let spec = ScenarioSpec::from_toml(DEFAULT_SCENARIO).map_err(|e| e.to_string())?;
+    let radius = spec.physics.reach as f64 * BrainConfig::default().pick_radius_factor;
+    let arena = [spec.arena.width as f64, spec.arena.height as f64];
+    let (mut np_us, mut km_us, mut entities, mut km_fit) = (vec![], vec![], vec![], vec![]);
+    for seed in 1..=seeds * 4 {
+        let points: Vec<[f64; 2]> = spec
+            .build(seed)
+            .objects
+            .iter()
+            .map(|p| [p[0] as f64, p[1] as f64])
+            .collect();
+        let config = PerceptionConfig::new(radius, arena, seed);
+        let start = Instant::now();
+        let np = competitive_entities(&points, &config);
+        np_us.push(start.elapsed().as_secs_f64() * 1e6);
+        let start = Instant::now();
+        let km = kmeans(&points, np.len(), seed, 50);
+        km_us.push(start.elapsed().as_secs_f64() * 1e6);
+        entities.push(np.len() as f64);
+        let fits = |e: &brain::perception::Entity| {
+            e.members
+                .iter()
+                .all(|&m| brain::model::distance(points[m], e.center) <= radius + 1e-12)
+        };
+        km_fit.push(km.iter().filter(|e| fits(e)).count() as f64 / km.len().max(1) as f64 * 100.0);
+    }
+    println!("## NP (competitive learning) against k-means with the same k, default layouts (18 objects), {} layouts\n", seeds * 4);
+    println!("| measure | NP | k-means |\n|---|---:|---:|");
+    println!("| entities (median) | {:.0} | same k |", median(entities));
+    println!(
+        "| clusters within the pick radius | 100 % (by construction) | {:.0} % (median) |",
+        median(km_fit)
+    );
+    println!(
+        "| time (median) | {:.0} µs | {:.0} µs |\n",
+        median(np_us),
+        median(km_us)
+    );
     Ok(())
 }
 

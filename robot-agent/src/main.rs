@@ -9,6 +9,8 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use brain::q_learning::Budget;
+use brain::sensation::NoiseModel;
 use clap::Parser;
 use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::notifier::Notifier;
@@ -41,9 +43,69 @@ struct Cli {
     /// The team objective to plan for: "time" (completion time) or "energy" (distance).
     #[arg(long, default_value = "time")]
     goal: String,
+    /// Learning budget T_b in episodes per plan (deterministic).
+    #[arg(long, default_value_t = 400, conflicts_with = "budget_ms")]
+    budget: u32,
+    /// Learning budget T_b in wall-clock milliseconds per plan instead (not reproducible).
+    #[arg(long)]
+    budget_ms: Option<u64>,
+    /// The brain's seed (NP and DP); think-alike teams must share it.
+    #[arg(long, default_value_t = 0)]
+    brain_seed: u64,
+    /// Perception noise: standard deviation of object positions, m.
+    #[arg(long, default_value_t = 0.0)]
+    noise_sigma: f64,
+    /// Perception noise: probability that an object goes unseen in a tick.
+    #[arg(long, default_value_t = 0.0)]
+    miss_probability: f64,
+    /// Perception noise: probability that a robot's role is misread in a tick.
+    #[arg(long, default_value_t = 0.0)]
+    role_misread_probability: f64,
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     world_timeout_s: f64,
+}
+
+impl Cli {
+    /// The policy options these flags describe, or the flag that is wrong.
+    fn policy_options(&self) -> Result<policy::PolicyOptions, String> {
+        let mut options = policy::PolicyOptions::new(self.id);
+        let brain = &mut options.brain;
+        brain.goal = match self.goal.as_str() {
+            "time" => brain::model::Goal::Time,
+            "energy" => brain::model::Goal::Energy,
+            other => return Err(format!("--goal: `{other}` is not \"time\" or \"energy\"")),
+        };
+        if self.budget == 0 {
+            return Err("--budget: must be at least 1 episode".into());
+        }
+        brain.learning.budget = match self.budget_ms {
+            Some(0) => return Err("--budget-ms: must be at least 1 ms".into()),
+            Some(ms) => Budget::WallClock(Duration::from_millis(ms)),
+            None => Budget::Episodes(self.budget),
+        };
+        brain.learning.seed = self.brain_seed;
+        if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
+            return Err(format!(
+                "--noise-sigma: {} is not a distance >= 0",
+                self.noise_sigma
+            ));
+        }
+        for (flag, p) in [
+            ("--miss-probability", self.miss_probability),
+            ("--role-misread-probability", self.role_misread_probability),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(format!("{flag}: {p} is not a probability in [0, 1]"));
+            }
+        }
+        brain.noise = NoiseModel {
+            position_sigma: self.noise_sigma,
+            miss_probability: self.miss_probability,
+            role_misread_probability: self.role_misread_probability,
+        };
+        Ok(options)
+    }
 }
 
 /// How long the WaitSet sleeps before the robot looks around anyway.
@@ -73,11 +135,9 @@ fn main() -> ExitCode {
     if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
         return bad_input("--world-timeout-s: must be a positive number of seconds");
     }
-    let mut options = policy::PolicyOptions::new(cli.id);
-    options.brain.goal = match cli.goal.as_str() {
-        "time" => brain::model::Goal::Time,
-        "energy" => brain::model::Goal::Energy,
-        other => return bad_input(&format!("--goal: `{other}` is not \"time\" or \"energy\"")),
+    let options = match cli.policy_options() {
+        Ok(options) => options,
+        Err(message) => return bad_input(&message),
     };
     let policy = match policy::by_name(&cli.policy, &options) {
         Ok(p) => p,

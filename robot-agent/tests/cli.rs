@@ -59,3 +59,24 @@ fn a_robot_gives_up_when_no_world_appears() {
         "leftover shared memory: {left:?}"
     );
 }
+
+#[test]
+fn bad_brain_flags_are_refused_naming_the_flag() {
+    for (args, flag) in [
+        (vec!["--goal", "speed"], "--goal"),
+        (vec!["--budget", "0"], "--budget"),
+        (vec!["--budget-ms", "0"], "--budget-ms"),
+        (vec!["--noise-sigma=-1"], "--noise-sigma"),
+        (vec!["--miss-probability", "1.5"], "--miss-probability"),
+        (
+            vec!["--role-misread-probability=-0.1"],
+            "--role-misread-probability",
+        ),
+    ] {
+        let mut all = vec!["--id", "0", "--namespace", "cli-x"];
+        all.extend(args);
+        let (code, stderr) = robot_agent(&all);
+        assert_eq!(code, Some(2), "{stderr}");
+        assert!(stderr.contains(flag), "{flag}: {stderr}");
+    }
+}
