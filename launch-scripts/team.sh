@@ -71,22 +71,23 @@ fi
 pids=()
 summary="$(mktemp)"
 
+# Waits up to 2 s for every child to be gone.
+wait_for_children() {
+  for _ in $(seq 1 40); do
+    local alive=0
+    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    ((alive)) || return 0
+    sleep 0.05
+  done
+}
+
 cleanup() {
   trap - EXIT INT TERM
-  # Robots leave by themselves once the episode is over; give them a moment.
-  for _ in $(seq 1 40); do
-    alive=0
-    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-    ((alive)) || break
-    sleep 0.05
-  done
+  # Robots leave by themselves once the episode is over; give them a moment, then
+  # SIGTERM (they shut down cleanly), then SIGKILL whatever is left.
+  wait_for_children
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  for _ in $(seq 1 40); do
-    alive=0
-    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-    ((alive)) || break
-    sleep 0.05
-  done
+  wait_for_children
   for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
   # Every process of the namespace is gone: its iceoryx2 files can go too.

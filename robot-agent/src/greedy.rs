@@ -141,40 +141,8 @@ fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Comma
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::Vec2;
-    use protocol::{Action, ObjectView, RobotView};
-
-    fn sensation(robots: &[(Vec2, Capability)], objects: &[Vec2]) -> Sensation {
-        let mut s = Sensation::default();
-        s.info.arena = [10.0, 10.0];
-        s.info.deposit_center = [5.0, 5.0];
-        s.info.deposit_radius = 1.0;
-        s.info.robot_radius = 0.15;
-        s.info.object_radius = 0.05;
-        s.info.reach = 0.35;
-        s.info.max_speed = 0.5;
-        s.info.max_accel = 1.0;
-        s.info.tick_s = 0.05;
-        s.robot_count = robots.len() as u8;
-        s.object_count = objects.len() as u16;
-        for (slot, &(position, capability)) in s.robots.iter_mut().zip(robots) {
-            *slot = RobotView {
-                position,
-                capability: capability as u8,
-                role: capability.initial_role() as u8,
-                target_role: capability.initial_role() as u8,
-                alive: 1,
-                ..RobotView::default()
-            };
-        }
-        for (slot, &position) in s.objects.iter_mut().zip(objects) {
-            *slot = ObjectView {
-                position,
-                ..ObjectView::default()
-            };
-        }
-        s
-    }
+    use crate::fixtures::sensation;
+    use protocol::Action;
 
     #[test]
     fn claims_are_disjoint_and_the_closest_pair_goes_first() {

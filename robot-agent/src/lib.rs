@@ -8,6 +8,8 @@
 //! The robot-agent binary is a thin iceoryx2 shell around this library, and the
 //! experiments run the same policies in-process.
 
+#[cfg(test)]
+mod fixtures;
 pub mod greedy;
 pub mod hybrid_q;
 pub mod motion;

@@ -183,36 +183,10 @@ pub fn centroid(points: &[Vec2]) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::{Action, Capability, ObjectState, ObjectView, RobotView};
+    use protocol::{Action, Capability, ObjectState};
 
     fn sensation(position: Vec2, capability: Capability, objects: &[Vec2]) -> Sensation {
-        let mut s = Sensation::default();
-        s.info.arena = [10.0, 10.0];
-        s.info.deposit_center = [5.0, 5.0];
-        s.info.deposit_radius = 1.0;
-        s.info.robot_radius = 0.15;
-        s.info.object_radius = 0.05;
-        s.info.reach = 0.35;
-        s.info.max_speed = 0.5;
-        s.info.max_accel = 1.0;
-        s.robot_count = 1;
-        s.object_count = objects.len() as u16;
-        let role = capability.initial_role() as u8;
-        s.robots[0] = RobotView {
-            position,
-            capability: capability as u8,
-            role,
-            target_role: role,
-            alive: 1,
-            ..RobotView::default()
-        };
-        for (slot, &p) in s.objects.iter_mut().zip(objects) {
-            *slot = ObjectView {
-                position: p,
-                ..ObjectView::default()
-            };
-        }
-        s
+        crate::fixtures::sensation(&[(position, capability)], objects)
     }
 
     #[test]
