@@ -163,3 +163,34 @@ fn a_greedy_team_completes_in_realtime() {
     assert_every_object_deposited_once(&summary);
     assert_clean(team);
 }
+
+#[test]
+fn invalid_and_misaddressed_commands_are_dropped_and_counted() {
+    // Robot 2 never starts; meanwhile an impostor uses its command service.
+    let args = ["--team-size", "3", "--startup-timeout-s", "3"];
+    let mut team = Team::start("impostor", &args, &[0, 1]);
+    let observer = Observer::new(&team.namespace);
+    observer.wait_for(Duration::from_secs(60), |_| true); // the world is up
+    let wrong_robot = protocol::Command::drive(1, [0.1, 0.0]);
+    let not_a_number = protocol::Command::drive(2, [f32::NAN, 0.0]);
+    let linger = Duration::from_millis(500);
+    let sent = observer.inject_commands(2, &[wrong_robot, not_a_number], linger);
+    assert!(
+        sent >= 2,
+        "the world's subscriber received the injected commands"
+    );
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    assert!(
+        summary["invalid_messages"].as_u64().unwrap() >= 2,
+        "{summary:#}"
+    );
+    assert_eq!(
+        robots(&summary)[2]["alive"],
+        false,
+        "the impostor did not start robot 2"
+    );
+    assert_every_object_deposited_once(&summary);
+    assert_clean(team);
+}

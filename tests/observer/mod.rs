@@ -35,6 +35,35 @@ impl Observer {
         }
     }
 
+    /// Sends `commands` on robot `robot`'s command service, as an impostor would, from
+    /// one publisher that stays up for `linger` so that the world can take them in.
+    /// Returns how many sends reached a subscriber.
+    pub fn inject_commands(
+        &self,
+        robot: usize,
+        commands: &[protocol::Command],
+        linger: Duration,
+    ) -> usize {
+        let publisher = services::command_service(&self.node, &self.namespace, robot)
+            .unwrap()
+            .publisher_builder()
+            .create()
+            .expect("robot's command service has room for a publisher");
+        let notifier = services::command_event(&self.node, &self.namespace)
+            .unwrap()
+            .notifier_builder()
+            .create()
+            .unwrap();
+        let mut delivered = 0;
+        for command in commands {
+            delivered += publisher.send_copy(*command).unwrap().min(1);
+            notifier.notify().unwrap();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(linger);
+        delivered
+    }
+
     /// Waits until a sensation satisfies `condition`; panics after `timeout`.
     pub fn wait_for(&self, timeout: Duration, condition: impl Fn(&Sensation) -> bool) -> Sensation {
         let deadline = Instant::now() + timeout;

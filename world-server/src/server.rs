@@ -10,7 +10,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::{Node, NodeState, NodeView, NodeWaitFailure};
+use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView, NodeWaitFailure};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -33,6 +33,19 @@ const POLL: Duration = Duration::from_millis(20);
 const MIN_WAIT: Duration = Duration::from_millis(1);
 /// How often a waiting world re-sends its wake-up event and looks for dead nodes.
 const RECHECK: Duration = Duration::from_millis(200);
+
+/// How long the final sweep waits for one dead node's resources.
+const CLEANUP_WAIT: Duration = Duration::from_secs(1);
+
+fn report_cleanup(result: Result<(), NodeCleanupFailure>) {
+    match result {
+        Ok(()) => {}
+        Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => {
+            debug!("dead node already cleaned up")
+        }
+        Err(e) => warn!("cleaning up a dead node failed: {e:?}"),
+    }
+}
 
 pub struct Outcome {
     pub summary: Summary,
@@ -378,9 +391,7 @@ impl Session<'_> {
                     .filter(|&r| r < self.world.robot_count() && self.liveness.has_started(r));
                 if let Some(robot) = robot {
                     dead.push(robot);
-                    if let Err(e) = view.try_remove_stale_resources() {
-                        warn!(robot, "cleaning up a dead node failed: {e:?}");
-                    }
+                    report_cleanup(view.try_remove_stale_resources());
                 }
             }
             CallbackProgression::Continue
@@ -391,13 +402,12 @@ impl Session<'_> {
         dead
     }
 
-    /// At the end: cleans up every dead node of the namespace, started or not.
+    /// At the end: cleans up every dead node of the namespace, started or not, waiting a
+    /// moment for each (a first attempt during the episode may have been interrupted).
     fn sweep_dead_nodes(&self) {
         let listed = Node::<ipc::Service>::list(self.ports.node.config(), |state| {
             if let NodeState::Dead(view) = state {
-                if let Err(e) = view.try_remove_stale_resources() {
-                    warn!("cleaning up a dead node failed: {e:?}");
-                }
+                report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
             }
             CallbackProgression::Continue
         });
