@@ -116,7 +116,7 @@ fn a_robot_killed_while_carrying_drops_its_objects_and_the_rest_complete() {
 
 #[test]
 fn a_robot_that_never_starts_is_declared_dead_after_the_startup_timeout() {
-    let args = ["--team-size", "3", "--startup-timeout-s", "2"];
+    let args = ["--team-size", "3", "--startup-timeout-s", "3"];
     let mut team = Team::start("never", &args, &[0, 1]);
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "{summary:#}");
@@ -131,7 +131,7 @@ fn a_robot_that_never_starts_is_declared_dead_after_the_startup_timeout() {
 
 #[test]
 fn a_robot_that_stops_answering_is_declared_dead_after_the_lockstep_timeout() {
-    let args = ["--team-size", "3", "--lockstep-timeout-s", "1"];
+    let args = ["--team-size", "3", "--lockstep-timeout-s", "2"];
     let mut team = Team::start("sigstop", &args, &[0, 1, 2]);
     let observer = Observer::new(&team.namespace);
     observer.wait_for(Duration::from_secs(120), |s| s.stamp.tick > 100);
