@@ -58,6 +58,7 @@ done
 echo "team.sh: building world-server and robot-agent (release)..." >&2
 (cd "$here" && cargo build --release --quiet -p world-server -p robot-agent) || die "build failed"
 bin="${CARGO_TARGET_DIR:-$here/target}/release"
+"$bin/robot-agent" --id 0 --policy "$policy" --check || die "--policy: see the error above"
 
 world_args=(--namespace "$namespace" "${realtime[@]}")
 [[ -n "$seed" ]] && world_args+=(--seed "$seed")

@@ -64,6 +64,9 @@ struct Cli {
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     world_timeout_s: f64,
+    /// Only check the flags, and exit (0 if they are valid) without joining a team.
+    #[arg(long)]
+    check: bool,
 }
 
 impl Cli {
@@ -143,6 +146,9 @@ fn main() -> ExitCode {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
     };
+    if cli.check {
+        return ExitCode::SUCCESS;
+    }
     match run(&cli, &namespace, policy) {
         Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
         Ok(Exit::WorldSilent) => ExitCode::from(3),

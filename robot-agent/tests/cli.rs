@@ -80,3 +80,12 @@ fn bad_brain_flags_are_refused_naming_the_flag() {
         assert!(stderr.contains(flag), "{flag}: {stderr}");
     }
 }
+
+#[test]
+fn check_validates_flags_without_joining_a_team() {
+    let (code, stderr) = robot_agent(&["--id", "1", "--policy", "greedy", "--check"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stderr) = robot_agent(&["--id", "1", "--policy", "nope", "--check"]);
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains("--policy"), "{stderr}");
+}
