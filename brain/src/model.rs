@@ -79,6 +79,36 @@ pub struct ModelParams {
     pub switch_time: f64,
 }
 
+impl ModelParams {
+    /// The default scenario's field and timing: a 1 m deposit zone at (5, 5), 0.5 m/s,
+    /// 1 s picks, 0.5 s drops, 2 s role switches. For tests and synthetic instances.
+    pub fn default_field() -> Self {
+        Self {
+            deposit: [5.0, 5.0],
+            deposit_radius: 1.0,
+            speed: 0.5,
+            sweep_speed_factor: 0.6,
+            pick_time: 1.0,
+            drop_time: 0.5,
+            switch_time: 2.0,
+        }
+    }
+}
+
+impl ModelRobot {
+    /// A robot with nothing to do yet, at `position`.
+    pub fn idle(id: usize, capability: Capability, role: Role, position: Point) -> Self {
+        Self {
+            id,
+            capability,
+            role,
+            position,
+            busy_until: 0.0,
+            distance: 0.0,
+        }
+    }
+}
+
 /// A pseudo-action of the team.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PlanAction {
@@ -362,15 +392,7 @@ pub(crate) mod tests {
     use super::*;
 
     pub fn params() -> ModelParams {
-        ModelParams {
-            deposit: [5.0, 5.0],
-            deposit_radius: 1.0,
-            speed: 0.5,
-            sweep_speed_factor: 0.6,
-            pick_time: 1.0,
-            drop_time: 0.5,
-            switch_time: 2.0,
-        }
+        ModelParams::default_field()
     }
 
     pub fn model(robots: &[(Capability, Role)], entities: &[(Point, u32)]) -> TeamModel {
@@ -378,14 +400,7 @@ pub(crate) mod tests {
             robots: robots
                 .iter()
                 .enumerate()
-                .map(|(id, &(capability, role))| ModelRobot {
-                    id,
-                    capability,
-                    role,
-                    position: [5.0, 5.0],
-                    busy_until: 0.0,
-                    distance: 0.0,
-                })
+                .map(|(id, &(capability, role))| ModelRobot::idle(id, capability, role, [5.0, 5.0]))
                 .collect(),
             entities: entities
                 .iter()

@@ -145,14 +145,7 @@ fn small_instance(rng: &mut ChaCha8Rng) -> TeamModel {
             ready_at: 0.0,
         });
     }
-    let robot = |id, capability, role| ModelRobot {
-        id,
-        capability,
-        role,
-        position: [5.0, 5.0],
-        busy_until: 0.0,
-        distance: 0.0,
-    };
+    let robot = |id, capability, role| ModelRobot::idle(id, capability, role, [5.0, 5.0]);
     TeamModel {
         robots: vec![
             robot(0, Capability::P2, Role::P2),
@@ -160,15 +153,7 @@ fn small_instance(rng: &mut ChaCha8Rng) -> TeamModel {
             robot(2, Capability::SweepOrPick1, Role::S),
         ],
         entities,
-        params: ModelParams {
-            deposit: [5.0, 5.0],
-            deposit_radius: 1.0,
-            speed: 0.5,
-            sweep_speed_factor: 0.6,
-            pick_time: 1.0,
-            drop_time: 0.5,
-            switch_time: 2.0,
-        },
+        params: ModelParams::default_field(),
         goal: Goal::Time,
     }
 }
