@@ -22,6 +22,8 @@
 //! deterministic for a seed.
 
 use nalgebra::Vector3;
+
+use crate::model::distance;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -152,10 +154,6 @@ fn centroid(points: &[[f64; 2]], members: &[usize]) -> [f64; 2] {
         (x + points[m][0], y + points[m][1])
     });
     [x / n, y / n]
-}
-
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// The member farthest from the cluster's centroid, if it lies beyond `radius`.

@@ -153,35 +153,20 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
 }
 
 fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    let mut feed = |word: u64| {
-        for byte in word.to_le_bytes() {
-            hash = (hash ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    };
+    let mut hash = protocol::digest::Fnv1a::default();
     for (robot, list) in tasks.iter().enumerate() {
-        feed(robot as u64);
-        feed(roles[robot].index() as u64);
+        hash.u64(robot as u64);
+        hash.u64(roles[robot].index() as u64);
         for action in list {
-            match *action {
-                PlanAction::Collect { entity, role } => {
-                    feed(1);
-                    feed(entity as u64);
-                    feed(role.index() as u64);
-                }
-                PlanAction::Sweep { from, to } => {
-                    feed(2);
-                    feed(from as u64);
-                    feed(to as u64);
-                }
-                PlanAction::Switch { to } => {
-                    feed(3);
-                    feed(to.index() as u64);
-                }
-            }
+            let words: &[u64] = match *action {
+                PlanAction::Collect { entity, role } => &[1, entity as u64, role.index() as u64],
+                PlanAction::Sweep { from, to } => &[2, from as u64, to as u64],
+                PlanAction::Switch { to } => &[3, to.index() as u64],
+            };
+            words.iter().for_each(|&w| hash.u64(w));
         }
     }
-    hash
+    hash.finish()
 }
 
 #[cfg(test)]

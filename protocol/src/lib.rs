@@ -4,13 +4,14 @@
 //! service names ([`names`]), capacity limits ([`limits`]), the fixed-layout hot-path
 //! messages ([`messages`]), their validation ([`validate`]), the serde/bincode encoding
 //! of variable-sized data ([`codec`]), the team channel ([`team`]), the shared monotonic
-//! clock ([`clock`]) and the iceoryx2 service settings ([`ipc`]).
+//! clock ([`clock`]), the plan and state digest ([`digest`]) and the iceoryx2 service settings ([`ipc`]).
 //!
 //! Processes never build iceoryx2 services or parse messages themselves; they call this
 //! crate so that both ends of every channel agree by construction.
 
 pub mod clock;
 pub mod codec;
+pub mod digest;
 pub mod ipc;
 pub mod limits;
 pub mod messages;

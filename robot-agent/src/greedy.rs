@@ -11,7 +11,7 @@
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
 use crate::motion::distance;
-use crate::policy::{fnv1a, Decision, Policy};
+use crate::policy::{Decision, Policy};
 use crate::task::{self, Progress, Task};
 
 pub struct Greedy;
@@ -102,7 +102,7 @@ fn nearest_free(sensation: &Sensation, free: &[bool], object: usize) -> Option<u
 }
 
 fn digest(claims: &[Option<Claim>]) -> u64 {
-    fnv1a(claims.iter().flat_map(|claim| {
+    protocol::digest::of_words(claims.iter().flat_map(|claim| {
         let objects = claim.as_ref().map_or(&[][..], |c| c.objects.as_slice());
         std::iter::once(objects.len() as u64).chain(objects.iter().map(|&o| o as u64))
     }))

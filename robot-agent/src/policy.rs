@@ -64,14 +64,3 @@ pub fn by_name(name: &str, options: &PolicyOptions) -> Result<Box<dyn Policy>, S
         )),
     }
 }
-
-/// FNV-1a, the digest used for plans.
-pub fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
-    for word in words {
-        for byte in word.to_le_bytes() {
-            hash = (hash ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    hash
-}

@@ -440,13 +440,12 @@ impl Session<'_> {
         } else {
             self.policies.join("+")
         };
-        let summary = self.world.summary(
+        let mut summary = self.world.summary(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),
             &policy,
             self.invalid_messages,
         );
-        let mut summary = summary;
         self.receive_team_messages();
         summary.plans = std::mem::take(&mut self.plans);
         // Robots announce in whatever order the scheduler runs them; the record is by tick.

@@ -408,26 +408,21 @@ impl World {
 
     /// FNV-1a over the bits of every robot and object position and every object state.
     pub fn state_digest(&self) -> u64 {
-        let mut hash = 0xcbf2_9ce4_8422_2325u64;
-        let mut feed = |bits: u32| {
-            for byte in bits.to_le_bytes() {
-                hash = (hash ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
-            }
-        };
+        let mut hash = protocol::digest::Fnv1a::default();
         for id in 0..self.robots.len() {
             let pose = self.physics.robot_pose(id);
-            pose.position.iter().for_each(|v| feed(v.to_bits()));
-            feed(pose.heading.to_bits());
+            pose.position.iter().for_each(|v| hash.u32(v.to_bits()));
+            hash.u32(pose.heading.to_bits());
         }
         for (position, status) in self.object_positions.iter().zip(&self.objects) {
-            position.iter().for_each(|v| feed(v.to_bits()));
-            feed(match status {
+            position.iter().for_each(|v| hash.u32(v.to_bits()));
+            hash.u32(match status {
                 ObjectStatus::Free => 0,
                 ObjectStatus::Carried(r) => 1 + *r as u32,
                 ObjectStatus::Deposited => u32::MAX,
             });
         }
-        hash
+        hash.finish()
     }
 }
 
