@@ -12,7 +12,9 @@
 //! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
 //!   learning budget, anytime.
 //! - [`schedule`]: Progressive Reschedule's allocators — Least Workload (LPT), Brute Force
-//!   with symmetry pruning, and an exact branch and bound.
+//!   with symmetry pruning, and an exact allocator.
+//! - [`number_partition`]: the exact allocator's solver — optimal multi-way number
+//!   partitioning by sequential partitioning with iterative weakening.
 //! - [`plan`]: one pass of Table I — learn, then reschedule π* into per-robot task lists,
 //!   with the predicted completion time and the plan digest.
 //! - [`relearn`]: the inconsistencies between perceptions that raise the re-learning flag.
@@ -23,6 +25,7 @@
 pub mod exact;
 pub mod hybrid_state;
 pub mod model;
+pub mod number_partition;
 pub mod perception;
 pub mod pipeline;
 pub mod plan;

@@ -8,15 +8,15 @@
 //!   optimum (Graham's bound).
 //! - [`brute_force`]: every allocation, up to robot symmetry (robots are interchangeable, so
 //!   allocations are set partitions into at most m blocks). Only for n ≤ [`BRUTE_FORCE_LIMIT`].
-//! - [`exact`]: depth-first branch and bound, starting from LPT's makespan, with robot
-//!   symmetry pruning and the bin-completion waste bound; it returns a true optimum.
+//! - [`exact`]: a true optimum. Up to [`number_partition::MAX_ITEMS`] tasks it is
+//!   sequential number partitioning with iterative weakening (see
+//!   [`number_partition`]); beyond that, a depth-first branch and bound from LPT's
+//!   makespan, which is exact but has no useful time bound.
 //!
-//! Where `exact` stands (release build, uniform (0, 100) costs, `cargo run --release -p
-//! brain --example exact_timing`): 20 tasks take under 10 ms on 2–5 robots and 25 tasks
-//! 1–4 s on 3–5 robots, but 30 tasks on 3 robots run for minutes. Near-perfect partitions
-//! of real-valued costs are what it must rule out, and the bounds are not yet strong
-//! enough for that; a bin-packing formulation with binary search on the makespan is the
-//! next step.
+//! Solve times are measured by `cargo run --release -p brain --example exact_timing`
+//! and reported in docs/BRAIN.md.
+
+use crate::number_partition;
 
 /// One allocation: which tasks each robot does, and the resulting makespan.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,13 +151,32 @@ impl Brute<'_> {
     }
 }
 
-/// A true optimum, by depth-first branch and bound.
+/// A true optimum (to within [`number_partition::TOLERANCE`] of the total cost).
+pub fn exact(robots: usize, costs: &[f64]) -> Result<Allocation, ScheduleError> {
+    check(robots, costs)?;
+    match number_partition::partition(robots, costs) {
+        Some(bins) => {
+            let mut owner = vec![0; costs.len()];
+            for (robot, &bin) in bins.iter().enumerate() {
+                for (task, slot) in owner.iter_mut().enumerate() {
+                    if bin & (1u64 << task) != 0 {
+                        *slot = robot;
+                    }
+                }
+            }
+            Ok(allocation(robots, costs, &owner))
+        }
+        None => branch_and_bound(robots, costs),
+    }
+}
+
+/// A true optimum by depth-first branch and bound: the fallback for many tasks.
 ///
 /// Tasks are placed largest first. A branch is cut when a robot would reach the best
 /// makespan so far (which starts at LPT's), or when a lower bound does: the average load
 /// `total / m`, and "the next task must go somewhere": `min load + next cost`. Robots with
 /// equal loads are interchangeable, so only one of them is tried.
-pub fn exact(robots: usize, costs: &[f64]) -> Result<Allocation, ScheduleError> {
+fn branch_and_bound(robots: usize, costs: &[f64]) -> Result<Allocation, ScheduleError> {
     let lpt = least_workload(robots, costs)?;
     let order = by_cost_descending(costs);
     let sorted: Vec<f64> = order.iter().map(|&t| costs[t]).collect();
@@ -300,17 +319,39 @@ mod tests {
     }
 
     #[test]
-    fn exact_beats_or_matches_lpt_on_twenty_tasks() {
-        // 30 tasks on 3–5 robots is the bar; see the module docs for where the
-        // exact search stands today (it does not meet it yet).
+    fn exact_equals_branch_and_bound_on_random_and_integer_costs() {
         use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
-        for robots in 2..=5 {
-            let costs: Vec<f64> = (0..20).map(|_| rng.gen_range(0.0..100.0)).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(16);
+        for case in 0..24 {
+            let robots = 2 + case % 4;
+            let costs: Vec<f64> = (0..16)
+                .map(|_| match case % 2 {
+                    0 => rng.gen_range(0.0..100.0),
+                    _ => rng.gen_range(1..=20) as f64,
+                })
+                .collect();
+            let fast = exact(robots, &costs).unwrap();
+            let reference = branch_and_bound(robots, &costs).unwrap();
+            assert_is_partition(costs.len(), &fast);
+            assert!(
+                (fast.makespan - reference.makespan).abs() < 1e-9,
+                "{costs:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn exact_solves_thirty_tasks_on_three_to_five_robots() {
+        // The bar. Timing is measured by the exact_timing example, not here.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
+        for robots in 3..=5 {
+            let costs: Vec<f64> = (0..30).map(|_| rng.gen_range(0.0..100.0)).collect();
             let best = exact(robots, &costs).unwrap();
-            assert_is_partition(20, &best);
-            let lpt = least_workload(robots, &costs).unwrap();
-            assert!(best.makespan <= lpt.makespan);
+            assert_is_partition(30, &best);
+            let max = loads(&costs, &best).into_iter().fold(0.0, f64::max);
+            assert!((max - best.makespan).abs() < 1e-9);
+            assert!(best.makespan <= least_workload(robots, &costs).unwrap().makespan);
             assert!(best.makespan >= costs.iter().sum::<f64>() / robots as f64 - 1e-9);
         }
     }
@@ -318,8 +359,11 @@ mod tests {
     proptest! {
         #[test]
         fn exact_equals_brute_force_and_lpt_keeps_grahams_bound(
-            robots in 1usize..=4,
-            costs in proptest::collection::vec(0.0f64..100.0, 0..=9),
+            robots in 1usize..=5,
+            costs in proptest::collection::vec(
+                prop_oneof![0.0f64..100.0, (0u8..=12).prop_map(f64::from)],
+                0..=10,
+            ),
         ) {
             let lpt = least_workload(robots, &costs).unwrap();
             let best = exact(robots, &costs).unwrap();
