@@ -4,6 +4,8 @@
 //! The modules, in the order of the framework's cycle:
 //! - [`sensation`]: ES — the sensation as the robot's view, with optional, seeded
 //!   perception noise.
+//! - [`object_memory`]: object permanence, so that a missed detection is not an object
+//!   gone.
 //! - [`perception`]: NP (eq. 7–8) — a competitive-learning network groups object
 //!   positions into entities; k-means for comparison.
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
@@ -26,6 +28,7 @@ pub mod exact;
 pub mod hybrid_state;
 pub mod model;
 pub mod number_partition;
+pub mod object_memory;
 pub mod perception;
 pub mod pipeline;
 pub mod plan;

@@ -21,6 +21,8 @@ pub struct BrainConfig {
     pub noise: NoiseModel,
     /// Relearn when an object moved more than this, m, without being carried.
     pub relearn_tolerance: f64,
+    /// A free object missed this many ticks in a row is taken as gone (object memory).
+    pub miss_memory_ticks: u64,
 }
 
 impl Default for BrainConfig {
@@ -32,6 +34,7 @@ impl Default for BrainConfig {
             sweep_speed_factor: 0.6,
             noise: NoiseModel::default(),
             relearn_tolerance: 0.05,
+            miss_memory_ticks: 20,
         }
     }
 }

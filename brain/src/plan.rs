@@ -66,6 +66,9 @@ pub struct Plan {
     pub tasks: Vec<Vec<PlanAction>>,
     /// Each robot's role once its switches are done.
     pub roles: Vec<Role>,
+    /// `sweeps_done_s[entity]`: when, from the plan's start, the last sweep onto that
+    /// entity is predicted to end (0 if none): how long a collect of it should wait.
+    pub sweeps_done_s: Vec<f64>,
     pub learning_episodes: u32,
     /// Q-value updates made while learning this plan.
     pub q_updates: u64,
@@ -85,10 +88,11 @@ pub fn plan(
     };
     let learned: Learned<PlanAction> = q_learning::learn(&start, config, table);
     let (tasks, roles) = reschedule(model, &learned.best_actions);
-    let predicted_completion_s = simulate(model, &tasks);
+    let (predicted_completion_s, sweeps_done_s) = timeline(model, &tasks);
     Plan {
         digest: digest(&tasks, &roles),
         predicted_completion_s,
+        sweeps_done_s,
         tasks,
         roles,
         learning_episodes: learned.episodes,
@@ -125,9 +129,11 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
             .expect("costs from the model are finite and non-negative");
         for (slot, assigned) in allocation.assignment.iter().enumerate() {
             let robot = members[slot];
-            // Longest first, as LPT assigned them; sweeps before any collect.
+            // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
+            // (which keeps a sweep's approach from where π* left the sweeper, and a
+            // collect of a swept entity after its sweep).
             let mut mine: Vec<usize> = assigned.clone();
-            mine.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+            mine.sort_unstable();
             tasks[robot].extend(mine.into_iter().map(|t| work[t].1));
         }
     }
@@ -136,6 +142,11 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
 
 /// The team completion time of per-robot task lists in the model.
 pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
+    timeline(model, tasks).0
+}
+
+/// The team completion time of per-robot task lists, and when each entity's sweeps end.
+pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>) {
     let mut m = model.clone();
     let phase = |a: &PlanAction| match a {
         PlanAction::Switch { .. } => 0,
@@ -149,7 +160,10 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
             }
         }
     }
-    m.makespan()
+    (
+        m.makespan(),
+        m.entities.iter().map(|e| e.ready_at).collect(),
+    )
 }
 
 fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {

@@ -7,7 +7,8 @@
 //!   give each to the robot with the least workload so far. Within (4/3 − 1/(3m)) of the
 //!   optimum (Graham's bound).
 //! - [`brute_force`]: every allocation, up to robot symmetry (robots are interchangeable, so
-//!   allocations are set partitions into at most m blocks). Only for n ≤ [`BRUTE_FORCE_LIMIT`].
+//!   allocations are set partitions into at most m blocks). Only where those number at
+//!   most [`BRUTE_FORCE_LIMIT`] (2^24): n ≤ 25, 16, 14 and 13 tasks on 2, 3, 4 and 5 robots.
 //! - [`exact`]: a true optimum. Up to [`number_partition::MAX_ITEMS`] tasks it is
 //!   sequential number partitioning with iterative weakening (see
 //!   [`number_partition`]); beyond that, a depth-first branch and bound from LPT's
@@ -26,15 +27,38 @@ pub struct Allocation {
     pub assignment: Vec<Vec<usize>>,
 }
 
-/// The largest `n` brute force is run on: Bell(12) ≈ 4.2 million partitions.
-pub const BRUTE_FORCE_LIMIT: usize = 12;
+/// Brute force runs only where the allocations up to robot symmetry (set partitions of
+/// the tasks into at most m blocks, Σ_{k ≤ m} S(n, k)) number at most this: 2^24, about
+/// 0.4 s on this machine.
+pub const BRUTE_FORCE_LIMIT: u64 = 1 << 24;
+
+/// The number of allocations brute force visits: set partitions of `tasks` into at most
+/// `robots` blocks (saturating at `u64::MAX`).
+pub fn brute_force_allocations(robots: usize, tasks: usize) -> u64 {
+    // Stirling numbers of the second kind, row by row: S(n, k) = k·S(n−1, k) + S(n−1, k−1).
+    let width = robots.min(tasks.max(1));
+    let mut row = vec![0u64; width + 1];
+    row[0] = 1; // S(0, 0)
+    for _ in 0..tasks {
+        for k in (1..=width).rev() {
+            row[k] = (k as u64).saturating_mul(row[k]).saturating_add(row[k - 1]);
+        }
+        row[0] = 0;
+    }
+    row.iter().fold(0u64, |sum, s| sum.saturating_add(*s))
+}
+
+/// Whether brute force accepts this problem size (see [`BRUTE_FORCE_LIMIT`]).
+pub fn brute_force_accepts(robots: usize, tasks: usize) -> bool {
+    brute_force_allocations(robots, tasks) <= BRUTE_FORCE_LIMIT
+}
 
 /// Why an allocation problem was refused.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ScheduleError {
     NoRobots,
     BadCost { task: usize, cost: f64 },
-    TooManyTasksForBruteForce { tasks: usize },
+    TooManyTasksForBruteForce { tasks: usize, robots: usize },
 }
 
 impl std::fmt::Display for ScheduleError {
@@ -45,9 +69,11 @@ impl std::fmt::Display for ScheduleError {
                 f,
                 "costs[{task}] is {cost}: costs must be finite and non-negative"
             ),
-            ScheduleError::TooManyTasksForBruteForce { tasks } => write!(
+            ScheduleError::TooManyTasksForBruteForce { tasks, robots } => write!(
                 f,
-                "{tasks} tasks exceed the brute-force limit of {BRUTE_FORCE_LIMIT}"
+                "{tasks} tasks on {robots} robots have {} allocations, over the brute-force \
+                 limit of {BRUTE_FORCE_LIMIT}",
+                brute_force_allocations(*robots, *tasks)
             ),
         }
     }
@@ -108,8 +134,11 @@ pub fn least_workload(robots: usize, costs: &[f64]) -> Result<Allocation, Schedu
 /// Every allocation up to robot symmetry; the best one found first wins ties.
 pub fn brute_force(robots: usize, costs: &[f64]) -> Result<Allocation, ScheduleError> {
     check(robots, costs)?;
-    if costs.len() > BRUTE_FORCE_LIMIT {
-        return Err(ScheduleError::TooManyTasksForBruteForce { tasks: costs.len() });
+    if !brute_force_accepts(robots, costs.len()) {
+        return Err(ScheduleError::TooManyTasksForBruteForce {
+            tasks: costs.len(),
+            robots,
+        });
     }
     let mut search = Brute {
         costs,
@@ -302,6 +331,20 @@ mod tests {
     }
 
     #[test]
+    fn brute_force_counts_set_partitions() {
+        // Bell numbers when robots ≥ tasks; 2^(n−1) for two robots.
+        assert_eq!(brute_force_allocations(12, 12), 4_213_597);
+        assert_eq!(brute_force_allocations(2, 15), 1 << 14);
+        assert_eq!(brute_force_allocations(3, 0), 1);
+        assert_eq!(brute_force_allocations(1, 9), 1);
+        // The largest accepted task counts: 25, 16, 14 and 13 on 2, 3, 4 and 5 robots.
+        for (robots, largest) in [(2, 25), (3, 16), (4, 14), (5, 13)] {
+            assert!(brute_force_accepts(robots, largest), "{robots} robots");
+            assert!(!brute_force_accepts(robots, largest + 1), "{robots} robots");
+        }
+    }
+
+    #[test]
     fn edge_cases() {
         assert_eq!(least_workload(3, &[]).unwrap().makespan, 0.0);
         assert_eq!(exact(3, &[]).unwrap().makespan, 0.0);
@@ -313,7 +356,7 @@ mod tests {
             Err(ScheduleError::BadCost { task: 1, .. })
         ));
         assert!(matches!(
-            brute_force(2, &[1.0; BRUTE_FORCE_LIMIT + 1]),
+            brute_force(5, &[1.0; 14]),
             Err(ScheduleError::TooManyTasksForBruteForce { .. })
         ));
     }

@@ -13,8 +13,6 @@
 use std::time::Instant;
 
 use brain::exact::optimum;
-use brain::hybrid_state::Role;
-use brain::model::{Capability, Goal, ModelEntity, ModelParams, ModelRobot, TeamModel};
 use brain::perception::{competitive_entities, kmeans, PerceptionConfig};
 use brain::pipeline::{perceive_and_plan, BrainConfig};
 use brain::plan::plan;
@@ -132,39 +130,13 @@ fn perception_comparison(seeds: u64) -> Result<(), String> {
     Ok(())
 }
 
-fn small_instance(rng: &mut ChaCha8Rng) -> TeamModel {
-    let objects = rng.gen_range(3..=6u32);
-    let mut entities = Vec::new();
-    let mut left = objects;
-    while left > 0 {
-        let count = rng.gen_range(1..=left.min(2));
-        left -= count;
-        entities.push(ModelEntity {
-            position: [rng.gen_range(0.5..9.5), rng.gen_range(0.5..9.5)],
-            count,
-            ready_at: 0.0,
-        });
-    }
-    let robot = |id, capability, role| ModelRobot::idle(id, capability, role, [5.0, 5.0]);
-    TeamModel {
-        robots: vec![
-            robot(0, Capability::P2, Role::P2),
-            robot(1, Capability::P2, Role::P2),
-            robot(2, Capability::SweepOrPick1, Role::S),
-        ],
-        entities,
-        params: ModelParams::default_field(),
-        goal: Goal::Time,
-    }
-}
-
 fn exact_gap(seeds: u64) {
     let trials = 10 * seeds;
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let config = BrainConfig::default();
     let (mut gaps, mut optimal, mut exact_ms) = (vec![], 0, vec![]);
     for trial in 0..trials {
-        let model = small_instance(&mut rng);
+        let model = crate::anytime::small_instance(&mut rng);
         let start = Instant::now();
         let best = optimum(&model).expect("small instances are within the limit");
         exact_ms.push(start.elapsed().as_secs_f64() * 1e3);
@@ -218,7 +190,7 @@ fn allocation_gap(seeds: u64) {
                 lpt_us.push(t);
                 let (exact, t) = timed(&|| schedule::exact(robots, &costs).unwrap().makespan);
                 exact_us.push(t);
-                if tasks <= schedule::BRUTE_FORCE_LIMIT {
+                if schedule::brute_force_accepts(robots, tasks) {
                     let (brute, t) =
                         timed(&|| schedule::brute_force(robots, &costs).unwrap().makespan);
                     assert!((brute - exact).abs() < 1e-9, "exact must equal brute force");

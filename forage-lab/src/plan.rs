@@ -5,11 +5,11 @@ use std::path::Path;
 use brain::model::PlanAction;
 use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
 use brain::q_learning::{Budget, QTable};
-use brain::sensation::{sense, NoiseModel};
+use brain::sensation::{sense, NoiseModel, View};
 use rand_chacha::rand_core::SeedableRng;
 use serde::Serialize;
 use serde_json::{json, Value};
-use world_server::scenario::ScenarioSpec;
+use world_server::scenario::{Scenario, ScenarioSpec};
 use world_server::world::World;
 
 pub const DEFAULT_BUDGET: u32 = 400;
@@ -38,19 +38,26 @@ fn describe(action: &PlanAction, team: &TeamPlan) -> Value {
     }
 }
 
+/// One planning pass on a scenario's initial state, without noise: what every robot of
+/// the team computes first. Returns the view it planned on and the plan.
+pub fn initial_plan(scenario: Scenario, brain_seed: u64, budget: u32) -> (View, TeamPlan) {
+    let world = World::new(scenario);
+    let sensation = world.sensation();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(brain_seed);
+    let view = sense(&sensation, &NoiseModel::default(), &mut rng);
+    let mut config = BrainConfig::default();
+    config.learning.budget = Budget::Episodes(budget);
+    config.learning.seed = brain_seed;
+    let team = perceive_and_plan(&view, &config, &mut QTable::default());
+    (view, team)
+}
+
 pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
     if budget == 0 {
         return Err("--budget: must be at least 1 episode".into());
     }
     let spec = ScenarioSpec::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let world = World::new(spec.build(seed));
-    let sensation = world.sensation();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let view = sense(&sensation, &NoiseModel::default(), &mut rng);
-    let mut config = BrainConfig::default();
-    config.learning.budget = Budget::Episodes(budget);
-    config.learning.seed = seed;
-    let team = perceive_and_plan(&view, &config, &mut QTable::default());
+    let (view, team) = initial_plan(spec.build(seed), seed, budget);
     let mut tasks = vec![Vec::new(); view.robots.len()];
     let mut roles: Vec<&'static str> = view.robots.iter().map(|r| r.role.label()).collect();
     for (slot, &robot) in team.robot_ids.iter().enumerate() {

@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use brain::schedule::{self, Allocation, ScheduleError, BRUTE_FORCE_LIMIT};
+use brain::schedule::{self, Allocation, ScheduleError};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Deserialize)]
@@ -46,7 +46,7 @@ fn solve(problem: &Problem) -> Result<Line, ScheduleError> {
     Ok(Line {
         lpt: timed(schedule::least_workload, problem)?,
         exact: timed(schedule::exact, problem)?,
-        brute: if problem.costs.len() <= BRUTE_FORCE_LIMIT {
+        brute: if schedule::brute_force_accepts(problem.robots, problem.costs.len()) {
             Some(timed(schedule::brute_force, problem)?)
         } else {
             None

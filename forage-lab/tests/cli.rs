@@ -47,16 +47,18 @@ fn schedule_answers_each_line_in_order() {
 
 #[test]
 fn schedule_leaves_brute_force_out_beyond_its_limit() {
-    let costs: Vec<String> = (1..=13).map(|c| c.to_string()).collect();
+    let costs: Vec<String> = (1..=14).map(|c| c.to_string()).collect();
     let path = input_file(
         "big.jsonl",
-        &format!("{{\"robots\": 3, \"costs\": [{}]}}\n", costs.join(",")),
+        &format!("{{\"robots\": 5, \"costs\": [{}]}}\n", costs.join(",")),
     );
     let (code, stdout, _) = forage_lab(&["schedule", "--input", &path]);
     assert_eq!(code, Some(0));
     let line: Value = serde_json::from_str(stdout.trim()).unwrap();
     assert!(line.get("brute").is_none());
-    assert_eq!(line["exact"]["makespan"], 31.0); // 91 / 3 rounded up to a feasible load
+    // 5 robots, 14 tasks: 5.5 × 10^7 allocations, over the limit. 105 / 5 = 21:
+    // 14+7, 13+8, 12+9, 11+10 and 1+…+6 make a perfect partition.
+    assert_eq!(line["exact"]["makespan"], 21.0);
 }
 
 #[test]

@@ -4,7 +4,9 @@
 //! service names ([`names`]), capacity limits ([`limits`]), the fixed-layout hot-path
 //! messages ([`messages`]), their validation ([`validate`]), the serde/bincode encoding
 //! of variable-sized data ([`codec`]), the team channel ([`team`]), the shared monotonic
-//! clock ([`clock`]), the plan and state digest ([`digest`]) and the iceoryx2 service settings ([`ipc`]).
+//! clock ([`clock`]), the plan and state digest ([`digest`]), the transport abstraction
+//! with its in-memory implementation ([`transport`]) and the iceoryx2 service settings
+//! ([`ipc`]).
 //!
 //! Processes never build iceoryx2 services or parse messages themselves; they call this
 //! crate so that both ends of every channel agree by construction.
@@ -17,6 +19,7 @@ pub mod limits;
 pub mod messages;
 pub mod names;
 pub mod team;
+pub mod transport;
 pub mod validate;
 
 pub use messages::{

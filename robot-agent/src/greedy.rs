@@ -11,10 +11,14 @@
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
 use crate::motion::distance;
-use crate::policy::{Decision, Policy};
+use crate::policy::{Decision, Intent, Policy};
 use crate::task::{self, Progress, Task};
 
-pub struct Greedy;
+#[derive(Debug, Default)]
+pub struct Greedy {
+    /// This robot's claim at the last decision, for [`Policy::intent`].
+    last_claim: Option<Claim>,
+}
 
 /// The objects a robot is going for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -31,9 +35,22 @@ impl Policy for Greedy {
         let claims = assign(sensation);
         let plan_digest = digest(&claims);
         let command = command_for(sensation, me, claims[me].as_ref());
+        self.last_claim = claims[me].clone();
         Decision {
             command,
             plan_digest,
+        }
+    }
+
+    fn intent(&self) -> Intent {
+        let objects = self
+            .last_claim
+            .as_ref()
+            .map_or(Vec::new(), |c| c.objects.clone());
+        Intent {
+            heading_for: objects.clone(),
+            claimed: objects,
+            plans_made: 0,
         }
     }
 }
@@ -174,20 +191,28 @@ mod tests {
             ],
             &[[2.0, 2.0], [8.0, 2.0], [5.0, 8.0], [3.0, 3.0]],
         );
-        let digests: Vec<u64> = (0..3).map(|me| Greedy.decide(&s, me).plan_digest).collect();
+        let digests: Vec<u64> = (0..3)
+            .map(|me| Greedy::default().decide(&s, me).plan_digest)
+            .collect();
         assert!(digests.iter().all(|&d| d == digests[0]));
     }
 
     #[test]
     fn a_robot_picks_when_in_reach_and_delivers_when_carrying() {
         let mut s = sensation(&[([2.0, 2.0], Capability::P1)], &[[2.25, 2.0]]);
-        assert_eq!(Greedy.decide(&s, 0).command.action, Action::Pick as u8);
+        assert_eq!(
+            Greedy::default().decide(&s, 0).command.action,
+            Action::Pick as u8
+        );
         s.robots[0].carrying = 1;
         s.objects[0].state = ObjectState::Carried as u8;
-        let heading = Greedy.decide(&s, 0).command.velocity;
+        let heading = Greedy::default().decide(&s, 0).command.velocity;
         assert!(heading[0] > 0.0 && heading[1] > 0.0, "towards the deposit");
         s.robots[0].position = [5.2, 5.1];
-        assert_eq!(Greedy.decide(&s, 0).command.action, Action::Drop as u8);
+        assert_eq!(
+            Greedy::default().decide(&s, 0).command.action,
+            Action::Drop as u8
+        );
     }
 
     #[test]
@@ -199,11 +224,11 @@ mod tests {
             ],
             &[[2.0, 2.0]],
         );
-        let flexible = Greedy.decide(&s, 0).command;
+        let flexible = Greedy::default().decide(&s, 0).command;
         assert_eq!(flexible.action, Action::SwitchRole as u8);
         assert_eq!(flexible.role, Role::P1 as u8);
         assert!(assign(&s)[1].is_none());
-        let parked = Greedy.decide(&s, 1).command;
+        let parked = Greedy::default().decide(&s, 1).command;
         assert_eq!(parked.action, Action::Move as u8);
     }
 }

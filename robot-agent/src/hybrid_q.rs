@@ -1,6 +1,7 @@
 //! The think-alike brain as a robot's policy (`--policy hybrid-q`).
 //!
-//! Each tick: ES turns the sensation into this robot's view. If there is no plan yet, or
+//! Each tick: ES turns the sensation into this robot's view (with object permanence: a
+//! missed detection is not an object gone). If there is no plan yet, or
 //! the perception is inconsistent with the one the plan was made on, the robot starts
 //! relearning — on a worker thread, so it keeps executing its current task meanwhile.
 //! A plan started at tick t is adopted at tick t + `plan_lag_ticks`, whatever the wall
@@ -18,8 +19,10 @@
 //! tick and relearns: the paper's DP → RS path.
 //!
 //! Relearning triggers: an object missing, appearing, or displaced beyond the tolerance
-//! from where the plan saw it (compared with the plan's view, so that slow pushes add up;
-//! objects the plan itself sweeps are exempt), a robot that died, a role changed other
+//! from where the plan saw it (compared with the plan's view, so that slow pushes add up)
+//! and out of its entity (farther than the pick radius plus the tolerance from the
+//! entity's centre: a nudge within its entity changes nothing the plan relies on; objects
+//! the plan itself sweeps are exempt), a robot that died, a role changed other
 //! than planned, and a plan overdue by half its predicted time plus 10 s with objects
 //! still out. All of these are read off the common sensation, so think-alike robots
 //! trigger together.
@@ -29,6 +32,7 @@ use std::thread::JoinHandle;
 
 use brain::hybrid_state::{Role, StateKey};
 use brain::model::{distance, Goal, PlanAction};
+use brain::object_memory::ObjectMemory;
 use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
 use brain::q_learning::QTable;
 use brain::relearn::{inconsistencies, Inconsistency};
@@ -37,7 +41,7 @@ use protocol::{Command, ObjectState, Sensation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::policy::{Decision, Policy};
+use crate::policy::{Decision, Intent, Policy};
 use crate::task::{self, Progress, Task};
 
 type Table = QTable<StateKey, PlanAction>;
@@ -51,18 +55,30 @@ struct Adopted {
     team: TeamPlan,
     view: View,
     at_time_s: f64,
+    /// Until then, the objects the plan sweeps may be anywhere on their way.
+    sweeps_due_s: f64,
+}
+
+/// When a sweep predicted to end `done_s` after a plan adopted at `start_s` is overdue:
+/// half as long again, plus 5 s. Collects wait for a swept entity until then, and swept
+/// objects are exempt from the displacement trigger until then.
+fn sweep_deadline(start_s: f64, done_s: f64) -> f64 {
+    start_s + done_s * 1.5 + 5.0
 }
 
 pub struct HybridQ {
     config: BrainConfig,
     plan_lag_ticks: u64,
     noise_rng: ChaCha8Rng,
+    memory: ObjectMemory,
     table: Option<Table>,
     pending: Option<Pending>,
     adopted: Option<Adopted>,
     previous: Option<View>,
     queue: VecDeque<Step>,
     current: Option<Task>,
+    /// The rest of the current collect, if one pick cannot take all of its share.
+    after_pick: Option<Step>,
     replans: u32,
     /// A goal switch announced for a future tick.
     goal_switch: Option<(Goal, u64)>,
@@ -76,18 +92,20 @@ impl HybridQ {
         let noise_seed =
             config.learning.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1));
         Self {
-            config,
             plan_lag_ticks,
             noise_rng: ChaCha8Rng::seed_from_u64(noise_seed),
+            memory: ObjectMemory::new(config.miss_memory_ticks),
             table: Some(Table::default()),
             pending: None,
             adopted: None,
             previous: None,
             queue: VecDeque::new(),
             current: None,
+            after_pick: None,
             replans: 0,
             goal_switch: None,
             replan_requested: false,
+            config,
         }
     }
 
@@ -119,22 +137,32 @@ impl HybridQ {
         let pending = self.pending.take().expect("due implies pending");
         let (team, table, view) = pending.worker.join().expect("the planner does not panic");
         self.table = Some(table);
-        let deadline_s = sensation.sim_time_s + team.plan.predicted_completion_s;
+        let start_s = sensation.sim_time_s;
         self.queue = team
             .tasks_of(me)
             .iter()
-            .flat_map(|action| expand(action, &team, deadline_s))
+            .flat_map(|action| expand(action, &team, start_s))
             .collect();
         self.current = None;
+        self.after_pick = None;
         if sensation.robots[me].carrying > 0 {
             // The plan counted on this robot delivering what it holds first.
             self.queue.push_front(Step::Then(Task::Drop));
             self.queue.push_front(Step::Then(Task::CarryToDeposit));
         }
+        tracing::debug!(
+            robot = me,
+            tick = sensation.stamp.tick,
+            predicted_s = team.plan.predicted_completion_s,
+            "adopted: {:?}",
+            team.tasks_of(me)
+        );
+        let last_sweep = team.plan.sweeps_done_s.iter().copied().fold(0.0, f64::max);
         self.adopted = Some(Adopted {
+            sweeps_due_s: sweep_deadline(start_s, last_sweep),
             team,
             view,
-            at_time_s: sensation.sim_time_s,
+            at_time_s: start_s,
         });
     }
 
@@ -150,10 +178,22 @@ impl HybridQ {
         }
         let planned_roles = planned_roles(&adopted.team, view);
         let tolerance = self.config.relearn_tolerance;
-        let swept = swept_objects(&adopted.team);
+        let sweeping = sensation.sim_time_s < adopted.sweeps_due_s;
+        let swept = if sweeping {
+            swept_objects(&adopted.team)
+        } else {
+            Vec::new()
+        };
+        let slack = self.config.pick_radius_factor * view.info.reach as f64 + tolerance;
         let drifted = inconsistencies(&adopted.view, view, &planned_roles, tolerance)
             .into_iter()
-            .any(|i| !matches!(i, Inconsistency::Displaced { object, .. } if swept.contains(&object)));
+            .any(|i| match i {
+                Inconsistency::Displaced { object, .. } => {
+                    !swept.contains(&object)
+                        && !within_its_entity(&adopted.team, view, object, slack)
+                }
+                _ => true,
+            });
         let changed = self.previous.as_ref().is_some_and(|previous| {
             inconsistencies(previous, view, &planned_roles, f64::INFINITY)
                 .iter()
@@ -161,7 +201,18 @@ impl HybridQ {
         });
         let predicted = adopted.team.plan.predicted_completion_s;
         let overdue = sensation.sim_time_s - adopted.at_time_s > predicted * 1.5 + 10.0;
-        drifted || changed || (overdue && !view.objects.is_empty())
+        let overdue = overdue && !view.objects.is_empty();
+        if drifted || changed || overdue {
+            tracing::debug!(
+                tick = view.tick,
+                drifted,
+                changed,
+                overdue,
+                "relearning: {:?}",
+                inconsistencies(&adopted.view, view, &planned_roles, tolerance)
+            );
+        }
+        drifted || changed || overdue
     }
 
     fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
@@ -178,7 +229,11 @@ impl HybridQ {
                     }
                 }
                 match self.queue.pop_front() {
-                    Some(step) => self.current = Some(step.into_task(sensation, me)),
+                    Some(step) => {
+                        let (task, rest) = step.into_task(sensation, me);
+                        self.current = Some(task);
+                        self.after_pick = rest;
+                    }
                     None => return idle(sensation, me),
                 }
             }
@@ -187,9 +242,20 @@ impl HybridQ {
             if progress == Progress::Working {
                 return command;
             }
+            tracing::debug!(
+                robot = me,
+                tick = sensation.stamp.tick,
+                ?progress,
+                "task ended: {task:?}"
+            );
             let picked = matches!(task, Task::Pick { .. }) && progress == Progress::Done;
             self.current = None;
+            let rest = self.after_pick.take();
             if picked {
+                // What one pick could not take of this collect is fetched on a next trip.
+                if let Some(rest) = rest {
+                    self.queue.push_front(rest);
+                }
                 self.queue.push_front(Step::Then(Task::Drop));
                 self.queue.push_front(Step::Then(Task::CarryToDeposit));
             }
@@ -203,7 +269,9 @@ impl Policy for HybridQ {
     }
 
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
-        let view = sense(sensation, &self.config.noise, &mut self.noise_rng);
+        let view = self
+            .memory
+            .recall(sense(sensation, &self.config.noise, &mut self.noise_rng));
         self.adopt_if_due(sensation, me);
         if let Some((goal, from_tick)) = self.goal_switch {
             if sensation.stamp.tick >= from_tick {
@@ -227,6 +295,24 @@ impl Policy for HybridQ {
     fn switch_goal(&mut self, goal: Goal, from_tick: u64) {
         self.goal_switch = Some((goal, from_tick));
     }
+
+    fn intent(&self) -> Intent {
+        let heading_for = match &self.current {
+            Some(Task::Pick { objects }) => objects.clone(),
+            _ => Vec::new(),
+        };
+        let mut claimed = heading_for.clone();
+        for step in self.queue.iter().chain(&self.after_pick) {
+            claimed.extend(step.claimed());
+        }
+        claimed.sort_unstable();
+        claimed.dedup();
+        Intent {
+            heading_for,
+            claimed,
+            plans_made: self.replans,
+        }
+    }
 }
 
 /// Each robot's expected role: the plan's, for robots in it; as seen, for the rest.
@@ -240,6 +326,24 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
                 .map_or(r.role, |slot| team.plan.roles[slot])
         })
         .collect()
+}
+
+/// Whether `object` still lies within `slack` of the centre of the entity the plan put
+/// it in: the plan is about entities, so a nudge inside its entity changes nothing the
+/// plan relies on (the pick goes to where the object is).
+fn within_its_entity(team: &TeamPlan, view: &View, object: usize, slack: f64) -> bool {
+    let Some(position) = view
+        .objects
+        .iter()
+        .find(|o| o.id == object)
+        .map(|o| o.position)
+    else {
+        return false;
+    };
+    team.object_ids
+        .iter()
+        .position(|ids| ids.contains(&object))
+        .is_some_and(|e| distance(team.entities[e].center, position) <= slack)
 }
 
 fn swept_objects(team: &TeamPlan) -> Vec<usize> {
@@ -300,21 +404,47 @@ impl Gathering {
 }
 
 impl Step {
-    fn into_task(self, sensation: &Sensation, me: usize) -> Task {
+    /// The task this step starts now, and for a collect whose share one pick cannot take
+    /// (its objects lie too far apart), the collect of the rest.
+    fn into_task(self, sensation: &Sensation, me: usize) -> (Task, Option<Step>) {
         match self {
-            Step::Then(task) => task,
+            Step::Then(task) => (task, None),
             Step::Collect {
                 members, capacity, ..
-            } => Task::Pick {
-                objects: choose(&members, capacity, sensation, me),
-            },
+            } => {
+                let objects = choose(&members, capacity, sensation, me);
+                let free = members.iter().filter(|&&o| is_free(sensation, o)).count();
+                let share = capacity.max(1).min(free);
+                let rest = (objects.len() < share && !objects.is_empty()).then(|| Step::Collect {
+                    members: members
+                        .iter()
+                        .copied()
+                        .filter(|o| !objects.contains(o))
+                        .collect(),
+                    capacity: share - objects.len(),
+                    wait: None,
+                });
+                (Task::Pick { objects }, rest)
+            }
+        }
+    }
+
+    fn claimed(&self) -> &[usize] {
+        match self {
+            Step::Collect { members, .. } => members,
+            Step::Then(_) => &[],
         }
     }
 }
 
+fn is_free(sensation: &Sensation, object: usize) -> bool {
+    object < sensation.object_count as usize
+        && sensation.objects[object].state == ObjectState::Free as u8
+}
+
 /// A plan action as the robot's steps. A collect's carry and drop follow its pick only
 /// if the pick succeeds (see `execute`).
-fn expand(action: &PlanAction, team: &TeamPlan, deadline_s: f64) -> Vec<Step> {
+fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
     match *action {
         PlanAction::Switch { to } => vec![Step::Then(Task::SwitchRole {
             role: wire_role(to),
@@ -341,7 +471,7 @@ fn expand(action: &PlanAction, team: &TeamPlan, deadline_s: f64) -> Vec<Step> {
             let wait = (!swept.is_empty()).then(|| Gathering {
                 center: to_f32(team.entities[entity].center),
                 swept,
-                deadline_s,
+                deadline_s: sweep_deadline(start_s, team.plan.sweeps_done_s[entity]),
             });
             vec![Step::Collect {
                 members,
@@ -376,10 +506,7 @@ fn choose(members: &[usize], capacity: usize, sensation: &Sensation, me: usize) 
     let here = sensation.robots[me].position;
     let mut free: Vec<(f32, usize)> = members
         .iter()
-        .filter(|&&o| {
-            o < sensation.object_count as usize
-                && sensation.objects[o].state == ObjectState::Free as u8
-        })
+        .filter(|&&o| is_free(sensation, o))
         .map(|&o| (planar(here, sensation.objects[o].position), o))
         .collect();
     free.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));

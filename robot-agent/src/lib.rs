@@ -5,9 +5,12 @@
 //! which [`task::step`] turns into motor commands with the [`motion`] controller
 //! (arrival and right of way). [`hybrid_q`] is the paper's brain (the default policy),
 //! [`greedy`] the baseline.
-//! The robot-agent binary is a thin iceoryx2 shell around this library, and the
-//! experiments run the same policies in-process.
+//! [`agent`] is one robot's turn over any transport (read the team channel and the
+//! newest sensation, answer once per tick, announce the plan digest). The robot-agent
+//! binary is a thin iceoryx2 shell around it, and the experiments run the same agents
+//! in-process over the in-memory transport.
 
+pub mod agent;
 #[cfg(test)]
 mod fixtures;
 pub mod greedy;

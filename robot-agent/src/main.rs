@@ -12,16 +12,18 @@ use std::time::{Duration, Instant};
 use brain::q_learning::Budget;
 use brain::sensation::NoiseModel;
 use clap::Parser;
-use iceoryx2::node::NodeWaitFailure;
+use iceoryx2::node::{Node, NodeWaitFailure};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
 use protocol::limits::MAX_ROBOTS;
-use protocol::team::{TeamBody, TeamGoal, TeamMessage};
-use protocol::validate::validate_sensation;
-use protocol::{clock, Command, Namespace, Sensation, Stamp};
+use protocol::team::TeamMessage;
+use protocol::transport::RobotLink;
+use protocol::{clock, Command, Namespace, Sensation};
+use robot_agent::agent::{Agent, Leave, Turn, TurnError};
 use robot_agent::policy::{self, Policy};
 use tracing::{debug, info, warn};
 
@@ -175,19 +177,44 @@ fn init_tracing(id: usize) {
     debug!(robot = id, "tracing up");
 }
 
-struct Outbox {
-    id: usize,
+/// The robot's end of the iceoryx2 services: a [`RobotLink`] over shared memory.
+struct IpcRobotLink {
+    sensations: Subscriber<ipc::Service, Sensation, ()>,
     commands: Publisher<ipc::Service, Command, ()>,
     command_ready: Notifier<ipc::Service>,
     team: Publisher<ipc::Service, [u8], ()>,
+    team_inbox: Subscriber<ipc::Service, [u8], ()>,
 }
 
-impl Outbox {
-    fn send_command(&self, mut command: Command, tick: u64) -> Result<(), IpcError> {
-        command.stamp = Stamp {
-            tick,
-            monotonic_ns: clock::monotonic_ns(),
-        };
+impl RobotLink for IpcRobotLink {
+    type Error = IpcError;
+
+    fn newest_sensation(&mut self) -> Result<Option<Sensation>, IpcError> {
+        let mut newest = None;
+        while let Some(sample) = self
+            .sensations
+            .receive()
+            .map_err(|e| ipc_error("receive sensation")(&e))?
+        {
+            newest = Some(*sample.payload());
+        }
+        Ok(newest)
+    }
+
+    fn team_messages(&mut self) -> Result<Vec<Result<TeamMessage, String>>, IpcError> {
+        let mut messages = Vec::new();
+        while let Some(sample) = self
+            .team_inbox
+            .receive()
+            .map_err(|e| ipc_error("receive team message")(&e))?
+        {
+            messages.push(TeamMessage::decode(sample.payload()).map_err(|r| r.to_string()));
+        }
+        Ok(messages)
+    }
+
+    fn send_command(&mut self, mut command: Command) -> Result<(), IpcError> {
+        command.stamp.monotonic_ns = clock::monotonic_ns();
         command.pid = std::process::id();
         self.commands
             .send_copy(command)
@@ -198,15 +225,9 @@ impl Outbox {
         Ok(())
     }
 
-    fn send_team(&self, tick: u64, body: TeamBody) -> Result<(), IpcError> {
-        let message = TeamMessage {
-            sender: self.id as u32,
-            stamp: Stamp {
-                tick,
-                monotonic_ns: clock::monotonic_ns(),
-            },
-            body,
-        };
+    fn send_team(&mut self, message: &TeamMessage) -> Result<(), IpcError> {
+        let mut message = message.clone();
+        message.stamp.monotonic_ns = clock::monotonic_ns();
         let bytes = message
             .encode()
             .map_err(|e| ipc_error("encode team message")(&e))?;
@@ -222,20 +243,17 @@ impl Outbox {
     }
 }
 
-fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<Exit, IpcError> {
-    let id = cli.id;
-    let node = services::node(namespace, &namespace.robot_node(id))?;
-    let sensations = services::sensation_service(&node, namespace)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| ipc_error("subscribe to sensation")(&e))?;
-    let wake = services::sensation_event(&node, namespace)?
-        .listener_builder()
-        .create()
-        .map_err(|e| ipc_error("create sensation listener")(&e))?;
-    let outbox = Outbox {
-        id,
-        commands: services::command_service(&node, namespace, id)?
+fn open_link(
+    node: &Node<ipc::Service>,
+    namespace: &Namespace,
+    id: usize,
+) -> Result<IpcRobotLink, IpcError> {
+    Ok(IpcRobotLink {
+        sensations: services::sensation_service(node, namespace)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc_error("subscribe to sensation")(&e))?,
+        commands: services::command_service(node, namespace, id)?
             .publisher_builder()
             .create()
             .map_err(|e| {
@@ -243,20 +261,30 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
                     "create robot {id}'s command publisher (is robot {id} already running?)"
                 ))(&e)
             })?,
-        command_ready: services::command_event(&node, namespace)?
+        command_ready: services::command_event(node, namespace)?
             .notifier_builder()
             .create()
             .map_err(|e| ipc_error("create command notifier")(&e))?,
-        team: services::team_service(&node, namespace)?
+        team: services::team_service(node, namespace)?
             .publisher_builder()
             .initial_max_slice_len(TEAM_SLICE_LEN)
             .create()
             .map_err(|e| ipc_error("create team publisher")(&e))?,
-    };
-    let team_inbox = services::team_service(&node, namespace)?
-        .subscriber_builder()
+        team_inbox: services::team_service(node, namespace)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc_error("subscribe to the team channel")(&e))?,
+    })
+}
+
+fn run(cli: &Cli, namespace: &Namespace, policy: Box<dyn Policy>) -> Result<Exit, IpcError> {
+    let id = cli.id;
+    let node = services::node(namespace, &namespace.robot_node(id))?;
+    let mut link = open_link(&node, namespace, id)?;
+    let wake = services::sensation_event(&node, namespace)?
+        .listener_builder()
         .create()
-        .map_err(|e| ipc_error("subscribe to the team channel")(&e))?;
+        .map_err(|e| ipc_error("create sensation listener")(&e))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| ipc_error("create WaitSet")(&e))?;
@@ -265,10 +293,8 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
         .map_err(|e| ipc_error("attach sensation listener")(&e))?;
     info!(robot = id, namespace = %namespace, policy = policy.name(), "robot-agent up");
 
-    let mut answered: Option<u64> = None;
-    let mut last_digest: Option<u64> = None;
+    let mut agent = Agent::new(id, policy);
     let mut last_heard = Instant::now();
-    let mut rejected = 0u64;
     loop {
         let result = waitset
             .wait_and_process_once_with_timeout(
@@ -294,96 +320,27 @@ fn run(cli: &Cli, namespace: &Namespace, mut policy: Box<dyn Policy>) -> Result<
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);
         }
-        while let Ok(Some(sample)) = team_inbox.receive() {
-            match TeamMessage::decode(sample.payload()) {
-                Ok(TeamMessage {
-                    body: TeamBody::SetGoal { goal, from_tick },
-                    ..
-                }) => {
-                    let goal = match goal {
-                        TeamGoal::Time => brain::model::Goal::Time,
-                        TeamGoal::Energy => brain::model::Goal::Energy,
-                    };
-                    info!(robot = id, from_tick, ?goal, "team goal switch announced");
-                    policy.switch_goal(goal, from_tick);
-                }
-                Ok(_) => {}
-                Err(reason) => warn!(robot = id, "dropped a team message: {reason}"),
-            }
-        }
-        let mut newest: Option<Sensation> = None;
-        while let Some(sample) = sensations
-            .receive()
-            .map_err(|e| ipc_error("receive sensation")(&e))?
-        {
-            newest = Some(*sample.payload());
-        }
-        let Some(sensation) = newest else {
-            if last_heard.elapsed().as_secs_f64() > cli.world_timeout_s {
+        let turn = agent.turn(&mut link).map_err(|e| match e {
+            TurnError::Link(e) => e,
+            other => IpcError {
+                what: "--id".into(),
+                detail: other.to_string(),
+            },
+        })?;
+        match turn {
+            Turn::Quiet if last_heard.elapsed().as_secs_f64() > cli.world_timeout_s => {
                 warn!(
                     robot = id,
                     "no sensation for {} s; giving up", cli.world_timeout_s
                 );
                 return Ok(Exit::WorldSilent);
             }
-            continue;
-        };
-        last_heard = Instant::now();
-        if let Err(reason) = validate_sensation(&sensation) {
-            rejected += 1;
-            warn!(robot = id, rejected, "dropped a sensation: {reason}");
-            continue;
-        }
-        if id >= sensation.robot_count as usize {
-            return Err(IpcError {
-                what: "--id".into(),
-                detail: format!(
-                    "robot {id} is not in this arena of {} robots",
-                    sensation.robot_count
-                ),
-            });
-        }
-        let tick = sensation.stamp.tick;
-        if sensation.robots[id].alive == 0 {
-            warn!(
-                robot = id,
-                tick, "the world declared this robot dead; leaving"
-            );
-            return Ok(Exit::DeclaredDead);
-        }
-        if sensation.status().is_over() {
-            info!(robot = id, status = ?sensation.status(), tick, "episode over");
-            return Ok(Exit::EpisodeOver);
-        }
-        if answered == Some(tick) {
-            continue;
-        }
-        if answered.is_none() {
-            // Said once the world is known to be up, so that its team subscriber hears it.
-            outbox.send_team(
-                tick,
-                TeamBody::Hello {
-                    policy: policy.name().into(),
-                },
-            )?;
-        }
-        let decision = policy.decide(&sensation, id);
-        outbox.send_command(decision.command, tick)?;
-        answered = Some(tick);
-        if last_digest != Some(decision.plan_digest) {
-            last_digest = Some(decision.plan_digest);
-            info!(
-                robot = id,
-                tick,
-                digest = format_args!("{:016x}", decision.plan_digest),
-                "plan"
-            );
-            outbox.send_team(
-                tick,
-                TeamBody::PlanDigest {
-                    digest: decision.plan_digest,
-                },
-            )?;
+            Turn::Quiet => {}
+            Turn::Answered { .. } | Turn::AlreadyAnswered | Turn::Rejected(_) => {
+                last_heard = Instant::now()
+            }
+            Turn::Leave(Leave::EpisodeOver) => return Ok(Exit::EpisodeOver),
+            Turn::Leave(Leave::DeclaredDead) => return Ok(Exit::DeclaredDead),
         }
     }
 }

@@ -23,6 +23,23 @@ pub trait Policy: Send {
     /// Switches the team objective from tick `from_tick` on. Policies without an
     /// objective ignore it.
     fn switch_goal(&mut self, _goal: brain::model::Goal, _from_tick: u64) {}
+
+    /// What the robot intends right now, for the experiments' conflict measures. It is
+    /// an observation only: nothing is sent, and decisions never depend on it.
+    fn intent(&self) -> Intent {
+        Intent::default()
+    }
+}
+
+/// A robot's intentions at one tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Intent {
+    /// The objects its current trip goes for.
+    pub heading_for: Vec<usize>,
+    /// Every object its remaining plan would pick, the current trip included.
+    pub claimed: Vec<usize>,
+    /// Plans made so far (the first plan and every relearning).
+    pub plans_made: u32,
 }
 
 /// The policies `--policy` accepts; the first is the default.
@@ -52,7 +69,7 @@ impl PolicyOptions {
 /// Builds the policy named `name`, or says which names exist.
 pub fn by_name(name: &str, options: &PolicyOptions) -> Result<Box<dyn Policy>, String> {
     match name {
-        "greedy" => Ok(Box::new(crate::greedy::Greedy)),
+        "greedy" => Ok(Box::<crate::greedy::Greedy>::default()),
         "hybrid-q" => Ok(Box::new(crate::hybrid_q::HybridQ::new(
             options.brain.clone(),
             options.robot,

@@ -3,7 +3,7 @@
 //! [`scenario`] loads an arena; [`rules`] decides what robots may do; [`physics`] moves
 //! bodies with rapier2d; [`world`] ties them into one deterministic tick function from
 //! commands to sensation; [`liveness`] decides which robots are dead; [`summary`] is the
-//! episode's report. The world-server binary is a thin IPC shell around this library,
+//! episode's report, and [`team_record`] what it keeps of the team channel. The world-server binary is a thin IPC shell around this library,
 //! and the experiments run the same library in-process.
 
 pub mod liveness;
@@ -11,4 +11,5 @@ pub mod physics;
 pub mod rules;
 pub mod scenario;
 pub mod summary;
+pub mod team_record;
 pub mod world;

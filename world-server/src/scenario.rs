@@ -62,6 +62,9 @@ pub struct ObjectsSpec {
     pub seed: Option<u64>,
     /// Random layout: how many natural clusters (default: count / 4, at least 1).
     pub clusters: Option<usize>,
+    /// Random layout: the share of objects placed around the cluster centres (default
+    /// 0.7); the rest lie uniformly at random. 0 scatters every object.
+    pub clustered_fraction: Option<f64>,
     /// Explicit layout, instead of `count`.
     pub positions: Option<Vec<[f32; 2]>>,
     /// Object disc radius, m.
@@ -308,7 +311,13 @@ impl ScenarioSpec {
                 if objects.clusters == Some(0) {
                     return Err(ScenarioError::new("objects.clusters", "must be at least 1"));
                 }
-                Ok(())
+                match objects.clustered_fraction {
+                    Some(f) if !(0.0..=1.0).contains(&f) => Err(ScenarioError::new(
+                        "objects.clustered_fraction",
+                        format!("{f} is not a share within 0..=1"),
+                    )),
+                    _ => Ok(()),
+                }
             }
             (Some(positions), None) => {
                 if positions.is_empty() || positions.len() > MAX_OBJECTS {
@@ -500,11 +509,12 @@ fn clustered_layout(spec: &ScenarioSpec, count: usize, seed: u64) -> Vec<[f32; 2
         }
     }
     let spread = spec.physics.reach * 0.8;
+    let share = spec.objects.clustered_fraction.unwrap_or(0.7);
     let mut placed: Vec<[f32; 2]> = Vec::with_capacity(count);
     let mut attempts = 0;
     while placed.len() < count {
         attempts += 1;
-        let clustered = !centres.is_empty() && rng.gen_bool(0.7) && attempts < 200_000;
+        let clustered = !centres.is_empty() && rng.gen_bool(share) && attempts < 200_000;
         let candidate = if clustered {
             let [cx, cy] = centres[rng.gen_range(0..centres.len())];
             let [dx, dy] = gaussian_pair(&mut rng);

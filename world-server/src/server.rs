@@ -17,12 +17,13 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use protocol::ipc::{self as services, ipc_error, IpcError};
-use protocol::team::{TeamBody, TeamMessage};
+use protocol::team::TeamMessage;
 use protocol::validate::{validate_command, ValidCommand};
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
-use world_server::summary::{PlanRecord, Summary};
+use world_server::summary::Summary;
+use world_server::team_record::TeamRecord;
 use world_server::world::World;
 
 use crate::cli::{Clock, Setup};
@@ -122,8 +123,7 @@ struct Session<'a> {
     /// The newest valid command of each robot not yet applied.
     pending: Vec<Option<ValidCommand>>,
     invalid_messages: u64,
-    policies: Vec<String>,
-    plans: Vec<PlanRecord>,
+    team_record: TeamRecord,
     started: Instant,
     last_recheck: Instant,
     interrupted: bool,
@@ -143,8 +143,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         ),
         pending: vec![None; robots],
         invalid_messages: 0,
-        policies: Vec::new(),
-        plans: Vec::new(),
+        team_record: TeamRecord::default(),
         started: Instant::now(),
         last_recheck: Instant::now(),
         interrupted: false,
@@ -322,34 +321,12 @@ impl Session<'_> {
     }
 
     fn receive_team_messages(&mut self) {
+        let mut messages = Vec::new();
         while let Ok(Some(sample)) = self.ports.team.receive() {
-            match TeamMessage::decode(sample.payload()) {
-                Ok(TeamMessage {
-                    body: TeamBody::Hello { policy },
-                    ..
-                }) => {
-                    if !self.policies.contains(&policy) {
-                        self.policies.push(policy);
-                    }
-                }
-                Ok(TeamMessage {
-                    sender,
-                    stamp,
-                    body: TeamBody::PlanDigest { digest },
-                }) => self.plans.push(PlanRecord {
-                    robot: sender as usize,
-                    tick: stamp.tick,
-                    digest: format!("{digest:016x}"),
-                }),
-                Ok(TeamMessage {
-                    body: TeamBody::SetGoal { .. },
-                    ..
-                }) => {} // for the robots
-                Err(reason) => {
-                    self.invalid_messages += 1;
-                    warn!("dropped a team message: {reason}");
-                }
-            }
+            messages.push(TeamMessage::decode(sample.payload()).map_err(|r| r.to_string()));
+        }
+        for reason in self.team_record.record_all(messages) {
+            warn!("dropped a team message: {reason}");
         }
     }
 
@@ -435,21 +412,14 @@ impl Session<'_> {
         self.publish_sensation()?;
         self.sweep_dead_nodes();
         let status = self.world.status();
-        let policy = if self.policies.is_empty() {
-            "unknown".to_owned()
-        } else {
-            self.policies.join("+")
-        };
+        self.receive_team_messages();
         let mut summary = self.world.summary(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),
-            &policy,
-            self.invalid_messages,
+            &self.team_record.policy_label(),
+            self.invalid_messages + self.team_record.invalid(),
         );
-        self.receive_team_messages();
-        summary.plans = std::mem::take(&mut self.plans);
-        // Robots announce in whatever order the scheduler runs them; the record is by tick.
-        summary.plans.sort_by_key(|p| (p.tick, p.robot));
+        summary.plans = std::mem::take(&mut self.team_record).into_plans();
         if self.interrupted {
             summary.status = "interrupted".into();
         }

@@ -1,0 +1,306 @@
+//! In-process episodes: the world-server's lockstep loop and one robot-agent per robot,
+//! over the in-memory transport.
+//!
+//! Nothing here re-implements the processes: the world is `world_server::world::World`,
+//! each robot is a `robot_agent::agent::Agent` with its own policy (its own brain, its own
+//! perception and noise RNG), and messages travel through `protocol::transport::memory`
+//! with the same validation as over iceoryx2. A lockstep run of the processes and an
+//! in-process run of the same scenario and seed therefore reach the same ticks, deposits
+//! and plan digests (a multi-process test checks this).
+//!
+//! Beyond the summary, an in-process run observes what each robot intends
+//! (`Policy::intent`), for the noise study's conflict measures; see [`Conduct`].
+
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+use brain::q_learning::Budget;
+use brain::sensation::NoiseModel;
+use protocol::transport::{memory, WorldLink};
+use protocol::validate::validate_command;
+use protocol::{ObjectState, Sensation};
+use robot_agent::agent::{Agent, Turn};
+use robot_agent::policy::{self, Intent, PolicyOptions};
+use serde::Serialize;
+use world_server::scenario::Scenario;
+use world_server::summary::{PlanRecord, Summary};
+use world_server::team_record::TeamRecord;
+use world_server::world::World;
+
+/// How every robot of a team is configured: the robot-agent's flags, as values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotConfig {
+    pub policy: String,
+    /// Learning budget T_b, in episodes per plan.
+    pub budget: u32,
+    /// The team's shared brain seed.
+    pub brain_seed: u64,
+    pub noise: NoiseModel,
+}
+
+impl Default for RobotConfig {
+    /// The robot-agent's defaults, so that `team.sh` and `forage-lab episode` agree.
+    fn default() -> Self {
+        Self {
+            policy: "hybrid-q".into(),
+            budget: 400,
+            brain_seed: 0,
+            noise: NoiseModel::default(),
+        }
+    }
+}
+
+impl RobotConfig {
+    /// The policy options of robot `robot`, as robot-agent builds them from its flags.
+    pub fn options(&self, robot: usize) -> PolicyOptions {
+        let mut options = PolicyOptions::new(robot);
+        options.brain.learning.budget = Budget::Episodes(self.budget);
+        options.brain.learning.seed = self.brain_seed;
+        options.brain.noise = self.noise;
+        options
+    }
+
+    /// The same configuration as robot-agent flags (after `--id` and `--namespace`).
+    pub fn robot_agent_args(&self) -> Vec<String> {
+        [
+            ("--policy", self.policy.clone()),
+            ("--budget", self.budget.to_string()),
+            ("--brain-seed", self.brain_seed.to_string()),
+            ("--noise-sigma", self.noise.position_sigma.to_string()),
+            (
+                "--miss-probability",
+                self.noise.miss_probability.to_string(),
+            ),
+            (
+                "--role-misread-probability",
+                self.noise.role_misread_probability.to_string(),
+            ),
+        ]
+        .into_iter()
+        .flat_map(|(flag, value)| [flag.to_owned(), value])
+        .collect()
+    }
+}
+
+/// What the robots' intentions showed during an episode.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Conduct {
+    /// Times two or more robots started heading for the same object at once.
+    pub conflicts: u64,
+    /// Times a free object became claimed by nobody's plan (once planning had begun).
+    pub orphanings: u64,
+    /// Free objects times seconds spent claimed by nobody.
+    pub orphan_object_s: f64,
+    /// Plans each robot made (the first plan and every relearning).
+    pub plans_made: Vec<u32>,
+}
+
+impl Conduct {
+    /// Relearnings per robot, on average.
+    pub fn mean_relearns(&self) -> f64 {
+        if self.plans_made.is_empty() {
+            return 0.0;
+        }
+        let total: u32 = self.plans_made.iter().map(|p| p.saturating_sub(1)).sum();
+        total as f64 / self.plans_made.len() as f64
+    }
+}
+
+/// An episode's summary (as world-server prints it) and the robots' conduct.
+#[derive(Debug, Clone)]
+pub struct EpisodeReport {
+    pub summary: Summary,
+    pub conduct: Conduct,
+}
+
+/// Runs one episode in lockstep to its end (completion, time limit, or team lost).
+pub fn run(scenario: Scenario, robots: &RobotConfig) -> Result<EpisodeReport, String> {
+    let started = Instant::now();
+    let team = scenario.robots.len();
+    let tick_s = scenario.physics.tick_s as f64;
+    let mut world = World::new(scenario);
+    let (mut world_link, mut links) = memory::bus(team);
+    let mut agents: Vec<Agent> = (0..team)
+        .map(|id| {
+            let policy = policy::by_name(&robots.policy, &robots.options(id))
+                .map_err(|e| format!("policy: {e}"))?;
+            Ok(Agent::new(id, policy))
+        })
+        .collect::<Result<_, String>>()?;
+    let mut record = TeamRecord::default();
+    let mut invalid = 0u64;
+    let mut observer = ConductObserver::default();
+    while !world.status().is_over() {
+        let sensation = world.sensation();
+        world_link
+            .publish_sensation(&sensation)
+            .map_err(|e| e.to_string())?;
+        take_turns(&mut agents, &mut links)?;
+        record.record_all(world_link.team_messages().map_err(|e| e.to_string())?);
+        let tick = world.tick();
+        let mut pending = vec![None; team];
+        for (robot, command) in world_link.receive_commands().map_err(|e| e.to_string())? {
+            match validate_command(&command, robot, sensation.object_count as usize) {
+                Ok(valid) if valid.stamp.tick == tick => pending[robot] = Some(valid),
+                Ok(_) => {} // an answer to an older tick: the server drops it too
+                Err(_) => invalid += 1,
+            }
+        }
+        observer.observe(&sensation, &intents(&agents), tick_s);
+        world.step(&pending);
+    }
+    // Tell the robots the episode is over, as the server does; they leave.
+    world_link
+        .publish_sensation(&world.sensation())
+        .map_err(|e| e.to_string())?;
+    take_turns(&mut agents, &mut links)?;
+    record.record_all(world_link.team_messages().map_err(|e| e.to_string())?);
+    let mut summary = world.summary(
+        started.elapsed().as_secs_f64(),
+        "in-process",
+        &record.policy_label(),
+        invalid + record.invalid(),
+    );
+    summary.plans = record.into_plans();
+    let conduct = observer.finish();
+    Ok(EpisodeReport { summary, conduct })
+}
+
+fn take_turns(agents: &mut [Agent], links: &mut [memory::MemoryRobot]) -> Result<(), String> {
+    for (agent, link) in agents.iter_mut().zip(links.iter_mut()) {
+        // Without timeouts in-process, a robot only leaves when the episode is over, and
+        // its policy stays for the report.
+        let _turn: Turn = agent.turn(link).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn intents(agents: &[Agent]) -> Vec<Intent> {
+    agents.iter().map(|a| a.policy().intent()).collect()
+}
+
+/// Tracks conflicts and orphaned objects tick by tick.
+#[derive(Default)]
+struct ConductObserver {
+    conduct: Conduct,
+    contested: BTreeSet<usize>,
+    orphaned: BTreeSet<usize>,
+}
+
+impl ConductObserver {
+    fn observe(&mut self, sensation: &Sensation, intents: &[Intent], tick_s: f64) {
+        let live: Vec<&Intent> = intents
+            .iter()
+            .enumerate()
+            .filter(|(id, _)| sensation.robots[*id].alive == 1)
+            .map(|(_, intent)| intent)
+            .collect();
+        let mut heading = std::collections::BTreeMap::<usize, usize>::new();
+        for intent in &live {
+            for &object in &intent.heading_for {
+                *heading.entry(object).or_default() += 1;
+            }
+        }
+        let contested: BTreeSet<usize> = heading
+            .into_iter()
+            .filter(|&(_, robots)| robots >= 2)
+            .map(|(object, _)| object)
+            .collect();
+        self.conduct.conflicts += contested.difference(&self.contested).count() as u64;
+        self.contested = contested;
+
+        let planning = live.iter().any(|i| !i.claimed.is_empty());
+        let claimed: BTreeSet<usize> = live
+            .iter()
+            .flat_map(|i| i.claimed.iter().copied())
+            .collect();
+        let orphaned: BTreeSet<usize> = if planning {
+            sensation
+                .objects()
+                .iter()
+                .enumerate()
+                .filter(|(o, object)| {
+                    object.state == ObjectState::Free as u8 && !claimed.contains(o)
+                })
+                .map(|(o, _)| o)
+                .collect()
+        } else {
+            BTreeSet::new()
+        };
+        self.conduct.orphanings += orphaned.difference(&self.orphaned).count() as u64;
+        self.conduct.orphan_object_s += orphaned.len() as f64 * tick_s;
+        self.orphaned = orphaned;
+        self.conduct.plans_made = intents.iter().map(|i| i.plans_made).collect();
+    }
+
+    fn finish(self) -> Conduct {
+        self.conduct
+    }
+}
+
+/// The fraction of plan events at which the robots' current plans differ.
+///
+/// A plan event is a tick at which some robot announced a new plan digest. At each, every
+/// robot's latest announced digest is compared; robots that have not announced yet are
+/// left out. Returns (events, events with a disagreement).
+pub fn plan_disagreement(plans: &[PlanRecord]) -> (usize, usize) {
+    let mut latest = std::collections::BTreeMap::<usize, &str>::new();
+    let (mut events, mut disagreeing) = (0, 0);
+    let mut i = 0;
+    while i < plans.len() {
+        let tick = plans[i].tick;
+        while i < plans.len() && plans[i].tick == tick {
+            latest.insert(plans[i].robot, &plans[i].digest);
+            i += 1;
+        }
+        events += 1;
+        let mut digests = latest.values();
+        let first = digests.next();
+        if digests.any(|d| Some(d) != first) {
+            disagreeing += 1;
+        }
+    }
+    (events, disagreeing)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(robot: usize, tick: u64, digest: &str) -> PlanRecord {
+        PlanRecord {
+            robot,
+            tick,
+            digest: digest.into(),
+        }
+    }
+
+    #[test]
+    fn disagreement_compares_every_robots_latest_plan_at_each_event() {
+        let plans = [
+            record(0, 0, "a"),
+            record(1, 0, "a"),
+            record(0, 10, "b"), // robot 1 still on "a": disagree
+            record(1, 11, "b"), // agree again
+            record(1, 20, "c"), // disagree
+        ];
+        assert_eq!(plan_disagreement(&plans), (4, 2));
+        assert_eq!(plan_disagreement(&[]), (0, 0));
+    }
+
+    #[test]
+    fn robot_config_round_trips_through_robot_agent_flags() {
+        let config = RobotConfig {
+            noise: NoiseModel {
+                position_sigma: 0.05,
+                miss_probability: 0.1,
+                role_misread_probability: 0.0,
+            },
+            ..RobotConfig::default()
+        };
+        let args = config.robot_agent_args();
+        let at = args.iter().position(|a| a == "--noise-sigma").unwrap();
+        assert_eq!(args[at + 1], "0.05");
+        assert_eq!(config.options(2).brain.noise, config.noise);
+    }
+}

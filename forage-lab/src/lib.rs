@@ -1,0 +1,37 @@
+//! forage-lab: thinkalike's experiments, as a library behind the `forage-lab` command.
+//!
+//! - [`episode`]: in-process episodes on the processes' own code (world, agents,
+//!   policies), over the in-memory transport; [`processes`] runs the same episode as real
+//!   processes, for comparison.
+//! - [`teams`]: the paper's team configurations (HoSr, HeFr, HeRe) and the greedy
+//!   baseline.
+//! - The experiments: [`fig5`] (team configurations), [`allocation`] (Figs. 6 and 7:
+//!   Least Workload against brute force and the exact allocator), [`anytime`] (plan
+//!   quality against the learning budget) and [`noise`] (the think-alike assumption under
+//!   perception noise).
+//! - Their plumbing: [`parallel`] (episodes across cores, with a progress bar),
+//!   [`stats`], [`plot`] (PNG and SVG with a built-in font) and [`output`] (CSV, JSON and
+//!   Markdown files).
+//! - The brain's tools on plain files: [`schedule`], [`cluster`], [`plan`] and
+//!   [`brain_report`].
+
+pub mod allocation;
+pub mod anytime;
+pub mod brain_report;
+pub mod cluster;
+pub mod episode;
+pub mod fig5;
+pub mod noise;
+pub mod output;
+pub mod parallel;
+pub mod plan;
+pub mod plot;
+pub mod processes;
+pub mod schedule;
+pub mod stats;
+pub mod teams;
+
+/// Reads a whole input file, naming it in the error.
+pub fn read_input(path: &std::path::Path) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
