@@ -285,7 +285,7 @@ fn write_all(
     let all_gaps: Vec<f64> = groups.iter().flat_map(Group::gaps).collect();
     let within = all_gaps.iter().filter(|g| **g <= 2.5).count();
     let text = format!(
-        "# {title}\n\n`{}`\n\nCosts uniform in (0, 100) s. Gaps are Least Workload's makespan over the optimum (exact; brute force agrees wherever it ran). Over all {} trials the mean gap is {:.2} %, and {} trials ({:.0} %) are within 2.5 %.\n\n{}\n![{name}a]({name}a.png)\n![{name}b]({name}b.png)\n",
+        "# {title}\n\n`{}`\n\nCosts uniform in (0, 100) s. Gaps are Least Workload's makespan over the optimum (exact; brute force agrees wherever it ran). The BF columns average over the trials brute force ran (see the last column), so where it skipped the largest problems its mean makespan is lower than exact's. Over all {} trials the mean gap is {:.2} %, and {} trials ({:.0} %) are within 2.5 %.\n\n{}\n![{name}a]({name}a.png)\n![{name}b]({name}b.png)\n",
         output::command_line(),
         all_gaps.len(),
         mean(&all_gaps),

@@ -74,6 +74,8 @@ pub fn robots_for(team: Team, layout: &Layout, budget: u32) -> RobotConfig {
 pub struct Row {
     pub layout: Layout,
     pub team: Team,
+    /// The first plan's own prediction of the completion time (brain teams only).
+    pub predicted_s: Option<f64>,
     pub completion_s: f64,
     pub completed: bool,
     pub deposited: usize,
@@ -90,6 +92,11 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
         .collect();
     crate::parallel::run_all(&jobs, fig.jobs, "fig5", |(layout, team)| {
         let spec = scenario_for(&fig.field, *team, layout);
+        let predicted_s = (*team != Team::Greedy).then(|| {
+            let scenario = spec.build(layout.seed);
+            let (_, first) = crate::plan::initial_plan(scenario, layout.seed, fig.budget);
+            first.plan.predicted_completion_s
+        });
         let report = episode::run(
             spec.build(layout.seed),
             &robots_for(*team, layout, fig.budget),
@@ -97,6 +104,7 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
         Ok(Row {
             layout: *layout,
             team: *team,
+            predicted_s,
             completion_s: report.summary.sim_time_s,
             completed: report.summary.completed,
             deposited: report.summary.objects_deposited,
@@ -120,6 +128,7 @@ pub fn run(fig: &Fig5, out: &Path) -> Result<(), String> {
         "team",
         "completion_s",
         "completed",
+        "predicted_s",
         "deposited",
         "layout_seed",
         "relearns",
@@ -134,6 +143,7 @@ pub fn run(fig: &Fig5, out: &Path) -> Result<(), String> {
             r.team.label().into(),
             format!("{:.2}", r.completion_s),
             r.completed.to_string(),
+            r.predicted_s.map_or(String::new(), |p| format!("{p:.2}")),
             r.deposited.to_string(),
             r.layout.seed.to_string(),
             format!("{:.2}", r.relearns),
@@ -194,6 +204,11 @@ pub fn report(fig: &Fig5, rows: &[Row], wall_s: f64) -> String {
                 .filter(|r| r.team == team)
                 .map(|r| r.relearns)
                 .collect();
+            let predicted: Vec<f64> = rows
+                .iter()
+                .filter(|r| r.team == team)
+                .filter_map(|r| r.predicted_s)
+                .collect();
             vec![
                 team.label().into(),
                 format!("{done} / {}", d.n),
@@ -202,6 +217,11 @@ pub fn report(fig: &Fig5, rows: &[Row], wall_s: f64) -> String {
                 format!("{:.1}", d.q1),
                 format!("{:.1}", d.q3),
                 format!("{:.1}", crate::stats::mean(&relearns)),
+                if predicted.is_empty() {
+                    "—".into()
+                } else {
+                    format!("{:.1}", crate::stats::mean(&predicted))
+                },
             ]
         })
         .collect();
@@ -214,6 +234,7 @@ pub fn report(fig: &Fig5, rows: &[Row], wall_s: f64) -> String {
             "Q1 (s)",
             "Q3 (s)",
             "relearns per robot",
+            "first plan's prediction, mean (s)",
         ],
         &table,
     );

@@ -40,10 +40,9 @@ fn a_robot_gives_up_when_no_world_appears() {
     let ns = format!("cli-alone-{}", std::process::id());
     let (code, stderr) =
         robot_agent(&["--id", "0", "--namespace", &ns, "--world-timeout-s", "0.5"]);
-    assert_eq!(code, Some(3), "{stderr}");
-    assert!(stderr.contains("no sensation"), "{stderr}");
     // The robot cleaned up its own services; only iceoryx2's per-namespace management
-    // segment persists by design, and nobody else uses this namespace.
+    // segment persists by design, and nobody else uses this namespace. Removed before
+    // any assertion, so that a failure leaves nothing behind either.
     let prefix = format!("iox2_{ns}_");
     let left: Vec<_> = std::fs::read_dir("/dev/shm")
         .unwrap()
@@ -54,6 +53,8 @@ fn a_robot_gives_up_when_no_world_appears() {
     for name in &left {
         let _ = std::fs::remove_file(format!("/dev/shm/{name}"));
     }
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(stderr.contains("no sensation"), "{stderr}");
     assert!(
         left.iter().all(|name| name.ends_with(".global_mgmt")),
         "leftover shared memory: {left:?}"
