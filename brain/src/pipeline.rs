@@ -23,6 +23,10 @@ pub struct BrainConfig {
     pub relearn_tolerance: f64,
     /// A free object missed this many ticks in a row is taken as gone (object memory).
     pub miss_memory_ticks: u64,
+    /// Relearning warm-starts from the previous Q table while it holds at most this many
+    /// states; a larger table is dropped and learning starts afresh. Without the bound,
+    /// a noisy run that relearns thousands of times grows the table by gigabytes.
+    pub max_warm_states: usize,
 }
 
 impl Default for BrainConfig {
@@ -35,6 +39,7 @@ impl Default for BrainConfig {
             noise: NoiseModel::default(),
             relearn_tolerance: 0.05,
             miss_memory_ticks: 20,
+            max_warm_states: 50_000,
         }
     }
 }

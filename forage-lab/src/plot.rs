@@ -230,8 +230,8 @@ fn padded_range(values: &[f64], from_zero: bool) -> (f64, f64) {
 
 fn format_number(v: f64) -> String {
     let a = v.abs();
-    if a >= 1000.0 || (a < 0.01 && a > 0.0) {
-        format!("{v:.0e}")
+    if a >= 1e6 || (a < 0.01 && a > 0.0) {
+        format!("{v:.1e}")
     } else if a >= 10.0 || v == v.round() {
         format!("{v:.0}")
     } else {

@@ -116,7 +116,11 @@ impl HybridQ {
 
     fn start_planning(&mut self, view: View) {
         let config = self.config.clone();
-        let mut table = self.table.take().unwrap_or_default();
+        let mut table = self
+            .table
+            .take()
+            .filter(|t| t.states() <= self.config.max_warm_states)
+            .unwrap_or_default();
         let adopt_at = view.tick + self.plan_lag_ticks;
         let worker = std::thread::spawn(move || {
             let team = perceive_and_plan(&view, &config, &mut table);
