@@ -5,7 +5,7 @@
 //! - NP against k-means with the same number of clusters, on the default layouts.
 //! - Gap to the exact reference: random small instances (HeRe team, 3–6 objects), the
 //!   model objective of Q-learning's π* against the exhaustive optimum.
-//! - Least Workload against the exact allocator (and brute force where n ≤ 12): random
+//! - Least Workload against the exact allocator (and brute force within its limit): random
 //!   costs uniform in (0, 100) s, 2–5 robots, 5–15 tasks.
 //!
 //! Timings are wall-clock medians on whatever machine runs it; run a release build.
