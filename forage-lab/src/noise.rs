@@ -75,6 +75,8 @@ pub struct Outcome {
     pub ticks: u64,
     pub deposited: usize,
     pub state_digest: String,
+    /// Robots the world declared dead (only a process run can time out).
+    pub deaths: usize,
 }
 
 fn robots(level: Level, layout: &Layout, budget: u32) -> RobotConfig {
@@ -127,6 +129,7 @@ fn outcome(
         ticks: summary.ticks,
         deposited: summary.objects_deposited,
         state_digest: summary.state_digest.clone(),
+        deaths: summary.deaths.len(),
     }
 }
 
@@ -381,6 +384,7 @@ fn report(
                         c.in_process.disagreement * 100.0,
                         c.processes.disagreement * 100.0
                     ),
+                    format!("{} / {}", c.in_process.deaths, c.processes.deaths),
                     if c.agree() {
                         "identical".into()
                     } else {
@@ -397,6 +401,7 @@ fn report(
                 "ticks (in-process / processes)",
                 "deposited",
                 "plan disagreement",
+                "deaths",
                 "end state",
             ],
             &rows,
