@@ -210,6 +210,15 @@ impl Team {
     /// Ends every child, then returns the namespace's leftover iceoryx2 files, except the
     /// per-domain management segment that iceoryx2 keeps by design (removed here).
     pub fn shutdown(mut self) -> Vec<PathBuf> {
+        if self.world.is_none() {
+            // The episode is over: robots leave by themselves once they see it, removing
+            // their own shared memory. Give them the time to, rather than killing them
+            // mid-way (which leaves their files behind).
+            let deadline = Instant::now() + Duration::from_secs(10);
+            for id in 0..self.robots.len() {
+                self.wait_robot(id, deadline.saturating_duration_since(Instant::now()));
+            }
+        }
         self.end_children();
         let leftovers = leftovers(&self.namespace);
         remove_files(&leftovers);
