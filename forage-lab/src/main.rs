@@ -231,29 +231,16 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     if args.budget == 0 {
         return Err("--budget: must be at least 1 episode".into());
     }
-    if !(args.noise_sigma.is_finite() && args.noise_sigma >= 0.0) {
-        return Err(format!(
-            "--noise-sigma: {} is not a distance >= 0",
-            args.noise_sigma
-        ));
-    }
-    for (flag, p) in [
-        ("--miss-probability", args.miss_probability),
-        ("--role-misread-probability", args.role_misread_probability),
-    ] {
-        if !(0.0..=1.0).contains(&p) {
-            return Err(format!("{flag}: {p} is not a probability in [0, 1]"));
-        }
-    }
+    let noise = NoiseModel::from_flags(
+        args.noise_sigma,
+        args.miss_probability,
+        args.role_misread_probability,
+    )?;
     let robots = RobotConfig {
         policy,
         budget: args.budget,
         brain_seed: args.brain_seed,
-        noise: NoiseModel {
-            position_sigma: args.noise_sigma,
-            miss_probability: args.miss_probability,
-            role_misread_probability: args.role_misread_probability,
-        },
+        noise,
     };
     let seed = args.seed.unwrap_or(spec.seed);
     let report = episode::run(spec.build(seed), &robots)?;

@@ -90,25 +90,11 @@ impl Cli {
             None => Budget::Episodes(self.budget),
         };
         brain.learning.seed = self.brain_seed;
-        if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
-            return Err(format!(
-                "--noise-sigma: {} is not a distance >= 0",
-                self.noise_sigma
-            ));
-        }
-        for (flag, p) in [
-            ("--miss-probability", self.miss_probability),
-            ("--role-misread-probability", self.role_misread_probability),
-        ] {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(format!("{flag}: {p} is not a probability in [0, 1]"));
-            }
-        }
-        brain.noise = NoiseModel {
-            position_sigma: self.noise_sigma,
-            miss_probability: self.miss_probability,
-            role_misread_probability: self.role_misread_probability,
-        };
+        brain.noise = NoiseModel::from_flags(
+            self.noise_sigma,
+            self.miss_probability,
+            self.role_misread_probability,
+        )?;
         Ok(options)
     }
 }
