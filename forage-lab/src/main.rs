@@ -11,13 +11,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use brain::sensation::NoiseModel;
 use clap::{Args, Parser, Subcommand};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
 use forage_lab::{
     allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule,
 };
+use robot_agent::noise_flags::NoiseFlags;
 use world_server::scenario::ScenarioSpec;
 
 #[derive(Debug, Parser)]
@@ -205,15 +205,8 @@ struct EpisodeArgs {
     /// The team's brain seed, as robot-agent's --brain-seed.
     #[arg(long, default_value_t = 0)]
     brain_seed: u64,
-    /// Perception noise: standard deviation of object positions, m.
-    #[arg(long, default_value_t = 0.0)]
-    noise_sigma: f64,
-    /// Perception noise: probability that an object goes unseen in a tick.
-    #[arg(long, default_value_t = 0.0)]
-    miss_probability: f64,
-    /// Perception noise: probability that a robot's role is misread in a tick.
-    #[arg(long, default_value_t = 0.0)]
-    role_misread_probability: f64,
+    #[command(flatten)]
+    noise: NoiseFlags,
 }
 
 fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
@@ -231,11 +224,7 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     if args.budget == 0 {
         return Err("--budget: must be at least 1 episode".into());
     }
-    let noise = NoiseModel::from_flags(
-        args.noise_sigma,
-        args.miss_probability,
-        args.role_misread_probability,
-    )?;
+    let noise = args.noise.model()?;
     let robots = RobotConfig {
         policy,
         budget: args.budget,

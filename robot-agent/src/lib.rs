@@ -16,5 +16,6 @@ mod fixtures;
 pub mod greedy;
 pub mod hybrid_q;
 pub mod motion;
+pub mod noise_flags;
 pub mod policy;
 pub mod task;

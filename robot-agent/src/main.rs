@@ -10,7 +10,6 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use brain::q_learning::Budget;
-use brain::sensation::NoiseModel;
 use clap::Parser;
 use iceoryx2::node::{Node, NodeWaitFailure};
 use iceoryx2::port::notifier::Notifier;
@@ -24,6 +23,7 @@ use protocol::team::TeamMessage;
 use protocol::transport::RobotLink;
 use protocol::{clock, Command, Namespace, Sensation};
 use robot_agent::agent::{Agent, Leave, Turn, TurnError};
+use robot_agent::noise_flags::NoiseFlags;
 use robot_agent::policy::{self, Policy};
 use tracing::{debug, info, warn};
 
@@ -54,15 +54,8 @@ struct Cli {
     /// The brain's seed (NP and DP); think-alike teams must share it.
     #[arg(long, default_value_t = 0)]
     brain_seed: u64,
-    /// Perception noise: standard deviation of object positions, m.
-    #[arg(long, default_value_t = 0.0)]
-    noise_sigma: f64,
-    /// Perception noise: probability that an object goes unseen in a tick.
-    #[arg(long, default_value_t = 0.0)]
-    miss_probability: f64,
-    /// Perception noise: probability that a robot's role is misread in a tick.
-    #[arg(long, default_value_t = 0.0)]
-    role_misread_probability: f64,
+    #[command(flatten)]
+    noise: NoiseFlags,
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     world_timeout_s: f64,
@@ -90,11 +83,7 @@ impl Cli {
             None => Budget::Episodes(self.budget),
         };
         brain.learning.seed = self.brain_seed;
-        brain.noise = NoiseModel::from_flags(
-            self.noise_sigma,
-            self.miss_probability,
-            self.role_misread_probability,
-        )?;
+        brain.noise = self.noise.model()?;
         Ok(options)
     }
 }
