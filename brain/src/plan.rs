@@ -103,38 +103,49 @@ pub fn plan(
 }
 
 /// Progressive Reschedule: π*'s tasks shared among each role's robots by Least Workload.
+///
+/// A robot that switches roles in π* keeps all its own tasks, in π*'s order: its sweeps
+/// must happen while it is a sweeper and its collects once it is a picker, and the role
+/// it ends in says nothing about the tasks it did before. The tasks of every robot that
+/// keeps one role are pooled by role and shared among the robots of that role. So every
+/// task of π* lands in exactly one list.
 pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction>>, Vec<Role>) {
     let mut replay = model.clone();
-    let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
-    let mut by_role: Vec<(Role, PlanAction, f64)> = Vec::new();
+    let mut done: Vec<(usize, PlanAction, f64)> = Vec::new();
     for action in best {
-        let Some(outcome) = replay.apply(action) else {
-            continue;
-        };
-        match action {
-            PlanAction::Switch { .. } => tasks[outcome.robot].push(*action),
-            PlanAction::Collect { role, .. } => by_role.push((*role, *action, outcome.cost)),
-            PlanAction::Sweep { .. } => by_role.push((Role::S, *action, outcome.cost)),
+        if let Some(outcome) = replay.apply(action) {
+            done.push((outcome.robot, *action, outcome.cost));
         }
     }
     let roles: Vec<Role> = replay.robots.iter().map(|r| r.role).collect();
+    let switches = |robot: usize| {
+        done.iter()
+            .any(|(r, a, _)| *r == robot && matches!(a, PlanAction::Switch { .. }))
+    };
+    let switching: Vec<bool> = (0..roles.len()).map(switches).collect();
+    let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
+    for (robot, action, _) in done.iter().filter(|t| switching[t.0]) {
+        tasks[*robot].push(*action);
+    }
     for role in crate::hybrid_state::ROLES {
-        let members: Vec<usize> = (0..roles.len()).filter(|&r| roles[r] == role).collect();
-        let work: Vec<&(Role, PlanAction, f64)> = by_role.iter().filter(|t| t.0 == role).collect();
-        if members.is_empty() || work.is_empty() {
+        let members: Vec<usize> = (0..roles.len())
+            .filter(|&r| !switching[r] && roles[r] == role)
+            .collect();
+        let work: Vec<&(usize, PlanAction, f64)> =
+            done.iter().filter(|t| members.contains(&t.0)).collect();
+        if work.is_empty() {
             continue;
         }
         let costs: Vec<f64> = work.iter().map(|t| t.2).collect();
         let allocation = schedule::least_workload(members.len(), &costs)
             .expect("costs from the model are finite and non-negative");
         for (slot, assigned) in allocation.assignment.iter().enumerate() {
-            let robot = members[slot];
             // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
             // (which keeps a sweep's approach from where π* left the sweeper, and a
             // collect of a swept entity after its sweep).
             let mut mine: Vec<usize> = assigned.clone();
             mine.sort_unstable();
-            tasks[robot].extend(mine.into_iter().map(|t| work[t].1));
+            tasks[members[slot]].extend(mine.into_iter().map(|t| work[t].1));
         }
     }
     (tasks, roles)
@@ -146,19 +157,46 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
 }
 
 /// The team completion time of per-robot task lists, and when each entity's sweeps end.
+///
+/// Each robot works through its list in order. The next action applied is that of the
+/// robot free first, except that a collect waits while a sweep onto its entity is still
+/// to come, so that it takes what the sweep brings.
 pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>) {
     let mut m = model.clone();
-    let phase = |a: &PlanAction| match a {
-        PlanAction::Switch { .. } => 0,
-        PlanAction::Sweep { .. } => 1,
-        PlanAction::Collect { .. } => 2,
+    let mut next = vec![0; tasks.len()];
+    let pending_sweep = |next: &[usize], entity: usize| {
+        tasks.iter().zip(next).any(|(list, &from)| {
+            list[from..]
+                .iter()
+                .any(|a| matches!(*a, PlanAction::Sweep { to, .. } if to == entity))
+        })
     };
-    for wanted in 0..3 {
-        for (robot, list) in tasks.iter().enumerate() {
-            for action in list.iter().filter(|a| phase(a) == wanted) {
-                m.apply_by(robot, action);
-            }
-        }
+    loop {
+        let ready = |robot: usize| match tasks[robot].get(next[robot]) {
+            None => false,
+            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, *entity),
+            Some(_) => true,
+        };
+        let waiting: Vec<usize> = (0..tasks.len())
+            .filter(|&r| next[r] < tasks[r].len())
+            .collect();
+        let earliest = |candidates: &mut dyn Iterator<Item = usize>| {
+            candidates.min_by(|&a, &b| {
+                m.robots[a]
+                    .busy_until
+                    .total_cmp(&m.robots[b].busy_until)
+                    .then(a.cmp(&b))
+            })
+        };
+        // Lists in π*'s order never all wait on each other; other lists may, and then
+        // the robot free first goes ahead.
+        let Some(robot) = earliest(&mut waiting.iter().copied().filter(|&r| ready(r)))
+            .or_else(|| earliest(&mut waiting.iter().copied()))
+        else {
+            break;
+        };
+        m.apply_by(robot, &tasks[robot][next[robot]]);
+        next[robot] += 1;
     }
     (
         m.makespan(),
@@ -280,5 +318,59 @@ mod tests {
         let alone = simulate(&m, &[best.clone(), vec![]]);
         let shared = simulate(&m, &tasks);
         assert!(shared < alone);
+    }
+}
+
+#[cfg(test)]
+mod reschedule_tests {
+    use super::*;
+    use crate::model::tests::model;
+    use crate::model::Capability;
+
+    fn sorted(mut actions: Vec<PlanAction>) -> Vec<PlanAction> {
+        actions.sort();
+        actions
+    }
+
+    #[test]
+    fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
+        let m = model(
+            &[
+                (Capability::P2, Role::P2),
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+            ],
+            &[
+                ([8.0, 8.0], 1),
+                ([8.5, 8.0], 1),
+                ([2.0, 2.0], 1),
+                ([1.0, 8.0], 1),
+            ],
+        );
+        let collect = |entity, role| PlanAction::Collect { entity, role };
+        let best = vec![
+            PlanAction::Sweep { from: 1, to: 0 },
+            PlanAction::Switch { to: Role::P1 },
+            collect(0, Role::P2),
+            collect(2, Role::P1),
+            collect(3, Role::P2),
+        ];
+        let (tasks, roles) = reschedule(&m, &best);
+        assert_eq!(roles, vec![Role::P2, Role::P2, Role::P1]);
+        assert_eq!(
+            tasks[2],
+            vec![best[0], best[1], best[3]],
+            "the sweep stays before the switch"
+        );
+        assert_eq!(
+            sorted(tasks.concat()),
+            sorted(best.clone()),
+            "nothing is lost"
+        );
+        let (_, sweeps_done) = timeline(&m, &tasks);
+        assert!(
+            sweeps_done[0] > 0.0,
+            "the sweep onto entity 0 is in the timeline"
+        );
     }
 }

@@ -22,6 +22,8 @@ struct Output {
     roles: Vec<&'static str>,
     learning_episodes: u32,
     q_states: usize,
+    /// π*, the best learned episode, before rescheduling.
+    best_actions: Vec<Value>,
 }
 
 fn describe(action: &PlanAction, team: &TeamPlan) -> Value {
@@ -74,6 +76,12 @@ pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
         roles,
         learning_episodes: team.plan.learning_episodes,
         q_states: team.plan.q_states,
+        best_actions: team
+            .plan
+            .best_actions
+            .iter()
+            .map(|a| describe(a, &team))
+            .collect(),
     };
     println!(
         "{}",
