@@ -60,8 +60,15 @@ pub struct ObjectsSpec {
     pub count: Option<usize>,
     /// Random layout: its seed. Without it, the episode seed is used.
     pub seed: Option<u64>,
-    /// Random layout: how many natural clusters (default: count / 4, at least 1).
+    /// Random layout: how many natural clusters (default: count / cluster_size, at
+    /// least 1).
     pub clusters: Option<usize>,
+    /// Random layout without `clusters`: objects per cluster centre on average (default
+    /// 4), so that the number of clusters follows the object count.
+    pub cluster_size: Option<f64>,
+    /// Random layout: the standard deviation of a cluster's objects around its centre,
+    /// per axis, m (default 0.8 × physics.reach, so most of a cluster is one pick).
+    pub cluster_spread: Option<f32>,
     /// Random layout: the share of objects placed around the cluster centres (default
     /// 0.7); the rest lie uniformly at random. 0 scatters every object.
     pub clustered_fraction: Option<f64>,
@@ -311,6 +318,24 @@ impl ScenarioSpec {
                 if objects.clusters == Some(0) {
                     return Err(ScenarioError::new("objects.clusters", "must be at least 1"));
                 }
+                if let Some(size) = objects
+                    .cluster_size
+                    .filter(|s| !(s.is_finite() && *s >= 1.0))
+                {
+                    return Err(ScenarioError::new(
+                        "objects.cluster_size",
+                        format!("{size} is not a finite number of at least 1"),
+                    ));
+                }
+                if let Some(spread) = objects
+                    .cluster_spread
+                    .filter(|s| !(s.is_finite() && *s > 0.0))
+                {
+                    return Err(ScenarioError::new(
+                        "objects.cluster_spread",
+                        format!("{spread} is not a positive finite length"),
+                    ));
+                }
                 match objects.clustered_fraction {
                     Some(f) if !(0.0..=1.0).contains(&f) => Err(ScenarioError::new(
                         "objects.clustered_fraction",
@@ -497,7 +522,11 @@ fn clustered_layout(spec: &ScenarioSpec, count: usize, seed: u64) -> Vec<[f32; 2
     };
     let uniform = |rng: &mut ChaCha8Rng| [rng.gen_range(0.0..w), rng.gen_range(0.0..h)];
 
-    let clusters = spec.objects.clusters.unwrap_or((count / 4).max(1));
+    let per_cluster = spec.objects.cluster_size.unwrap_or(4.0);
+    let clusters = spec
+        .objects
+        .clusters
+        .unwrap_or(((count as f64 / per_cluster) as usize).max(1));
     let mut centres = Vec::with_capacity(clusters);
     for _ in 0..10_000 {
         if centres.len() == clusters {
@@ -508,7 +537,10 @@ fn clustered_layout(spec: &ScenarioSpec, count: usize, seed: u64) -> Vec<[f32; 2
             centres.push(c);
         }
     }
-    let spread = spec.physics.reach * 0.8;
+    let spread = spec
+        .objects
+        .cluster_spread
+        .unwrap_or(spec.physics.reach * 0.8);
     let share = spec.objects.clustered_fraction.unwrap_or(0.7);
     let mut placed: Vec<[f32; 2]> = Vec::with_capacity(count);
     let mut attempts = 0;
@@ -619,6 +651,40 @@ mod tests {
     }
 
     #[test]
+    fn cluster_size_and_spread_shape_the_layout() {
+        let with = |extra: &str| {
+            ScenarioSpec::from_toml(&MINIMAL.replace("count = 18", &format!("count = 18\n{extra}")))
+                .expect("valid")
+                .build(3)
+                .objects
+        };
+        assert_eq!(
+            with(""),
+            with("cluster_size = 4.0"),
+            "4 per cluster is the default"
+        );
+        let nearest = |objects: &[[f32; 2]]| {
+            let mut gaps: Vec<f32> = objects
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| {
+                    objects
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != i)
+                        .map(|(_, &q)| distance(p, q))
+                        .fold(f32::INFINITY, f32::min)
+                })
+                .collect();
+            gaps.sort_by(f32::total_cmp);
+            gaps[gaps.len() / 2]
+        };
+        let tight = with("clustered_fraction = 1.0\ncluster_spread = 0.1");
+        let loose = with("clustered_fraction = 1.0\ncluster_spread = 0.8");
+        assert!(nearest(&tight) < nearest(&loose));
+    }
+
+    #[test]
     fn errors_name_the_key() {
         let unknown = error_of(&MINIMAL.replace("radius = 1.0", "radius = 1.0\ncolour = 3"));
         assert_eq!(unknown.key, "colour");
@@ -630,6 +696,10 @@ mod tests {
         assert_eq!(negative.key, "arena.width");
         let zero = error_of(&MINIMAL.replace("count = 18", "count = 0"));
         assert_eq!(zero.key, "objects.count");
+        let size = error_of(&MINIMAL.replace("count = 18", "count = 18\ncluster_size = 0.5"));
+        assert_eq!(size.key, "objects.cluster_size");
+        let spread = error_of(&MINIMAL.replace("count = 18", "count = 18\ncluster_spread = -1.0"));
+        assert_eq!(spread.key, "objects.cluster_spread");
         let both = error_of(&MINIMAL.replace("count = 18", "count = 1\npositions = [[1.0, 1.0]]"));
         assert_eq!(both.key, "objects");
         let missing = error_of(&MINIMAL.replace("[deposit]", "[depot]"));
