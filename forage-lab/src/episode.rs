@@ -20,7 +20,7 @@ use protocol::transport::{memory, WorldLink};
 use protocol::validate::validate_command;
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
-use robot_agent::policy::{self, Intent, PolicyOptions};
+use robot_agent::policy::{self, Activity, Intent, PolicyOptions};
 use serde::Serialize;
 use world_server::scenario::Scenario;
 use world_server::summary::{PlanRecord, Summary};
@@ -93,6 +93,9 @@ pub struct Conduct {
     pub orphan_object_s: f64,
     /// Plans each robot made (the first plan and every relearning).
     pub plans_made: Vec<u32>,
+    /// `activity_s[robot][a]`: seconds robot `robot` spent on `Activity::ALL[a]` while
+    /// alive.
+    pub activity_s: Vec<[f64; Activity::ALL.len()]>,
 }
 
 impl Conduct {
@@ -231,6 +234,29 @@ impl ConductObserver {
         self.conduct.orphan_object_s += orphaned.len() as f64 * tick_s;
         self.orphaned = orphaned;
         self.conduct.plans_made = intents.iter().map(|i| i.plans_made).collect();
+        self.account_time(sensation, intents, tick_s);
+    }
+
+    fn account_time(&mut self, sensation: &Sensation, intents: &[Intent], tick_s: f64) {
+        let accounts = &mut self.conduct.activity_s;
+        accounts.resize(intents.len(), [0.0; Activity::ALL.len()]);
+        for (robot, intent) in intents.iter().enumerate() {
+            let view = &sensation.robots[robot];
+            if view.alive != 1 {
+                continue;
+            }
+            // What a robot holds it delivers, whatever its policy says it is doing.
+            let activity = if view.carrying > 0 {
+                Activity::Delivering
+            } else {
+                intent.activity
+            };
+            let slot = Activity::ALL
+                .iter()
+                .position(|a| *a == activity)
+                .expect("ALL lists every activity");
+            accounts[robot][slot] += tick_s;
+        }
     }
 
     fn finish(self) -> Conduct {

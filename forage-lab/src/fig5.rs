@@ -18,6 +18,7 @@ use crate::output::{self, markdown_table, Csv};
 use crate::plot::{self, BoxPlot};
 use crate::stats::{describe, signed_rank};
 use crate::teams::Team;
+use robot_agent::policy::Activity;
 
 /// What `fig5` is asked to run.
 #[derive(Debug, Clone)]
@@ -83,6 +84,8 @@ pub struct Row {
     pub conflicts: u64,
     pub orphanings: u64,
     pub wall_s: f64,
+    /// Robot-seconds the team spent on each of `Activity::ALL`.
+    pub activity_s: [f64; Activity::ALL.len()],
 }
 
 pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
@@ -112,8 +115,20 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
             conflicts: report.conduct.conflicts,
             orphanings: report.conduct.orphanings,
             wall_s: report.summary.wall_time_s,
+            activity_s: team_time_use(&report.conduct.activity_s),
         })
     })
+}
+
+/// Robot-seconds per activity, summed over the team.
+fn team_time_use(per_robot: &[[f64; Activity::ALL.len()]]) -> [f64; Activity::ALL.len()] {
+    let mut total = [0.0; Activity::ALL.len()];
+    for robot in per_robot {
+        for (sum, s) in total.iter_mut().zip(robot) {
+            *sum += s;
+        }
+    }
+    total
 }
 
 /// Runs the experiment and writes fig5.csv, fig5.png/svg and fig5.md into `out`.
@@ -122,7 +137,11 @@ pub fn run(fig: &Fig5, out: &Path) -> Result<(), String> {
     let started = std::time::Instant::now();
     let rows = run_rows(fig)?;
     let wall = started.elapsed().as_secs_f64();
-    let mut csv = Csv::new(&[
+    let activity_columns: Vec<String> = Activity::ALL
+        .iter()
+        .map(|a| format!("{}_s", a.label()))
+        .collect();
+    let mut columns = vec![
         "layout",
         "objects",
         "team",
@@ -135,9 +154,11 @@ pub fn run(fig: &Fig5, out: &Path) -> Result<(), String> {
         "conflicts",
         "orphanings",
         "wall_s",
-    ]);
+    ];
+    columns.extend(activity_columns.iter().map(String::as_str));
+    let mut csv = Csv::new(&columns);
     for r in &rows {
-        csv.row(&[
+        let mut fields = vec![
             r.layout.index.to_string(),
             r.layout.objects.to_string(),
             r.team.label().into(),
@@ -150,7 +171,9 @@ pub fn run(fig: &Fig5, out: &Path) -> Result<(), String> {
             r.conflicts.to_string(),
             r.orphanings.to_string(),
             format!("{:.3}", r.wall_s),
-        ]);
+        ];
+        fields.extend(r.activity_s.iter().map(|s| format!("{s:.1}")));
+        csv.row(&fields);
     }
     csv.save(&out.join("fig5.csv"))?;
     let groups: Vec<(String, Vec<f64>)> = Team::ALL
@@ -271,8 +294,35 @@ pub fn report(fig: &Fig5, rows: &[Row], wall_s: f64) -> String {
         ],
         &tests,
     );
+    text += &time_use(rows);
     let _ = writeln!(text, "\n![fig5](fig5.png)");
     text
+}
+
+/// Where the robots' time goes, per team: mean robot-seconds per episode.
+fn time_use(rows: &[Row]) -> String {
+    let table: Vec<Vec<String>> = Team::ALL
+        .iter()
+        .map(|&team| {
+            let mine: Vec<&Row> = rows.iter().filter(|r| r.team == team).collect();
+            let n = mine.len().max(1) as f64;
+            let mut row = vec![team.label().to_owned()];
+            row.extend((0..Activity::ALL.len()).map(|a| {
+                format!(
+                    "{:.1}",
+                    mine.iter().map(|r| r.activity_s[a]).sum::<f64>() / n
+                )
+            }));
+            row
+        })
+        .collect();
+    let mut header = vec!["team"];
+    header.extend(Activity::ALL.iter().map(|a| a.label()));
+    format!(
+        "\n## Where the time goes\n\nMean robot-seconds per episode, summed over the team's \
+         robots (a robot carrying objects counts as delivering).\n\n{}",
+        markdown_table(&header, &table)
+    )
 }
 
 #[cfg(test)]

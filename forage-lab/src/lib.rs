@@ -29,6 +29,7 @@ pub mod plot;
 pub mod processes;
 pub mod schedule;
 pub mod stats;
+pub mod sweep;
 pub mod teams;
 
 /// Reads a whole input file, naming it in the error.

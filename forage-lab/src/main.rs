@@ -3,7 +3,7 @@
 //! - `schedule`, `cluster`, `plan`, `brain-report`: the brain's allocators, perception
 //!   and planner on plain files;
 //! - `episode`: one in-process episode, printing world-server's JSON summary;
-//! - `fig5`, `fig6`, `fig7`, `anytime`, `noise`: the experiments, each writing CSV,
+//! - `fig5`, `fig6`, `fig7`, `anytime`, `noise`, `sweep`: the experiments, each writing CSV,
 //!   PNG and SVG plots and a Markdown report into `--out`.
 //!
 //! Bad input gets an error naming the flag, line or field, and exit code 2.
@@ -15,7 +15,7 @@ use clap::{Args, Parser, Subcommand};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
 use forage_lab::{
-    allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule,
+    allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule, sweep,
 };
 use robot_agent::noise_flags::NoiseFlags;
 use world_server::scenario::ScenarioSpec;
@@ -161,6 +161,14 @@ enum Command {
         #[command(flatten)]
         experiment: Experiment,
     },
+    /// Sweep reliability: does the plow land a pile on its target, and how fast?
+    Sweep {
+        /// Trials per (distance, approach, pile size) cell.
+        #[arg(long, default_value_t = 10)]
+        trials: usize,
+        #[command(flatten)]
+        experiment: Experiment,
+    },
     /// HeRe under perception noise: completion, plan disagreement, conflicts, relearning.
     Noise {
         /// Position noise levels σ (m), comma-separated.
@@ -303,6 +311,15 @@ fn dispatch(command: &Command) -> Result<(), String> {
                 field: experiment.field()?,
             };
             anytime::run(&any, &experiment.out)
+        }
+        Command::Sweep { trials, experiment } => {
+            let study = sweep::SweepStudy {
+                trials: *trials,
+                seed: experiment.seed,
+                jobs: experiment.jobs()?,
+                field: experiment.field()?,
+            };
+            sweep::run(&study, &experiment.out)
         }
         Command::Noise {
             sigmas,

@@ -11,7 +11,7 @@
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
 use crate::motion::distance;
-use crate::policy::{Decision, Intent, Policy};
+use crate::policy::{Activity, Decision, Intent, Policy};
 use crate::task::{self, Progress, Task};
 
 #[derive(Debug, Default)]
@@ -47,10 +47,16 @@ impl Policy for Greedy {
             .last_claim
             .as_ref()
             .map_or(Vec::new(), |c| c.objects.clone());
+        let activity = if objects.is_empty() {
+            Activity::Idle
+        } else {
+            Activity::Fetching
+        };
         Intent {
             heading_for: objects.clone(),
             claimed: objects,
             plans_made: 0,
+            activity,
         }
     }
 }

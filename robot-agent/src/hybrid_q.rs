@@ -41,7 +41,7 @@ use protocol::{Command, ObjectState, Sensation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::policy::{Decision, Intent, Policy};
+use crate::policy::{Activity, Decision, Intent, Policy};
 use crate::task::{self, Progress, Task};
 
 type Table = QTable<StateKey, PlanAction>;
@@ -194,7 +194,7 @@ impl HybridQ {
             .any(|i| match i {
                 Inconsistency::Displaced { object, .. } => {
                     !swept.contains(&object)
-                        && !within_its_entity(&adopted.team, view, object, slack)
+                        && !where_the_plan_puts_it(&adopted.team, view, object, slack)
                 }
                 _ => true,
             });
@@ -315,6 +315,26 @@ impl Policy for HybridQ {
             heading_for,
             claimed,
             plans_made: self.replans,
+            activity: self.activity(),
+        }
+    }
+}
+
+impl HybridQ {
+    fn activity(&self) -> Activity {
+        match &self.current {
+            Some(Task::Pick { .. }) => Activity::Fetching,
+            Some(Task::CarryToDeposit | Task::Drop) => Activity::Delivering,
+            Some(Task::Sweep { .. }) => Activity::Sweeping,
+            Some(Task::SwitchRole { .. }) => Activity::Switching,
+            Some(Task::GoTo { .. }) => Activity::Fetching,
+            None if self.adopted.is_none() => Activity::Planning,
+            None => match self.queue.front() {
+                Some(Step::Collect { wait: Some(_), .. }) => Activity::WaitingForSweep,
+                Some(_) => Activity::Fetching,
+                None if self.pending.is_some() => Activity::Planning,
+                None => Activity::Idle,
+            },
         }
     }
 }
@@ -332,10 +352,12 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
         .collect()
 }
 
-/// Whether `object` still lies within `slack` of the centre of the entity the plan put
-/// it in: the plan is about entities, so a nudge inside its entity changes nothing the
-/// plan relies on (the pick goes to where the object is).
-fn within_its_entity(team: &TeamPlan, view: &View, object: usize, slack: f64) -> bool {
+/// Whether `object` lies within `slack` of the centre of an entity the plan puts it in:
+/// the one it was perceived in, or one its sweeps push it onto. The plan is about
+/// entities, so a nudge inside its entity changes nothing the plan relies on (the pick
+/// goes to where the object is), and a pile that a sweep landed on its target is where
+/// the plan wants it.
+fn where_the_plan_puts_it(team: &TeamPlan, view: &View, object: usize, slack: f64) -> bool {
     let Some(position) = view
         .objects
         .iter()
@@ -344,19 +366,47 @@ fn within_its_entity(team: &TeamPlan, view: &View, object: usize, slack: f64) ->
     else {
         return false;
     };
-    team.object_ids
+    let Some(mut entity) = team.object_ids.iter().position(|ids| ids.contains(&object)) else {
+        return false;
+    };
+    let sweeps: Vec<(usize, usize)> = team
+        .plan
+        .tasks
         .iter()
-        .position(|ids| ids.contains(&object))
-        .is_some_and(|e| distance(team.entities[e].center, position) <= slack)
+        .flatten()
+        .filter_map(|a| match *a {
+            PlanAction::Sweep { from, to } => Some((from, to)),
+            _ => None,
+        })
+        .collect();
+    // Follow the object along its sweeps (each entity is swept away at most once).
+    for _ in 0..=sweeps.len() {
+        if distance(team.entities[entity].center, position) <= slack {
+            return true;
+        }
+        match sweeps.iter().find(|(from, _)| *from == entity) {
+            Some(&(_, to)) => entity = to,
+            None => return false,
+        }
+    }
+    false
 }
 
+/// The objects a sweep of the plan moves, while the sweeps run: those pushed, and those
+/// of the entity they are pushed onto, which the arriving pile nudges.
 fn swept_objects(team: &TeamPlan) -> Vec<usize> {
     team.plan
         .tasks
         .iter()
         .flatten()
         .filter_map(|a| match a {
-            PlanAction::Sweep { from, .. } => Some(team.object_ids[*from].clone()),
+            PlanAction::Sweep { from, to } => Some(
+                team.object_ids[*from]
+                    .iter()
+                    .chain(&team.object_ids[*to])
+                    .copied()
+                    .collect::<Vec<_>>(),
+            ),
             _ => None,
         })
         .flatten()
@@ -483,19 +533,11 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
                 wait,
             }]
         }
-        PlanAction::Sweep { from, to } => {
-            // Approach from behind `from`, then push it to just short of `to`.
-            let a = team.entities[from].center;
-            let b = team.entities[to].center;
-            let d = distance(a, b).max(1e-6);
-            let dir = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
-            let behind = [a[0] - dir[0] * 0.35, a[1] - dir[1] * 0.35];
-            let short = [b[0] - dir[0] * 0.25, b[1] - dir[1] * 0.25];
-            vec![Step::Then(Task::Sweep {
-                path: vec![to_f32(behind), to_f32(short)],
-                next: 0,
-            })]
-        }
+        PlanAction::Sweep { from, to } => vec![Step::Then(Task::Sweep {
+            pile: to_f32(team.entities[from].center),
+            target: to_f32(team.entities[to].center),
+            pushing: false,
+        })],
     }
 }
 

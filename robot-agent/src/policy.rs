@@ -40,6 +40,53 @@ pub struct Intent {
     pub claimed: Vec<usize>,
     /// Plans made so far (the first plan and every relearning).
     pub plans_made: u32,
+    /// What the robot is doing this tick, as far as its policy knows.
+    pub activity: Activity,
+}
+
+/// What a robot spends a tick on, for time-use accounts. Picking, carrying and dropping
+/// are seen in the sensation; the rest only the policy knows.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Activity {
+    /// No plan yet, or a new one still being learned.
+    Planning,
+    /// Driving to objects to pick them.
+    Fetching,
+    /// Carrying objects to the deposit, or dropping them.
+    Delivering,
+    /// Pushing, or lining up to push, with the plow.
+    Sweeping,
+    /// Switching roles.
+    Switching,
+    /// Waiting for a sweep to bring a pile it is to collect.
+    WaitingForSweep,
+    /// Nothing left to do in the plan.
+    #[default]
+    Idle,
+}
+
+impl Activity {
+    pub const ALL: [Activity; 7] = [
+        Activity::Planning,
+        Activity::Fetching,
+        Activity::Delivering,
+        Activity::Sweeping,
+        Activity::Switching,
+        Activity::WaitingForSweep,
+        Activity::Idle,
+    ];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Activity::Planning => "planning",
+            Activity::Fetching => "fetching",
+            Activity::Delivering => "delivering",
+            Activity::Sweeping => "sweeping",
+            Activity::Switching => "switching",
+            Activity::WaitingForSweep => "waiting_for_sweep",
+            Activity::Idle => "idle",
+        }
+    }
 }
 
 /// The policies `--policy` accepts; the first is the default.

@@ -19,8 +19,13 @@ pub enum Task {
     CarryToDeposit,
     /// Drop what is held where the robot stands.
     Drop,
-    /// Drive along the waypoints in order (the plow, in role S, pushes what is ahead).
-    Sweep { path: Vec<Vec2>, next: usize },
+    /// Push the pile at `pile` onto `target` with the plow (role S): line up behind the
+    /// pile, going around it rather than through it, then push.
+    Sweep {
+        pile: Vec2,
+        target: Vec2,
+        pushing: bool,
+    },
     /// Switch to `role`, and wait until the switch is done.
     SwitchRole { role: Role },
 }
@@ -70,7 +75,11 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
                 (Command::drop_all(me), Progress::Working)
             }
         }
-        Task::Sweep { path, next } => sweep(sensation, me, path, next),
+        Task::Sweep {
+            pile,
+            target,
+            pushing,
+        } => sweep(sensation, me, *pile, *target, pushing),
         Task::SwitchRole { role } => {
             let role = *role as u8;
             if robot.role == role {
@@ -118,16 +127,91 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
     (drive_to(sensation, me, target, stop_at), Progress::Working)
 }
 
-fn sweep(sensation: &Sensation, me: usize, path: &[Vec2], next: &mut usize) -> (Command, Progress) {
-    let robot = &sensation.robots[me];
-    let tolerance = sensation.info.robot_radius;
-    while *next < path.len() && distance(robot.position, path[*next]) <= tolerance {
-        *next += 1;
+/// How far the sweeper keeps its centre from a pile it is not yet pushing, in reaches:
+/// the plow sticks out about one reach to each side, and a pile spans up to 0.8 reach.
+const PILE_CLEARANCE_REACHES: f32 = 2.0;
+
+/// The sweep controller. Approach: head for the line-up point behind the pile; if the
+/// straight way there passes through the pile, first head for a point beside and behind
+/// it, on the robot's side, so the plow does not knock the pile away. Push: drive to just
+/// short of the target, so that the pile stops on it.
+fn sweep(
+    sensation: &Sensation,
+    me: usize,
+    pile: Vec2,
+    target: Vec2,
+    pushing: &mut bool,
+) -> (Command, Progress) {
+    let info = &sensation.info;
+    let here = sensation.robots[me].position;
+    let clearance = info.reach * PILE_CLEARANCE_REACHES;
+    let dir = unit(sub(target, pile));
+    let line_up = inside_arena(info, along(pile, dir, -clearance));
+    if !*pushing && distance(here, line_up) <= info.robot_radius * 0.5 {
+        *pushing = true;
     }
-    match path.get(*next) {
-        None => (Command::drive(me, [0.0, 0.0]), Progress::Done),
-        Some(&waypoint) => (drive_to(sensation, me, waypoint, 0.0), Progress::Working),
+    if *pushing {
+        // The plow's front is a robot radius and a bit ahead of the centre.
+        let stop = along(target, dir, -(info.robot_radius + info.object_radius * 2.0));
+        if distance(here, stop) <= info.robot_radius * 0.5 {
+            return (Command::drive(me, [0.0, 0.0]), Progress::Done);
+        }
+        return (drive_to(sensation, me, stop, 0.0), Progress::Working);
     }
+    let waypoint = if segment_distance(here, line_up, pile) < clearance * 0.9 {
+        let normal = [-dir[1], dir[0]];
+        let side = if cross(dir, sub(here, pile)) >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        inside_arena(
+            info,
+            along(
+                along(pile, normal, side * clearance * 1.2),
+                dir,
+                -clearance * 0.8,
+            ),
+        )
+    } else {
+        line_up
+    };
+    (drive_to(sensation, me, waypoint, 0.0), Progress::Working)
+}
+
+/// The nearest point a robot's centre can reach: a pile by a wall is lined up for as
+/// far back as the wall allows.
+fn inside_arena(info: &protocol::WorldInfo, p: Vec2) -> Vec2 {
+    let margin = info.robot_radius * 1.5;
+    [
+        p[0].clamp(margin, info.arena[0] - margin),
+        p[1].clamp(margin, info.arena[1] - margin),
+    ]
+}
+
+fn unit(v: Vec2) -> Vec2 {
+    let l = crate::motion::length(v).max(1e-6);
+    [v[0] / l, v[1] / l]
+}
+
+fn along(p: Vec2, dir: Vec2, k: f32) -> Vec2 {
+    [p[0] + dir[0] * k, p[1] + dir[1] * k]
+}
+
+fn cross(a: Vec2, b: Vec2) -> f32 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+/// The distance from `p` to the segment from `a` to `b`.
+fn segment_distance(a: Vec2, b: Vec2, p: Vec2) -> f32 {
+    let ab = sub(b, a);
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if len2 < 1e-12 {
+        0.0
+    } else {
+        ((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / len2
+    };
+    distance(p, along(a, ab, t.clamp(0.0, 1.0)))
 }
 
 /// A point halfway into the deposit zone on the robot's own side, so that robots coming
@@ -235,25 +319,42 @@ mod tests {
         assert_eq!(step(&mut drop, &s, 0).1, Progress::Done);
     }
 
+    fn sweep_task(pile: Vec2, target: Vec2) -> Task {
+        Task::Sweep {
+            pile,
+            target,
+            pushing: false,
+        }
+    }
+
     #[test]
-    fn sweep_follows_its_waypoints_in_order() {
-        let mut s = sensation([1.0, 1.0], Capability::S, &[]);
-        let mut task = Task::Sweep {
-            path: vec![[1.05, 1.0], [3.0, 1.0], [3.0, 3.0]],
-            next: 0,
-        };
-        let (command, _) = step(&mut task, &s, 0);
-        assert!(
-            command.velocity[0] > 0.0,
-            "first waypoint reached, heading for the second"
-        );
-        assert!(matches!(task, Task::Sweep { next: 1, .. }));
-        s.robots[0].position = [3.0, 3.0];
+    fn a_sweep_lines_up_behind_the_pile_then_pushes_it_to_the_target() {
+        let mut s = sensation([0.5, 1.0], Capability::S, &[]);
+        let mut task = sweep_task([2.0, 1.0], [4.0, 1.0]);
+        let (command, progress) = step(&mut task, &s, 0);
+        assert_eq!(progress, Progress::Working);
+        assert!(command.velocity[0] > 0.0, "towards the line-up point");
+        let line_up = 2.0 - s.info.reach * PILE_CLEARANCE_REACHES;
+        s.robots[0].position = [line_up, 1.0];
+        step(&mut task, &s, 0);
+        assert!(matches!(task, Task::Sweep { pushing: true, .. }));
         s.robots[0].position = [3.0, 1.0];
         let (command, _) = step(&mut task, &s, 0);
-        assert!(command.velocity[1] > 0.0);
-        s.robots[0].position = [3.0, 3.0];
+        assert!(command.velocity[0] > 0.0, "pushing on towards the target");
+        s.robots[0].position = [4.0 - s.info.robot_radius - 2.0 * s.info.object_radius, 1.0];
         assert_eq!(step(&mut task, &s, 0).1, Progress::Done);
+    }
+
+    #[test]
+    fn a_sweeper_beyond_the_pile_goes_around_it_not_through_it() {
+        // The robot stands between the pile and the target: the way to the line-up point
+        // runs through the pile.
+        let s = sensation([3.0, 1.0], Capability::S, &[]);
+        let mut task = sweep_task([2.0, 1.0], [4.0, 1.0]);
+        let (command, _) = step(&mut task, &s, 0);
+        let [vx, vy] = command.velocity;
+        assert!(vy.abs() > vx.abs() * 0.3, "it veers aside, got {vx}, {vy}");
+        assert!(matches!(task, Task::Sweep { pushing: false, .. }));
     }
 
     #[test]
