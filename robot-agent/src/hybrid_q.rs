@@ -79,6 +79,8 @@ pub struct HybridQ {
     current: Option<Task>,
     /// The rest of the current collect, if one pick cannot take all of its share.
     after_pick: Option<Step>,
+    /// The collect the current pick serves, retried if someone else takes its objects.
+    collecting: Option<Step>,
     replans: u32,
     /// A goal switch announced for a future tick.
     goal_switch: Option<(Goal, u64)>,
@@ -102,6 +104,7 @@ impl HybridQ {
             queue: VecDeque::new(),
             current: None,
             after_pick: None,
+            collecting: None,
             replans: 0,
             goal_switch: None,
             replan_requested: false,
@@ -149,6 +152,7 @@ impl HybridQ {
             .collect();
         self.current = None;
         self.after_pick = None;
+        self.collecting = None;
         if sensation.robots[me].carrying > 0 {
             // The plan counted on this robot delivering what it holds first.
             self.queue.push_front(Step::Then(Task::Drop));
@@ -158,8 +162,9 @@ impl HybridQ {
             robot = me,
             tick = sensation.stamp.tick,
             predicted_s = team.plan.predicted_completion_s,
-            "adopted: {:?}",
-            team.tasks_of(me)
+            "adopted: {:?} (entities' objects: {:?})",
+            team.tasks_of(me),
+            team.object_ids
         );
         let last_sweep = team.plan.sweeps_done_s.iter().copied().fold(0.0, f64::max);
         self.adopted = Some(Adopted {
@@ -234,6 +239,7 @@ impl HybridQ {
                 }
                 match self.queue.pop_front() {
                     Some(step) => {
+                        self.collecting = step.retry();
                         let (task, rest) = step.into_task(sensation, me);
                         self.current = Some(task);
                         self.after_pick = rest;
@@ -255,6 +261,14 @@ impl HybridQ {
             let picked = matches!(task, Task::Pick { .. }) && progress == Progress::Done;
             self.current = None;
             let rest = self.after_pick.take();
+            let retry = self.collecting.take();
+            if progress == Progress::Failed {
+                // Another robot took the chosen objects first (two collects of one
+                // entity); the collect goes on with what is left of the entity.
+                if let Some(retry) = retry.filter(|r| r.any_free(sensation)) {
+                    self.queue.push_front(retry);
+                }
+            }
             if picked {
                 // What one pick could not take of this collect is fetched on a next trip.
                 if let Some(rest) = rest {
@@ -483,6 +497,24 @@ impl Step {
         }
     }
 
+    /// The same collect, without its wait, to retry after a failed pick.
+    fn retry(&self) -> Option<Step> {
+        match self {
+            Step::Collect {
+                members, capacity, ..
+            } => Some(Step::Collect {
+                members: members.clone(),
+                capacity: *capacity,
+                wait: None,
+            }),
+            Step::Then(_) => None,
+        }
+    }
+
+    fn any_free(&self, sensation: &Sensation) -> bool {
+        self.claimed().iter().any(|&o| is_free(sensation, o))
+    }
+
     fn claimed(&self) -> &[usize] {
         match self {
             Step::Collect { members, .. } => members,
@@ -536,7 +568,7 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
         PlanAction::Sweep { from, to } => vec![Step::Then(Task::Sweep {
             pile: to_f32(team.entities[from].center),
             target: to_f32(team.entities[to].center),
-            pushing: false,
+            stage: task::SweepStage::Approach,
         })],
     }
 }

@@ -24,10 +24,21 @@ pub enum Task {
     Sweep {
         pile: Vec2,
         target: Vec2,
-        pushing: bool,
+        stage: SweepStage,
     },
     /// Switch to `role`, and wait until the switch is done.
     SwitchRole { role: Role },
+}
+
+/// Where a sweep stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepStage {
+    /// Heading for the line-up point, around the pile if the way runs through it.
+    Approach,
+    /// Beside the pile: heading straight for the line-up point.
+    LineUp,
+    /// Pushing the pile to the target.
+    Push,
 }
 
 /// How a task stands after this tick's command.
@@ -78,8 +89,8 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
         Task::Sweep {
             pile,
             target,
-            pushing,
-        } => sweep(sensation, me, *pile, *target, pushing),
+            stage,
+        } => sweep(sensation, me, *pile, *target, stage),
         Task::SwitchRole { role } => {
             let role = *role as u8;
             if robot.role == role {
@@ -140,43 +151,42 @@ fn sweep(
     me: usize,
     pile: Vec2,
     target: Vec2,
-    pushing: &mut bool,
+    stage: &mut SweepStage,
 ) -> (Command, Progress) {
     let info = &sensation.info;
     let here = sensation.robots[me].position;
+    let arrived = |p: Vec2| distance(here, p) <= info.robot_radius * 0.5;
     let clearance = info.reach * PILE_CLEARANCE_REACHES;
     let dir = unit(sub(target, pile));
     let line_up = inside_arena(info, along(pile, dir, -clearance));
-    if !*pushing && distance(here, line_up) <= info.robot_radius * 0.5 {
-        *pushing = true;
-    }
-    if *pushing {
-        // The plow's front is a robot radius and a bit ahead of the centre.
-        let stop = along(target, dir, -(info.robot_radius + info.object_radius * 2.0));
-        if distance(here, stop) <= info.robot_radius * 0.5 {
-            return (Command::drive(me, [0.0, 0.0]), Progress::Done);
-        }
-        return (drive_to(sensation, me, stop, 0.0), Progress::Working);
-    }
-    let waypoint = if segment_distance(here, line_up, pile) < clearance * 0.9 {
-        let normal = [-dir[1], dir[0]];
-        let side = if cross(dir, sub(here, pile)) >= 0.0 {
-            1.0
+    if *stage == SweepStage::Approach {
+        if segment_distance(here, line_up, pile) >= clearance * 0.9 {
+            *stage = SweepStage::LineUp;
         } else {
-            -1.0
-        };
-        inside_arena(
-            info,
-            along(
-                along(pile, normal, side * clearance * 1.2),
-                dir,
-                -clearance * 0.8,
-            ),
-        )
-    } else {
-        line_up
-    };
-    (drive_to(sensation, me, waypoint, 0.0), Progress::Working)
+            let normal = [-dir[1], dir[0]];
+            let side = if cross(dir, sub(here, pile)) >= 0.0 { 1.0 } else { -1.0 };
+            let beside = inside_arena(
+                info,
+                along(along(pile, normal, side * clearance * 1.2), dir, -clearance * 0.8),
+            );
+            if !arrived(beside) {
+                return (drive_to(sensation, me, beside, 0.0), Progress::Working);
+            }
+            *stage = SweepStage::LineUp;
+        }
+    }
+    if *stage == SweepStage::LineUp {
+        if !arrived(line_up) {
+            return (drive_to(sensation, me, line_up, 0.0), Progress::Working);
+        }
+        *stage = SweepStage::Push;
+    }
+    // The plow's front is a robot radius and a bit ahead of the centre.
+    let stop = along(target, dir, -(info.robot_radius + info.object_radius * 2.0));
+    if arrived(stop) {
+        return (Command::drive(me, [0.0, 0.0]), Progress::Done);
+    }
+    (drive_to(sensation, me, stop, 0.0), Progress::Working)
 }
 
 /// The nearest point a robot's centre can reach: a pile by a wall is lined up for as
@@ -323,7 +333,7 @@ mod tests {
         Task::Sweep {
             pile,
             target,
-            pushing: false,
+            stage: SweepStage::Approach,
         }
     }
 
@@ -337,7 +347,7 @@ mod tests {
         let line_up = 2.0 - s.info.reach * PILE_CLEARANCE_REACHES;
         s.robots[0].position = [line_up, 1.0];
         step(&mut task, &s, 0);
-        assert!(matches!(task, Task::Sweep { pushing: true, .. }));
+        assert!(matches!(task, Task::Sweep { stage: SweepStage::Push, .. }));
         s.robots[0].position = [3.0, 1.0];
         let (command, _) = step(&mut task, &s, 0);
         assert!(command.velocity[0] > 0.0, "pushing on towards the target");
@@ -354,7 +364,7 @@ mod tests {
         let (command, _) = step(&mut task, &s, 0);
         let [vx, vy] = command.velocity;
         assert!(vy.abs() > vx.abs() * 0.3, "it veers aside, got {vx}, {vy}");
-        assert!(matches!(task, Task::Sweep { pushing: false, .. }));
+        assert!(matches!(task, Task::Sweep { stage: SweepStage::Approach, .. }));
     }
 
     #[test]

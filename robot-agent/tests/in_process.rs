@@ -150,3 +150,29 @@ fn a_goal_switch_replans_every_brain_at_the_announced_tick() {
         "the energy plan is adopted after the lag"
     );
 }
+
+#[test]
+fn when_two_robots_collect_one_entity_the_second_takes_what_the_first_left() {
+    // One entity of three objects and nothing else: π* collects it twice (a P2 takes
+    // two), and Least Workload gives the two collects to the two robots.
+    // Both go for the nearest pair; the one that comes second must take the third
+    // object instead of leaving it to a relearning when the plan is overdue.
+    let mut spec = scenario("default.toml");
+    spec.objects.count = None;
+    spec.objects.positions = Some(vec![[8.5, 8.5], [8.62, 8.5], [8.56, 8.6]]);
+    spec.robots = (0..2)
+        .map(|_| world_server::scenario::RobotSpec {
+            capability: "P2".into(),
+            start: None,
+        })
+        .collect();
+    let summary = run_spec("hybrid-q", spec, 1);
+    assert!(summary.completed, "{summary:?}");
+    // One trip each is about 21 s; a stranded third object would wait for the overdue
+    // rule (1.5 × the 21 s predicted + 10 s) and then a further trip.
+    assert!(
+        summary.sim_time_s < 30.0,
+        "took {:.1} s of simulated time",
+        summary.sim_time_s
+    );
+}
