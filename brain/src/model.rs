@@ -74,6 +74,9 @@ pub struct ModelParams {
     pub speed: f64,
     /// Pushing with the plow is slower than driving: speed × this factor.
     pub sweep_speed_factor: f64,
+    /// The longest push a sweep may make, m: a pile pushed farther tends to slip off
+    /// the plow.
+    pub max_push: f64,
     pub pick_time: f64,
     pub drop_time: f64,
     pub switch_time: f64,
@@ -88,6 +91,7 @@ impl ModelParams {
             deposit_radius: 1.0,
             speed: 0.5,
             sweep_speed_factor: 0.6,
+            max_push: f64::INFINITY,
             pick_time: 1.0,
             drop_time: 0.5,
             switch_time: 2.0,
@@ -139,6 +143,15 @@ pub struct TeamModel {
     pub goal: Goal,
 }
 
+/// How the model sees sweeping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepModel {
+    /// Pushing runs at the top speed × this factor.
+    pub speed_factor: f64,
+    /// The longest push, m.
+    pub max_push: f64,
+}
+
 /// How many nearest entities a sweep may target; more would only slow learning down.
 const SWEEP_TARGETS: usize = 3;
 
@@ -149,14 +162,15 @@ impl TeamModel {
         view: &crate::sensation::View,
         entities: &[crate::perception::Entity],
         goal: Goal,
-        sweep_speed_factor: f64,
+        sweep: SweepModel,
     ) -> Self {
         let info = &view.info;
         let params = ModelParams {
             deposit: [info.deposit_center[0] as f64, info.deposit_center[1] as f64],
             deposit_radius: info.deposit_radius as f64,
             speed: info.max_speed as f64,
-            sweep_speed_factor,
+            sweep_speed_factor: sweep.speed_factor,
+            max_push: sweep.max_push,
             pick_time: info.pick_time_s as f64,
             drop_time: info.drop_time_s as f64,
             switch_time: info.switch_time_s as f64,
@@ -269,6 +283,7 @@ impl TeamModel {
             .iter()
             .filter(|&&e| e != from)
             .map(|&e| (distance(here, self.entities[e].position), e))
+            .filter(|&(d, _)| d <= self.params.max_push)
             .collect();
         others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         others

@@ -3,7 +3,7 @@
 //! Every robot runs this same function; with the same view and seed, every robot gets the
 //! same plan (its digest shows it), which is the think-alike assumption.
 
-use crate::model::{Goal, PlanAction, TeamModel};
+use crate::model::{Goal, PlanAction, SweepModel, TeamModel};
 use crate::perception::{competitive_entities, Entity, PerceptionConfig};
 use crate::plan::{plan, Plan};
 use crate::q_learning::{LearningConfig, QTable};
@@ -18,6 +18,8 @@ pub struct BrainConfig {
     pub pick_radius_factor: f64,
     /// Pushing with the plow runs at this fraction of the top speed (model only).
     pub sweep_speed_factor: f64,
+    /// The model's sweeps push an entity at most this far, m.
+    pub max_push_m: f64,
     pub noise: NoiseModel,
     /// Relearn when an object moved more than this, m, without being carried.
     pub relearn_tolerance: f64,
@@ -29,6 +31,10 @@ pub struct BrainConfig {
     pub max_warm_states: usize,
 }
 
+/// The default longest push, m: `forage-lab sweep` lands every isolated push up to 8 m,
+/// but in a field longer pushes sweep up other objects and shed parts of the pile.
+pub const MAX_PUSH_M: f64 = f64::INFINITY;
+
 impl Default for BrainConfig {
     fn default() -> Self {
         Self {
@@ -36,6 +42,7 @@ impl Default for BrainConfig {
             goal: Goal::Time,
             pick_radius_factor: 0.8,
             sweep_speed_factor: 0.6,
+            max_push_m: MAX_PUSH_M,
             noise: NoiseModel::default(),
             relearn_tolerance: 0.05,
             miss_memory_ticks: 20,
@@ -82,7 +89,11 @@ pub fn perceive_and_plan(
         .iter()
         .map(|e| e.members.iter().map(|&m| view.objects[m].id).collect())
         .collect();
-    let model = TeamModel::from_view(view, &entities, config.goal, config.sweep_speed_factor);
+    let sweep = SweepModel {
+        speed_factor: config.sweep_speed_factor,
+        max_push: config.max_push_m,
+    };
+    let model = TeamModel::from_view(view, &entities, config.goal, sweep);
     let robot_ids = model.robots.iter().map(|r| r.id).collect();
     let plan = plan(&model, &config.learning, table);
     TeamPlan {

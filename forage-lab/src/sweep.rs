@@ -130,7 +130,7 @@ pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
     let mut sweep = Task::Sweep {
         pile: from,
         target: to,
-        pushing: false,
+        stage: task::SweepStage::Approach,
     };
     let mut finished = false;
     while world.sim_time_s() < TIME_LIMIT_S {

@@ -240,7 +240,9 @@ impl HybridQ {
                 match self.queue.pop_front() {
                     Some(step) => {
                         self.collecting = step.retry();
-                        let (task, rest) = step.into_task(sensation, me);
+                        let pick_radius =
+                            sensation.info.reach * self.config.pick_radius_factor as f32;
+                        let (task, rest) = step.into_task(sensation, me, pick_radius);
                         self.current = Some(task);
                         self.after_pick = rest;
                     }
@@ -474,13 +476,13 @@ impl Gathering {
 impl Step {
     /// The task this step starts now, and for a collect whose share one pick cannot take
     /// (its objects lie too far apart), the collect of the rest.
-    fn into_task(self, sensation: &Sensation, me: usize) -> (Task, Option<Step>) {
+    fn into_task(self, sensation: &Sensation, me: usize, pick_radius: f32) -> (Task, Option<Step>) {
         match self {
             Step::Then(task) => (task, None),
             Step::Collect {
                 members, capacity, ..
             } => {
-                let objects = choose(&members, capacity, sensation, me);
+                let objects = choose(&members, capacity, pick_radius, sensation, me);
                 let free = members.iter().filter(|&&o| is_free(sensation, o)).count();
                 let share = capacity.max(1).min(free);
                 let rest = (objects.len() < share && !objects.is_empty()).then(|| Step::Collect {
@@ -577,9 +579,17 @@ fn to_f32(p: [f64; 2]) -> [f32; 2] {
     [p[0] as f32, p[1] as f32]
 }
 
-/// The free members nearest the robot that lie within reach of the nearest one, up to
-/// `capacity`: objects one pick can take from one place.
-fn choose(members: &[usize], capacity: usize, sensation: &Sensation, me: usize) -> Vec<usize> {
+/// The free members nearest the robot that one pick can take together, up to
+/// `capacity`: starting from the nearest, each next-nearest joins if every chosen object
+/// still lies within NP's pick radius of their centroid, where the pick
+/// stops; so a pair NP saw as one entity is one trip, as the plan assumed.
+fn choose(
+    members: &[usize],
+    capacity: usize,
+    pick_radius: f32,
+    sensation: &Sensation,
+    me: usize,
+) -> Vec<usize> {
     use crate::motion::distance as planar;
     let here = sensation.robots[me].position;
     let mut free: Vec<(f32, usize)> = members
@@ -588,15 +598,21 @@ fn choose(members: &[usize], capacity: usize, sensation: &Sensation, me: usize) 
         .map(|&o| (planar(here, sensation.objects[o].position), o))
         .collect();
     free.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let Some(&(_, first)) = free.first() else {
-        return Vec::new();
-    };
-    let anchor = sensation.objects[first].position;
-    free.into_iter()
-        .filter(|&(_, o)| planar(anchor, sensation.objects[o].position) <= sensation.info.reach)
-        .take(capacity.max(1))
-        .map(|(_, o)| o)
-        .collect()
+    let position = |o: usize| sensation.objects[o].position;
+    let mut chosen: Vec<usize> = Vec::new();
+    for (_, o) in free {
+        if chosen.len() >= capacity.max(1) {
+            break;
+        }
+        let mut trial = chosen.clone();
+        trial.push(o);
+        let points: Vec<[f32; 2]> = trial.iter().map(|&t| position(t)).collect();
+        let centre = task::centroid(&points);
+        if points.iter().all(|&p| planar(p, centre) <= pick_radius) {
+            chosen = trial;
+        }
+    }
+    chosen
 }
 
 fn idle(sensation: &Sensation, me: usize) -> Command {
