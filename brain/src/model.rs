@@ -77,6 +77,8 @@ pub struct ModelParams {
     /// The longest push a sweep may make, m: a pile pushed farther tends to slip off
     /// the plow.
     pub max_push: f64,
+    /// Where sweeps start and stop (see [`SweepGeometry`]).
+    pub sweep_geometry: SweepGeometry,
     pub pick_time: f64,
     pub drop_time: f64,
     pub switch_time: f64,
@@ -90,8 +92,9 @@ impl ModelParams {
             deposit: [5.0, 5.0],
             deposit_radius: 1.0,
             speed: 0.5,
-            sweep_speed_factor: 0.6,
+            sweep_speed_factor: 1.0,
             max_push: f64::INFINITY,
+            sweep_geometry: SweepGeometry::for_field(0.35, 0.15, 0.05),
             pick_time: 1.0,
             drop_time: 0.5,
             switch_time: 2.0,
@@ -143,6 +146,34 @@ pub struct TeamModel {
     pub goal: Goal,
 }
 
+/// Where a sweep starts and stops, as the robot's sweep controller runs it
+/// (`robot_agent::task`): the sweeper lines up `line_up` behind the pile (the plow is
+/// about a reach wide to each side, a pile up to 0.8 reach), pushes through it, and
+/// stops `stop_short` before the target, so that the pile ahead of its plow lands on
+/// the target. The model charges the drive to the line-up point and the whole push.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepGeometry {
+    pub line_up: f64,
+    pub stop_short: f64,
+}
+
+impl SweepGeometry {
+    pub fn for_field(reach: f64, robot_radius: f64, object_radius: f64) -> Self {
+        Self {
+            line_up: 2.0 * reach,
+            stop_short: robot_radius + 2.0 * object_radius,
+        }
+    }
+
+    /// The sweeper's line-up point for pushing `pile` onto `target`, and where it stops.
+    pub fn path(&self, pile: Point, target: Point) -> (Point, Point) {
+        let d = distance(pile, target).max(1e-6);
+        let dir = [(target[0] - pile[0]) / d, (target[1] - pile[1]) / d];
+        let along = |p: Point, k: f64| [p[0] + dir[0] * k, p[1] + dir[1] * k];
+        (along(pile, -self.line_up), along(target, -self.stop_short))
+    }
+}
+
 /// How the model sees sweeping.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepModel {
@@ -171,6 +202,11 @@ impl TeamModel {
             speed: info.max_speed as f64,
             sweep_speed_factor: sweep.speed_factor,
             max_push: sweep.max_push,
+            sweep_geometry: SweepGeometry::for_field(
+                info.reach as f64,
+                info.robot_radius as f64,
+                info.object_radius as f64,
+            ),
             pick_time: info.pick_time_s as f64,
             drop_time: info.drop_time_s as f64,
             switch_time: info.switch_time_s as f64,
@@ -387,9 +423,10 @@ impl TeamModel {
         }
         let p = self.params.clone();
         let (a, b) = (self.entities[from].position, self.entities[to].position);
+        let (line_up, stop) = p.sweep_geometry.path(a, b);
         let r = &self.robots[robot];
-        let approach = distance(r.position, a);
-        let push = distance(a, b);
+        let approach = distance(r.position, line_up);
+        let push = distance(line_up, stop);
         let start = r.busy_until;
         let end = start + approach / p.speed + push / (p.speed * p.sweep_speed_factor);
         let moved = self.entities[from].count;
@@ -397,7 +434,7 @@ impl TeamModel {
         let target = &mut self.entities[to];
         target.count += moved;
         target.ready_at = target.ready_at.max(end);
-        self.robots[robot].position = b;
+        self.robots[robot].position = stop;
         Some((start, end, end - start, approach + push))
     }
 }

@@ -16,7 +16,9 @@ pub struct BrainConfig {
     /// NP's cluster size: objects within this distance of a centre are taken together.
     /// By default 0.8 × the pick reach, so that a robot stopped at the centre reaches all.
     pub pick_radius_factor: f64,
-    /// Pushing with the plow runs at this fraction of the top speed (model only).
+    /// Pushing with the plow runs at this fraction of the top speed (model only). The
+    /// sweep controller pushes at full speed; with 1.0 the model's sweep times are
+    /// within 10 % of the physical ones (`forage-lab sweep`).
     pub sweep_speed_factor: f64,
     /// The model's sweeps push an entity at most this far, m.
     pub max_push_m: f64,
@@ -33,7 +35,7 @@ pub struct BrainConfig {
 
 /// The default longest push, m: `forage-lab sweep` lands every isolated push up to 8 m,
 /// but in a field longer pushes sweep up other objects and shed parts of the pile.
-pub const MAX_PUSH_M: f64 = f64::INFINITY;
+pub const MAX_PUSH_M: f64 = 2.5;
 
 impl Default for BrainConfig {
     fn default() -> Self {
@@ -41,7 +43,7 @@ impl Default for BrainConfig {
             learning: LearningConfig::default(),
             goal: Goal::Time,
             pick_radius_factor: 0.8,
-            sweep_speed_factor: 0.6,
+            sweep_speed_factor: 1.0,
             max_push_m: MAX_PUSH_M,
             noise: NoiseModel::default(),
             relearn_tolerance: 0.05,

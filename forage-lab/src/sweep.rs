@@ -3,7 +3,7 @@
 //!
 //! Each trial is one sweep in an otherwise empty 20 m × 20 m field, run by the robot's
 //! own controller (`robot_agent::task`) in the world's physics: a sweeper starts 1.5 m
-//! from a pile of one or two objects, at an angle to the push (0° = behind the pile,
+//! from a pile of one to four objects, at an angle to the push (0° = behind the pile,
 //! 180° = beyond it), and pushes the pile onto a single target object `distance` away.
 //! A sweep *lands* when NP, run on the final positions, sees the pile and the target as
 //! one entity, which is what the model assumes after a sweep.
@@ -11,7 +11,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use brain::perception::{competitive_entities, PerceptionConfig};
+use brain::model::{Goal, PlanAction, SweepModel, TeamModel};
+use brain::perception::{competitive_entities, Entity, PerceptionConfig};
 use brain::pipeline::BrainConfig;
 use protocol::validate::validate_command;
 use rand::{Rng, SeedableRng};
@@ -26,6 +27,8 @@ use crate::output::{self, markdown_table, Csv};
 pub const DISTANCES: [f32; 5] = [0.5, 1.0, 2.0, 4.0, 8.0];
 /// Where the sweeper starts, degrees from "behind the pile".
 pub const APPROACHES: [f32; 5] = [0.0, 45.0, 90.0, 135.0, 180.0];
+/// Objects in the pushed pile: a single, a pair, and the merged piles of chained sweeps.
+pub const PILE_SIZES: [usize; 4] = [1, 2, 3, 4];
 /// Simulated time a sweep may take before it counts as stuck.
 const TIME_LIMIT_S: f64 = 120.0;
 /// The sweeper's start distance from the pile.
@@ -66,7 +69,7 @@ pub fn trials(study: &SweepStudy) -> Vec<Trial> {
     let mut all = Vec::new();
     for &distance in &DISTANCES {
         for &approach_deg in &APPROACHES {
-            for pile in [1, 2] {
+            for pile in PILE_SIZES {
                 for _ in 0..study.trials {
                     all.push(Trial {
                         distance,
@@ -90,10 +93,12 @@ struct Layout {
 fn layout(field: &ScenarioSpec, trial: &Trial) -> Layout {
     let from = [6.0, 10.0];
     let to = [from[0] + trial.distance, from[1]];
-    let mut pile = vec![[from[0], from[1] + trial.offset]];
-    if trial.pile == 2 {
-        pile.push([from[0] + 0.05, from[1] + trial.offset + 0.15]);
-    }
+    // A compact pile, as a landed sweep leaves it: objects 0.12-0.15 m apart.
+    let slots = [[0.0, 0.0], [0.05, 0.15], [-0.1, 0.07], [-0.05, -0.12]];
+    let pile: Vec<[f32; 2]> = slots[..trial.pile]
+        .iter()
+        .map(|[dx, dy]| [from[0] + dx, from[1] + trial.offset + dy])
+        .collect();
     let centre = [
         pile.iter().map(|p| p[0]).sum::<f32>() / pile.len() as f32,
         pile.iter().map(|p| p[1]).sum::<f32>() / pile.len() as f32,
@@ -126,11 +131,13 @@ fn layout(field: &ScenarioSpec, trial: &Trial) -> Layout {
 pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
     let Layout { spec, from, to } = layout(field, trial);
     let mut world = World::new(spec.build(0));
+    let predicted_s = predicted_s(&world, trial, from, to);
     let tick_s = spec.physics.tick_s as f64;
     let mut sweep = Task::Sweep {
         pile: from,
         target: to,
         stage: task::SweepStage::Approach,
+        headway: task::Headway::default(),
     };
     let mut finished = false;
     while world.sim_time_s() < TIME_LIMIT_S {
@@ -171,17 +178,36 @@ pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
         landed,
         miss_m,
         time_s,
-        predicted_s: predicted_s(&spec, trial),
+        predicted_s,
         finished,
     }
 }
 
-/// The planning model's duration of the same sweep: approach, then push at the sweep
-/// speed.
-fn predicted_s(spec: &ScenarioSpec, trial: &Trial) -> f64 {
-    let speed = spec.physics.max_speed as f64;
-    let factor = BrainConfig::default().sweep_speed_factor;
-    START_DISTANCE as f64 / speed + trial.distance as f64 / (speed * factor)
+/// The planning model's duration of the same sweep, from the brain's own team model.
+fn predicted_s(world: &World, trial: &Trial, from: [f32; 2], to: [f32; 2]) -> f64 {
+    let view = brain::sensation::sense(
+        &world.sensation(),
+        &brain::sensation::NoiseModel::default(),
+        &mut ChaCha8Rng::seed_from_u64(0),
+    );
+    let entity = |members: Vec<usize>, p: [f32; 2]| Entity {
+        members,
+        center: [p[0] as f64, p[1] as f64],
+    };
+    // Object 0 is the target; the pile follows it.
+    let entities = [
+        entity(vec![0], to),
+        entity((1..=trial.pile).collect(), from),
+    ];
+    let config = BrainConfig::default();
+    let sweep = SweepModel {
+        speed_factor: config.sweep_speed_factor,
+        max_push: f64::INFINITY,
+    };
+    let mut model = TeamModel::from_view(&view, &entities, Goal::Time, sweep);
+    model
+        .apply(&PlanAction::Sweep { from: 1, to: 0 })
+        .map_or(f64::NAN, |outcome| outcome.cost)
 }
 
 pub fn run_rows(study: &SweepStudy) -> Result<Vec<Outcome>, String> {
@@ -243,7 +269,7 @@ fn report(study: &SweepStudy, rows: &[Outcome], wall: f64) -> String {
          ## Landed, by push distance and where the sweeper starts\n\n",
         output::command_line(),
         rows.len(),
-        study.trials * 2,
+        study.trials * PILE_SIZES.len(),
     );
     let mut header = vec!["distance".to_owned()];
     header.extend(APPROACHES.iter().map(|a| format!("{a:.0}°")));
@@ -316,7 +342,7 @@ mod tests {
         assert_eq!(offsets(&study), offsets(&study));
         assert_eq!(
             trials(&study).len(),
-            DISTANCES.len() * APPROACHES.len() * 2 * 2
+            DISTANCES.len() * APPROACHES.len() * PILE_SIZES.len() * 2
         );
     }
 }

@@ -211,6 +211,19 @@ fn anytime_and_noise_write_their_reports() {
 }
 
 #[test]
+fn sweep_measures_every_cell_and_reports_landings() {
+    let dir = out_dir("sweep");
+    run_ok(&["sweep", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert_files(&dir, &["sweep.csv", "sweep.md"]);
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    // 5 distances × 5 approaches × 4 pile sizes × 1 trial, and the header.
+    assert_eq!(csv.lines().count(), 101);
+    assert!(csv.lines().nth(1).unwrap().split(',').count() == 9);
+    let report = std::fs::read_to_string(dir.join("sweep.md")).unwrap();
+    assert!(report.contains("time / predicted"), "{report}");
+}
+
+#[test]
 fn bad_flags_are_refused_by_name() {
     let dir = out_dir("bad");
     let out = dir.to_str().unwrap();
@@ -237,6 +250,7 @@ fn bad_flags_are_refused_by_name() {
         (vec!["noise", "--misses", "1.5", "--out", out], "--misses"),
         (vec!["anytime", "--budgets", "0", "--out", out], "--budgets"),
         (vec!["fig5", "--jobs", "0", "--out", out], "--jobs"),
+        (vec!["sweep", "--trials", "0", "--out", out], "--trials"),
     ] {
         let (code, _, stderr) = forage_lab(&args);
         assert_eq!(code, Some(2), "{args:?}");

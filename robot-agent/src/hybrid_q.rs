@@ -230,7 +230,7 @@ impl HybridQ {
                 if let Some(Step::Collect {
                     wait: Some(gathering),
                     ..
-                }) = self.queue.front()
+                }) = self.queue.front_mut()
                 {
                     if !gathering.ready(sensation) {
                         let target = gathering.waiting_point(sensation);
@@ -441,24 +441,83 @@ enum Step {
 }
 
 /// A collect of an entity that the plan sweeps other objects onto waits for them: until
-/// every swept object still free lies near the entity, or until the deadline.
+/// every swept object still free lies near the entity, or every one was pushed and has
+/// come to rest with no sweeper near it (a pile that landed off the centre is as
+/// gathered as it will get), or until the deadline.
 struct Gathering {
     center: [f32; 2],
     swept: Vec<usize>,
+    /// Where each swept object lay when planned: the centre of its entity.
+    origins: Vec<[f32; 2]>,
     deadline_s: f64,
+    /// The swept objects' positions at the previous check, and since when none moved.
+    last: Vec<[f32; 2]>,
+    still_since_s: Option<f64>,
 }
 
 /// Swept objects count as gathered within this distance of the target entity, m.
 const GATHERED_WITHIN: f32 = 0.6;
+/// A swept object farther than this from where it was planned has been pushed, m.
+const PUSHED_BEYOND: f32 = 0.3;
+/// A pushed pile at rest this long, with no sweeper within `SWEEPER_CLEAR` of it, is done.
+const AT_REST_S: f64 = 1.0;
+const SWEEPER_CLEAR: f32 = 1.0;
 
 impl Gathering {
-    fn ready(&self, sensation: &Sensation) -> bool {
-        sensation.sim_time_s >= self.deadline_s
-            || self.swept.iter().all(|&o| {
-                let object = &sensation.objects[o];
-                object.state != ObjectState::Free as u8
-                    || crate::motion::distance(object.position, self.center) <= GATHERED_WITHIN
-            })
+    fn new(center: [f32; 2], swept: Vec<usize>, origins: Vec<[f32; 2]>, deadline_s: f64) -> Self {
+        Self {
+            center,
+            swept,
+            origins,
+            deadline_s,
+            last: Vec::new(),
+            still_since_s: None,
+        }
+    }
+
+    fn ready(&mut self, sensation: &Sensation) -> bool {
+        use crate::motion::distance as planar;
+        let now = sensation.sim_time_s;
+        let free: Vec<(usize, [f32; 2])> = self
+            .swept
+            .iter()
+            .enumerate()
+            .filter(|&(_, &o)| is_free(sensation, o))
+            .map(|(i, &o)| (i, sensation.objects[o].position))
+            .collect();
+        let positions: Vec<[f32; 2]> = free.iter().map(|&(_, p)| p).collect();
+        let moved = positions.len() != self.last.len()
+            || positions
+                .iter()
+                .zip(&self.last)
+                .any(|(p, q)| planar(*p, *q) > 0.005);
+        self.last = positions;
+        if moved {
+            self.still_since_s = None;
+        } else {
+            self.still_since_s.get_or_insert(now);
+        }
+        if now >= self.deadline_s
+            || free
+                .iter()
+                .all(|&(_, p)| planar(p, self.center) <= GATHERED_WITHIN)
+        {
+            return true;
+        }
+        let pushed = free
+            .iter()
+            .all(|&(i, p)| planar(p, self.origins[i]) > PUSHED_BEYOND);
+        let sweeper_near = sensation.robots().iter().any(|r| {
+            r.alive == 1
+                && r.role == protocol::Role::S as u8
+                && free
+                    .iter()
+                    .any(|&(_, p)| planar(p, r.position) <= SWEEPER_CLEAR)
+        });
+        let at_rest = self
+            .still_since_s
+            .is_some_and(|since| now - since >= AT_REST_S);
+        pushed && at_rest && !sweeper_near
     }
 
     /// Wait a little short of the entity, on the deposit's side, out of the sweeper's way.
@@ -556,10 +615,14 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
                 .chain(&swept)
                 .copied()
                 .collect();
-            let wait = (!swept.is_empty()).then(|| Gathering {
-                center: to_f32(team.entities[entity].center),
-                swept,
-                deadline_s: sweep_deadline(start_s, team.plan.sweeps_done_s[entity]),
+            let origins = swept_origins(team, entity);
+            let wait = (!swept.is_empty()).then(|| {
+                Gathering::new(
+                    to_f32(team.entities[entity].center),
+                    swept,
+                    origins,
+                    sweep_deadline(start_s, team.plan.sweeps_done_s[entity]),
+                )
             });
             vec![Step::Collect {
                 members,
@@ -571,8 +634,29 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
             pile: to_f32(team.entities[from].center),
             target: to_f32(team.entities[to].center),
             stage: task::SweepStage::Approach,
+            headway: task::Headway::default(),
         })],
     }
+}
+
+/// For each object swept onto `entity` (in the order `expand` lists them), the centre of
+/// the entity it was planned in.
+fn swept_origins(team: &TeamPlan, entity: usize) -> Vec<[f32; 2]> {
+    team.plan
+        .tasks
+        .iter()
+        .flatten()
+        .filter_map(|a| match a {
+            PlanAction::Sweep { from, to } if *to == entity => Some(
+                team.object_ids[*from]
+                    .iter()
+                    .map(|_| to_f32(team.entities[*from].center))
+                    .collect::<Vec<_>>(),
+            ),
+            _ => None,
+        })
+        .flatten()
+        .collect()
 }
 
 fn to_f32(p: [f64; 2]) -> [f32; 2] {

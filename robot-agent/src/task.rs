@@ -25,6 +25,8 @@ pub enum Task {
         pile: Vec2,
         target: Vec2,
         stage: SweepStage,
+        /// Progress towards the current stage's goal, to notice a blocked sweeper.
+        headway: Headway,
     },
     /// Switch to `role`, and wait until the switch is done.
     SwitchRole { role: Role },
@@ -39,6 +41,34 @@ pub enum SweepStage {
     LineUp,
     /// Pushing the pile to the target.
     Push,
+}
+
+/// Whether a robot still gets closer to a goal: the closest it came, and when.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Headway {
+    closest: Option<(f32, f64)>,
+}
+
+/// Closer by less than this is no progress, m.
+const HEADWAY_MIN_GAIN: f32 = 0.02;
+/// No progress for this long is a blocked robot, s: a pile jammed against a wall, or a
+/// line-up point it cannot reach.
+const HEADWAY_WINDOW_S: f64 = 3.0;
+
+impl Headway {
+    /// Records the distance to the goal at time `now`; true once the robot has come no
+    /// closer for `HEADWAY_WINDOW_S`.
+    pub fn stalled(&mut self, distance: f32, now: f64) -> bool {
+        match self.closest {
+            Some((best, since)) if distance > best - HEADWAY_MIN_GAIN => {
+                now - since >= HEADWAY_WINDOW_S
+            }
+            _ => {
+                self.closest = Some((distance, now));
+                false
+            }
+        }
+    }
 }
 
 /// How a task stands after this tick's command.
@@ -90,7 +120,8 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
             pile,
             target,
             stage,
-        } => sweep(sensation, me, *pile, *target, stage),
+            headway,
+        } => sweep(sensation, me, *pile, *target, stage, headway),
         Task::SwitchRole { role } => {
             let role = *role as u8;
             if robot.role == role {
@@ -138,25 +169,30 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
     (drive_to(sensation, me, target, stop_at), Progress::Working)
 }
 
-/// How far the sweeper keeps its centre from a pile it is not yet pushing, in reaches:
-/// the plow sticks out about one reach to each side, and a pile spans up to 0.8 reach.
-const PILE_CLEARANCE_REACHES: f32 = 2.0;
-
 /// The sweep controller. Approach: head for the line-up point behind the pile; if the
 /// straight way there passes through the pile, first head for a point beside and behind
 /// it, on the robot's side, so the plow does not knock the pile away. Push: drive to just
-/// short of the target, so that the pile stops on it.
+/// short of the target, so that the pile stops on it. A sweeper that stops getting closer
+/// to its goal (a pile jammed against a wall, a point it cannot reach) moves on: to
+/// pushing from where it is, or, when pushing, to the end of the sweep.
 fn sweep(
     sensation: &Sensation,
     me: usize,
     pile: Vec2,
     target: Vec2,
     stage: &mut SweepStage,
+    headway: &mut Headway,
 ) -> (Command, Progress) {
     let info = &sensation.info;
     let here = sensation.robots[me].position;
-    let arrived = |p: Vec2| distance(here, p) <= info.robot_radius * 0.5;
-    let clearance = info.reach * PILE_CLEARANCE_REACHES;
+    let now = sensation.sim_time_s;
+    let arrived = |p: Vec2, headway: &mut Headway| {
+        let d = distance(here, p);
+        d <= info.robot_radius * 0.5 || headway.stalled(d, now)
+    };
+    // The planning model's geometry: it charges exactly this drive and push.
+    let geometry = sweep_geometry(info);
+    let clearance = geometry.line_up as f32;
     let dir = unit(sub(target, pile));
     let line_up = inside_arena(info, along(pile, dir, -clearance));
     if *stage == SweepStage::Approach {
@@ -164,29 +200,49 @@ fn sweep(
             *stage = SweepStage::LineUp;
         } else {
             let normal = [-dir[1], dir[0]];
-            let side = if cross(dir, sub(here, pile)) >= 0.0 { 1.0 } else { -1.0 };
+            let side = if cross(dir, sub(here, pile)) >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
             let beside = inside_arena(
                 info,
-                along(along(pile, normal, side * clearance * 1.2), dir, -clearance * 0.8),
+                along(
+                    along(pile, normal, side * clearance * 1.2),
+                    dir,
+                    -clearance * 0.8,
+                ),
             );
-            if !arrived(beside) {
+            if !arrived(beside, headway) {
                 return (drive_to(sensation, me, beside, 0.0), Progress::Working);
             }
             *stage = SweepStage::LineUp;
+            *headway = Headway::default();
         }
     }
     if *stage == SweepStage::LineUp {
-        if !arrived(line_up) {
+        if !arrived(line_up, headway) {
             return (drive_to(sensation, me, line_up, 0.0), Progress::Working);
         }
         *stage = SweepStage::Push;
+        *headway = Headway::default();
     }
     // The plow's front is a robot radius and a bit ahead of the centre.
-    let stop = along(target, dir, -(info.robot_radius + info.object_radius * 2.0));
-    if arrived(stop) {
+    let stop = along(target, dir, -(geometry.stop_short as f32));
+    if arrived(stop, headway) {
         return (Command::drive(me, [0.0, 0.0]), Progress::Done);
     }
     (drive_to(sensation, me, stop, 0.0), Progress::Working)
+}
+
+/// Where sweeps start and stop on this field; the sweeper keeps this far from a pile it
+/// is not yet pushing.
+pub fn sweep_geometry(info: &protocol::WorldInfo) -> brain::model::SweepGeometry {
+    brain::model::SweepGeometry::for_field(
+        info.reach as f64,
+        info.robot_radius as f64,
+        info.object_radius as f64,
+    )
 }
 
 /// The nearest point a robot's centre can reach: a pile by a wall is lined up for as
@@ -334,6 +390,7 @@ mod tests {
             pile,
             target,
             stage: SweepStage::Approach,
+            headway: Headway::default(),
         }
     }
 
@@ -344,15 +401,30 @@ mod tests {
         let (command, progress) = step(&mut task, &s, 0);
         assert_eq!(progress, Progress::Working);
         assert!(command.velocity[0] > 0.0, "towards the line-up point");
-        let line_up = 2.0 - s.info.reach * PILE_CLEARANCE_REACHES;
+        let line_up = 2.0 - sweep_geometry(&s.info).line_up as f32;
         s.robots[0].position = [line_up, 1.0];
         step(&mut task, &s, 0);
-        assert!(matches!(task, Task::Sweep { stage: SweepStage::Push, .. }));
+        assert!(matches!(
+            task,
+            Task::Sweep {
+                stage: SweepStage::Push,
+                ..
+            }
+        ));
         s.robots[0].position = [3.0, 1.0];
         let (command, _) = step(&mut task, &s, 0);
         assert!(command.velocity[0] > 0.0, "pushing on towards the target");
         s.robots[0].position = [4.0 - s.info.robot_radius - 2.0 * s.info.object_radius, 1.0];
         assert_eq!(step(&mut task, &s, 0).1, Progress::Done);
+    }
+
+    #[test]
+    fn headway_notices_a_robot_that_stopped_getting_closer() {
+        let mut headway = Headway::default();
+        assert!(!headway.stalled(5.0, 0.0));
+        assert!(!headway.stalled(4.0, 1.0), "getting closer");
+        assert!(!headway.stalled(4.01, 3.5), "no closer, but not for long");
+        assert!(headway.stalled(3.995, 4.0), "3 s without a 2 cm gain");
     }
 
     #[test]
@@ -364,7 +436,13 @@ mod tests {
         let (command, _) = step(&mut task, &s, 0);
         let [vx, vy] = command.velocity;
         assert!(vy.abs() > vx.abs() * 0.3, "it veers aside, got {vx}, {vy}");
-        assert!(matches!(task, Task::Sweep { stage: SweepStage::Approach, .. }));
+        assert!(matches!(
+            task,
+            Task::Sweep {
+                stage: SweepStage::Approach,
+                ..
+            }
+        ));
     }
 
     #[test]
