@@ -385,16 +385,7 @@ fn where_the_plan_puts_it(team: &TeamPlan, view: &View, object: usize, slack: f6
     let Some(mut entity) = team.object_ids.iter().position(|ids| ids.contains(&object)) else {
         return false;
     };
-    let sweeps: Vec<(usize, usize)> = team
-        .plan
-        .tasks
-        .iter()
-        .flatten()
-        .filter_map(|a| match *a {
-            PlanAction::Sweep { from, to } => Some((from, to)),
-            _ => None,
-        })
-        .collect();
+    let sweeps = plan_sweeps(team);
     // Follow the object along its sweeps (each entity is swept away at most once).
     for _ in 0..=sweeps.len() {
         if distance(team.entities[entity].center, position) <= slack {
@@ -410,6 +401,19 @@ fn where_the_plan_puts_it(team: &TeamPlan, view: &View, object: usize, slack: f6
 
 /// The objects a sweep of the plan moves, while the sweeps run: those pushed, and those
 /// of the entity they are pushed onto, which the arriving pile nudges.
+/// The plan's sweeps, as (from, to) entity pairs.
+fn plan_sweeps(team: &TeamPlan) -> Vec<(usize, usize)> {
+    team.plan
+        .tasks
+        .iter()
+        .flatten()
+        .filter_map(|a| match *a {
+            PlanAction::Sweep { from, to } => Some((from, to)),
+            _ => None,
+        })
+        .collect()
+}
+
 fn swept_objects(team: &TeamPlan) -> Vec<usize> {
     team.plan
         .tasks
@@ -597,25 +601,13 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
             role: wire_role(to),
         })],
         PlanAction::Collect { entity, role } => {
-            let swept: Vec<usize> = team
-                .plan
-                .tasks
-                .iter()
-                .flatten()
-                .filter_map(|a| match a {
-                    PlanAction::Sweep { from, to } if *to == entity => {
-                        Some(team.object_ids[*from].clone())
-                    }
-                    _ => None,
-                })
-                .flatten()
-                .collect();
+            let (swept, origins): (Vec<usize>, Vec<[f32; 2]>) =
+                swept_into(team, entity).into_iter().unzip();
             let members = team.object_ids[entity]
                 .iter()
                 .chain(&swept)
                 .copied()
                 .collect();
-            let origins = swept_origins(team, entity);
             let wait = (!swept.is_empty()).then(|| {
                 Gathering::new(
                     to_f32(team.entities[entity].center),
@@ -639,24 +631,26 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
     }
 }
 
-/// For each object swept onto `entity` (in the order `expand` lists them), the centre of
-/// the entity it was planned in.
-fn swept_origins(team: &TeamPlan, entity: usize) -> Vec<[f32; 2]> {
-    team.plan
-        .tasks
-        .iter()
-        .flatten()
-        .filter_map(|a| match a {
-            PlanAction::Sweep { from, to } if *to == entity => Some(
-                team.object_ids[*from]
-                    .iter()
-                    .map(|_| to_f32(team.entities[*from].center))
-                    .collect::<Vec<_>>(),
-            ),
-            _ => None,
-        })
-        .flatten()
-        .collect()
+/// Every object the plan's sweeps bring onto `entity`, directly or along a chain of
+/// sweeps (a pile swept onto a pile that is swept on), each with the centre of the
+/// entity it was planned in.
+fn swept_into(team: &TeamPlan, entity: usize) -> Vec<(usize, [f32; 2])> {
+    let sweeps = plan_sweeps(team);
+    let mut found = Vec::new();
+    let mut frontier = vec![entity];
+    let mut seen = vec![entity];
+    while let Some(onto) = frontier.pop() {
+        for &(from, _) in sweeps.iter().filter(|&&(_, to)| to == onto) {
+            if seen.contains(&from) {
+                continue;
+            }
+            seen.push(from);
+            frontier.push(from);
+            let origin = to_f32(team.entities[from].center);
+            found.extend(team.object_ids[from].iter().map(|&o| (o, origin)));
+        }
+    }
+    found
 }
 
 fn to_f32(p: [f64; 2]) -> [f32; 2] {
@@ -708,9 +702,24 @@ fn idle(sensation: &Sensation, me: usize) -> Command {
             (command, _) => command,
         };
     }
+    let info = &sensation.info;
+    let sweeper = robot.role == protocol::Role::S as u8;
+    let in_the_way =
+        crate::motion::distance(robot.position, info.deposit_center) <= info.deposit_radius;
+    if sweeper && !in_the_way {
+        // With its plow down, a sweeper driving to its parking spot would push whatever
+        // lies on the way; out of the deposit zone it waits where it is.
+        return Command::drive(me, [0.0, 0.0]);
+    }
     let mut park = Task::GoTo {
         target: task::parking_spot(sensation, me),
         tolerance: 0.1,
     };
-    task::step(&mut park, sensation, me).0
+    let mut command = task::step(&mut park, sensation, me).0;
+    if sweeper {
+        let nowhere = ([f32::INFINITY, f32::INFINITY], 0.0);
+        command.velocity =
+            crate::motion::steer_clear_of_objects(sensation, me, command.velocity, nowhere);
+    }
+    command
 }

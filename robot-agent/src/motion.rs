@@ -79,6 +79,48 @@ pub fn right_of_way(sensation: &Sensation, me: usize, desired: Vec2) -> Vec2 {
     adjusted
 }
 
+/// Steers a sweeper's desired velocity around free objects ahead, so that its lowered
+/// plow does not bulldoze objects it is only driving past. Objects within `spare.1` of
+/// `spare.0` (the pile it is about to push) are left to the sweep controller. The most
+/// urgent object decides: the closer it lies ahead, the harder the robot veers away from
+/// its side.
+pub fn steer_clear_of_objects(
+    sensation: &Sensation,
+    me: usize,
+    desired: Vec2,
+    spare: (Vec2, f32),
+) -> Vec2 {
+    let speed = length(desired);
+    if speed < 1e-4 {
+        return desired;
+    }
+    let heading = scale(desired, 1.0 / speed);
+    let here = sensation.robots[me].position;
+    let corridor = sensation.info.reach;
+    let watch = sensation.info.reach * 3.0;
+    let mut veer: f32 = 0.0;
+    for object in sensation.objects() {
+        if object.state != protocol::ObjectState::Free as u8
+            || distance(object.position, spare.0) <= spare.1
+        {
+            continue;
+        }
+        let offset = sub(object.position, here);
+        let ahead = offset[0] * heading[0] + offset[1] * heading[1];
+        let lateral = heading[0] * offset[1] - heading[1] * offset[0];
+        if ahead <= 0.0 || ahead >= watch || lateral.abs() >= corridor {
+            continue;
+        }
+        // An object to the left (lateral > 0) turns the robot right, and vice versa.
+        let urgency = 1.2 * (1.0 - ahead / watch);
+        let turn = if lateral > 0.0 { -urgency } else { urgency };
+        if turn.abs() > veer.abs() {
+            veer = turn;
+        }
+    }
+    rotate(desired, veer)
+}
+
 /// Whether `other` (robot `other_id`) has the right of way over robot `me`.
 fn other_has_way(other: &RobotView, other_id: usize, me: usize) -> bool {
     let stopped = length(other.velocity) < 0.02 || other.busy_s > 0.0;
@@ -131,6 +173,22 @@ mod tests {
             second[1] > 0.0,
             "robot 1 veers right (to +y when heading -x)"
         );
+    }
+
+    #[test]
+    fn a_sweeper_veers_around_an_object_ahead_but_not_the_spared_pile() {
+        let mut s = sensation(&[([0.0, 0.0], [0.5, 0.0])]);
+        s.info.reach = 0.35;
+        s.object_count = 1;
+        s.objects[0].position = [0.5, 0.05];
+        s.objects[0].state = protocol::ObjectState::Free as u8;
+        let veered = steer_clear_of_objects(&s, 0, [0.5, 0.0], ([9.0, 9.0], 0.3));
+        assert!(
+            veered[1] < 0.0,
+            "object slightly left: veer right, got {veered:?}"
+        );
+        let spared = steer_clear_of_objects(&s, 0, [0.5, 0.0], ([0.5, 0.0], 0.3));
+        assert_eq!(spared, [0.5, 0.0], "the pile to push is not avoided");
     }
 
     #[test]

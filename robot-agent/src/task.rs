@@ -214,7 +214,7 @@ fn sweep(
                 ),
             );
             if !arrived(beside, headway) {
-                return (drive_to(sensation, me, beside, 0.0), Progress::Working);
+                return (travel(sensation, me, beside, pile), Progress::Working);
             }
             *stage = SweepStage::LineUp;
             *headway = Headway::default();
@@ -222,7 +222,7 @@ fn sweep(
     }
     if *stage == SweepStage::LineUp {
         if !arrived(line_up, headway) {
-            return (drive_to(sensation, me, line_up, 0.0), Progress::Working);
+            return (travel(sensation, me, line_up, pile), Progress::Working);
         }
         *stage = SweepStage::Push;
         *headway = Headway::default();
@@ -233,6 +233,16 @@ fn sweep(
         return (Command::drive(me, [0.0, 0.0]), Progress::Done);
     }
     (drive_to(sensation, me, stop, 0.0), Progress::Working)
+}
+
+/// A sweeper's drive to `target` with the plow down: around the objects on its way,
+/// except the pile it is going to push.
+fn travel(sensation: &Sensation, me: usize, target: Vec2, pile: Vec2) -> Command {
+    let mut command = drive_to(sensation, me, target, 0.0);
+    let spare = sweep_geometry(&sensation.info).line_up as f32 * 0.5;
+    command.velocity =
+        crate::motion::steer_clear_of_objects(sensation, me, command.velocity, (pile, spare));
+    command
 }
 
 /// Where sweeps start and stop on this field; the sweeper keeps this far from a pile it
