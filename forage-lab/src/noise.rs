@@ -245,6 +245,10 @@ fn level_stats(level: Level, outcomes: &[Outcome]) -> LevelStats {
 
 pub fn run(study: &NoiseStudy, out: &Path) -> Result<(), String> {
     let out = output::prepare(out)?;
+    if study.processes > 0 {
+        // Before the long in-process part, so that a stale build fails at once.
+        crate::processes::check_binaries()?;
+    }
     let started = std::time::Instant::now();
     let outcomes = run_outcomes(study)?;
     let comparisons = if study.processes > 0 {

@@ -2,8 +2,10 @@
 //! in lockstep over iceoryx2, in a namespace of their own (what `team.sh` does).
 //!
 //! The binaries are taken from the directory of the running forage-lab (build them with
-//! `cargo build --release`). Every child is ended by pid, and the namespace's
-//! shared-memory files are removed, whatever happens.
+//! `cargo build --release`, which builds every binary of the workspace). A binary older
+//! than the sources it is built from is refused: it would run other code than the
+//! in-process episode it is compared with. Every child is ended by pid, and the
+//! namespace's shared-memory files are removed, whatever happens.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -17,6 +19,11 @@ use crate::episode::RobotConfig;
 /// How long a process episode may take before it is abandoned.
 const EPISODE_TIMEOUT: Duration = Duration::from_secs(600);
 
+/// Whether the process binaries are there and built from the current sources.
+pub fn check_binaries() -> Result<(), String> {
+    binaries().map(|_| ())
+}
+
 /// The world-server and robot-agent binaries next to this executable.
 fn binaries() -> Result<(PathBuf, PathBuf), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate forage-lab: {e}"))?;
@@ -27,6 +34,8 @@ fn binaries() -> Result<(PathBuf, PathBuf), String> {
         let world = dir.join("world-server");
         let agent = dir.join("robot-agent");
         if world.is_file() && agent.is_file() {
+            check_not_stale(&world, &["protocol/src", "world-server/src"])?;
+            check_not_stale(&agent, &["protocol/src", "brain/src", "robot-agent/src"])?;
             return Ok((world, agent));
         }
     }
@@ -34,6 +43,51 @@ fn binaries() -> Result<(PathBuf, PathBuf), String> {
         "world-server and robot-agent are not built next to {} (run `cargo build --release`)",
         exe.display()
     ))
+}
+
+/// Refuses `binary` if a file in the source directories it is built from (relative to the
+/// workspace) changed after it was built. Where the source tree is not around (an
+/// installed forage-lab), there is nothing to check.
+fn check_not_stale(binary: &Path, sources: &[&str]) -> Result<(), String> {
+    let built = modified(binary).ok_or_else(|| format!("cannot read {}", binary.display()))?;
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = manifest.parent().unwrap_or(manifest);
+    for dir in sources {
+        if let Some((file, changed)) = newest_file(&root.join(dir)) {
+            if changed > built {
+                return Err(format!(
+                    "{} is older than {}: it would run other code than this forage-lab \
+                     (run `cargo build --release`)",
+                    binary.display(),
+                    file.display()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn modified(path: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// The most recently modified file under `dir`, with its time.
+fn newest_file(dir: &Path) -> Option<(PathBuf, std::time::SystemTime)> {
+    let mut newest: Option<(PathBuf, std::time::SystemTime)> = None;
+    for entry in std::fs::read_dir(dir).ok()?.flatten() {
+        let path = entry.path();
+        let candidate = if path.is_dir() {
+            newest_file(&path)
+        } else {
+            modified(&path).map(|t| (path, t))
+        };
+        if let Some((p, t)) = candidate {
+            if newest.as_ref().is_none_or(|(_, best)| t > *best) {
+                newest = Some((p, t));
+            }
+        }
+    }
+    newest
 }
 
 /// Children ended by pid when dropped, and the namespace's files removed.
