@@ -66,6 +66,11 @@ pub struct ObjectsSpec {
     /// Random layout without `clusters`: objects per cluster centre on average (default
     /// 4), so that the number of clusters follows the object count.
     pub cluster_size: Option<f64>,
+    /// Random layout: deal the clustered objects to the centres in turn, so that every
+    /// cluster gets the same number (±1), instead of drawing a centre for each (default
+    /// false).
+    #[serde(default)]
+    pub even_clusters: bool,
     /// Random layout: the standard deviation of a cluster's objects around its centre,
     /// per axis, m (default 0.8 × physics.reach, so most of a cluster is one pick).
     pub cluster_spread: Option<f32>,
@@ -544,17 +549,24 @@ fn clustered_layout(spec: &ScenarioSpec, count: usize, seed: u64) -> Vec<[f32; 2
     let share = spec.objects.clustered_fraction.unwrap_or(0.7);
     let mut placed: Vec<[f32; 2]> = Vec::with_capacity(count);
     let mut attempts = 0;
+    let mut dealt = 0;
     while placed.len() < count {
         attempts += 1;
         let clustered = !centres.is_empty() && rng.gen_bool(share) && attempts < 200_000;
         let candidate = if clustered {
-            let [cx, cy] = centres[rng.gen_range(0..centres.len())];
+            let centre = if spec.objects.even_clusters {
+                dealt % centres.len()
+            } else {
+                rng.gen_range(0..centres.len())
+            };
+            let [cx, cy] = centres[centre];
             let [dx, dy] = gaussian_pair(&mut rng);
             [cx + dx * spread, cy + dy * spread]
         } else {
             uniform(&mut rng)
         };
         if acceptable(candidate, &placed) || attempts > 400_000 {
+            dealt += usize::from(clustered);
             placed.push(candidate);
         }
     }
@@ -682,6 +694,25 @@ mod tests {
         let tight = with("clustered_fraction = 1.0\ncluster_spread = 0.1");
         let loose = with("clustered_fraction = 1.0\ncluster_spread = 0.8");
         assert!(nearest(&tight) < nearest(&loose));
+    }
+
+    #[test]
+    fn even_clusters_deal_the_same_number_of_objects_to_every_centre() {
+        let spec = ScenarioSpec::from_toml(&MINIMAL.replace(
+            "count = 18",
+            "count = 12\nclustered_fraction = 1.0\ncluster_size = 2.0\ncluster_spread = 0.1\neven_clusters = true",
+        ))
+        .expect("valid");
+        let objects = spec.build(5).objects;
+        // Tight pairs, apart from each other: every object has exactly one other near it.
+        for (i, &p) in objects.iter().enumerate() {
+            let near = objects
+                .iter()
+                .enumerate()
+                .filter(|&(j, &q)| j != i && distance(p, q) < 0.6)
+                .count();
+            assert_eq!(near, 1, "object {i} at {p:?}");
+        }
     }
 
     #[test]
