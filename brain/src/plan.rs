@@ -228,13 +228,16 @@ mod tests {
     use crate::model::Capability;
     use crate::q_learning::Budget;
 
+    /// HeRe's robots: two P2 and a flexible sweeper.
+    const HERE_TEAM: [(Capability, Role); 3] = [
+        (Capability::P2, Role::P2),
+        (Capability::P2, Role::P2),
+        (Capability::SweepOrPick1, Role::S),
+    ];
+
     fn heterogeneous() -> TeamModel {
         model(
-            &[
-                (Capability::P2, Role::P2),
-                (Capability::P2, Role::P2),
-                (Capability::SweepOrPick1, Role::S),
-            ],
+            &HERE_TEAM,
             &[
                 ([1.0, 1.0], 2),
                 ([9.0, 1.0], 1),
@@ -319,13 +322,6 @@ mod tests {
         let shared = simulate(&m, &tasks);
         assert!(shared < alone);
     }
-}
-
-#[cfg(test)]
-mod reschedule_tests {
-    use super::*;
-    use crate::model::tests::model;
-    use crate::model::Capability;
 
     fn sorted(mut actions: Vec<PlanAction>) -> Vec<PlanAction> {
         actions.sort();
@@ -335,11 +331,7 @@ mod reschedule_tests {
     #[test]
     fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
         let m = model(
-            &[
-                (Capability::P2, Role::P2),
-                (Capability::P2, Role::P2),
-                (Capability::SweepOrPick1, Role::S),
-            ],
+            &HERE_TEAM,
             &[
                 ([8.0, 8.0], 1),
                 ([8.5, 8.0], 1),
