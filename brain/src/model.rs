@@ -165,6 +165,15 @@ impl SweepGeometry {
         }
     }
 
+    /// The geometry of the field a world describes.
+    pub fn for_world(info: &protocol::WorldInfo) -> Self {
+        Self::for_field(
+            info.reach as f64,
+            info.robot_radius as f64,
+            info.object_radius as f64,
+        )
+    }
+
     /// The sweeper's line-up point for pushing `pile` onto `target`, and where it stops.
     pub fn path(&self, pile: Point, target: Point) -> (Point, Point) {
         let d = distance(pile, target).max(1e-6);
@@ -202,11 +211,7 @@ impl TeamModel {
             speed: info.max_speed as f64,
             sweep_speed_factor: sweep.speed_factor,
             max_push: sweep.max_push,
-            sweep_geometry: SweepGeometry::for_field(
-                info.reach as f64,
-                info.robot_radius as f64,
-                info.object_radius as f64,
-            ),
+            sweep_geometry: SweepGeometry::for_world(info),
             pick_time: info.pick_time_s as f64,
             drop_time: info.drop_time_s as f64,
             switch_time: info.switch_time_s as f64,

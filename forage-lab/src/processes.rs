@@ -90,6 +90,16 @@ fn newest_file(dir: &Path) -> Option<(PathBuf, std::time::SystemTime)> {
     newest
 }
 
+/// Starts `command` (the binary `bin`) with its output silenced and only errors logged.
+fn spawn_quiet(mut command: Command, bin: &Path) -> Result<Child, String> {
+    command
+        .env("THINKALIKE_LOG", "error")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", bin.display()))
+}
+
 /// Children ended by pid when dropped, and the namespace's files removed.
 struct Team {
     namespace: String,
@@ -160,27 +170,19 @@ pub fn run(
         children: Vec::new(),
         files: vec![scenario_file.clone(), summary_file.clone()],
     };
-    let world = Command::new(&world_bin)
+    let mut world = Command::new(&world_bin);
+    world
         .args(["--scenario", &scenario_file.to_string_lossy()])
         .args(["--seed", &seed.to_string(), "--namespace", &namespace])
         .args(["--expect-robots", &spec.robots.len().to_string()])
-        .args(["--summary-file", &summary_file.to_string_lossy()])
-        .env("THINKALIKE_LOG", "error")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", world_bin.display()))?;
-    team.children.push(world);
+        .args(["--summary-file", &summary_file.to_string_lossy()]);
+    team.children.push(spawn_quiet(world, &world_bin)?);
     for id in 0..spec.robots.len() {
-        let agent = Command::new(&agent_bin)
+        let mut agent = Command::new(&agent_bin);
+        agent
             .args(["--id", &id.to_string(), "--namespace", &namespace])
-            .args(robots.robot_agent_args())
-            .env("THINKALIKE_LOG", "error")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", agent_bin.display()))?;
-        team.children.push(agent);
+            .args(robots.robot_agent_args());
+        team.children.push(spawn_quiet(agent, &agent_bin)?);
     }
     let started = Instant::now();
     loop {

@@ -99,10 +99,7 @@ fn layout(field: &ScenarioSpec, trial: &Trial) -> Layout {
         .iter()
         .map(|[dx, dy]| [from[0] + dx, from[1] + trial.offset + dy])
         .collect();
-    let centre = [
-        pile.iter().map(|p| p[0]).sum::<f32>() / pile.len() as f32,
-        pile.iter().map(|p| p[1]).sum::<f32>() / pile.len() as f32,
-    ];
+    let centre = task::centroid(&pile);
     let angle = trial.approach_deg.to_radians();
     // 0°: behind the pile, against the push direction (+x).
     let start = [
@@ -133,12 +130,7 @@ pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
     let mut world = World::new(spec.build(0));
     let predicted_s = predicted_s(&world, trial, from, to);
     let tick_s = spec.physics.tick_s as f64;
-    let mut sweep = Task::Sweep {
-        pile: from,
-        target: to,
-        stage: task::SweepStage::Approach,
-        headway: task::Headway::default(),
-    };
+    let mut sweep = Task::sweep(from, to);
     let mut finished = false;
     while world.sim_time_s() < TIME_LIMIT_S {
         let sensation = world.sensation();
@@ -152,10 +144,10 @@ pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
     }
     let time_s = world.sim_time_s();
     // Let what was pushed come to rest, the sweeper standing still.
+    let objects = world.sensation().object_count as usize;
+    let stop = validate_command(&protocol::Command::drive(0, [0.0, 0.0]), 0, objects).ok();
     for _ in 0..(1.0 / tick_s) as usize {
-        let stop = protocol::Command::drive(0, [0.0, 0.0]);
-        let valid = validate_command(&stop, 0, world.sensation().object_count as usize).ok();
-        world.step(&[valid]);
+        world.step(std::slice::from_ref(&stop));
     }
     let sensation = world.sensation();
     let positions: Vec<[f64; 2]> = (0..sensation.object_count as usize)

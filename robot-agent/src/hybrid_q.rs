@@ -399,8 +399,6 @@ fn where_the_plan_puts_it(team: &TeamPlan, view: &View, object: usize, slack: f6
     false
 }
 
-/// The objects a sweep of the plan moves, while the sweeps run: those pushed, and those
-/// of the entity they are pushed onto, which the arriving pile nudges.
 /// The plan's sweeps, as (from, to) entity pairs.
 fn plan_sweeps(team: &TeamPlan) -> Vec<(usize, usize)> {
     team.plan
@@ -414,22 +412,13 @@ fn plan_sweeps(team: &TeamPlan) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The objects a sweep of the plan moves, while the sweeps run: those pushed, and those
+/// of the entity they are pushed onto, which the arriving pile nudges.
 fn swept_objects(team: &TeamPlan) -> Vec<usize> {
-    team.plan
-        .tasks
-        .iter()
-        .flatten()
-        .filter_map(|a| match a {
-            PlanAction::Sweep { from, to } => Some(
-                team.object_ids[*from]
-                    .iter()
-                    .chain(&team.object_ids[*to])
-                    .copied()
-                    .collect::<Vec<_>>(),
-            ),
-            _ => None,
-        })
-        .flatten()
+    plan_sweeps(team)
+        .into_iter()
+        .flat_map(|(from, to)| team.object_ids[from].iter().chain(&team.object_ids[to]))
+        .copied()
         .collect()
 }
 
@@ -622,12 +611,10 @@ fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<Step> {
                 wait,
             }]
         }
-        PlanAction::Sweep { from, to } => vec![Step::Then(Task::Sweep {
-            pile: to_f32(team.entities[from].center),
-            target: to_f32(team.entities[to].center),
-            stage: task::SweepStage::Approach,
-            headway: task::Headway::default(),
-        })],
+        PlanAction::Sweep { from, to } => vec![Step::Then(Task::sweep(
+            to_f32(team.entities[from].center),
+            to_f32(team.entities[to].center),
+        ))],
     }
 }
 

@@ -25,6 +25,22 @@ pub fn scale(v: Vec2, k: f32) -> Vec2 {
     [v[0] * k, v[1] * k]
 }
 
+/// `v` scaled to length 1 (a zero vector stays near zero).
+pub fn unit(v: Vec2) -> Vec2 {
+    let l = length(v).max(1e-6);
+    [v[0] / l, v[1] / l]
+}
+
+/// The point `k` along `dir` from `p`.
+pub fn along(p: Vec2, dir: Vec2, k: f32) -> Vec2 {
+    [p[0] + dir[0] * k, p[1] + dir[1] * k]
+}
+
+/// The z component of `a × b`: positive when `b` lies to the left of `a`.
+pub fn cross(a: Vec2, b: Vec2) -> f32 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
 fn rotate(v: Vec2, angle: f32) -> Vec2 {
     let (s, c) = angle.sin_cos();
     [v[0] * c - v[1] * s, v[0] * s + v[1] * c]
@@ -107,7 +123,7 @@ pub fn steer_clear_of_objects(
         }
         let offset = sub(object.position, here);
         let ahead = offset[0] * heading[0] + offset[1] * heading[1];
-        let lateral = heading[0] * offset[1] - heading[1] * offset[0];
+        let lateral = cross(heading, offset);
         if ahead <= 0.0 || ahead >= watch || lateral.abs() >= corridor {
             continue;
         }

@@ -7,7 +7,9 @@
 
 use protocol::{Command, Role, Sensation};
 
-use crate::motion::{approach, distance, right_of_way, sub, Vec2};
+use brain::model::SweepGeometry;
+
+use crate::motion::{along, approach, cross, distance, right_of_way, sub, unit, Vec2};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Task {
@@ -30,6 +32,18 @@ pub enum Task {
     },
     /// Switch to `role`, and wait until the switch is done.
     SwitchRole { role: Role },
+}
+
+impl Task {
+    /// A sweep of the pile at `pile` onto `target`, from its start.
+    pub fn sweep(pile: Vec2, target: Vec2) -> Self {
+        Task::Sweep {
+            pile,
+            target,
+            stage: SweepStage::Approach,
+            headway: Headway::default(),
+        }
+    }
 }
 
 /// Where a sweep stands.
@@ -191,8 +205,10 @@ fn sweep(
         d <= info.robot_radius * 0.5 || headway.stalled(d, now)
     };
     // The planning model's geometry: it charges exactly this drive and push.
-    let geometry = sweep_geometry(info);
+    let geometry = SweepGeometry::for_world(info);
     let clearance = geometry.line_up as f32;
+    // Objects this near the pile are the pile: driving around the rest leaves them be.
+    let pile_zone = (pile, clearance * 0.5);
     let dir = unit(sub(target, pile));
     let line_up = inside_arena(info, along(pile, dir, -clearance));
     if *stage == SweepStage::Approach {
@@ -214,7 +230,7 @@ fn sweep(
                 ),
             );
             if !arrived(beside, headway) {
-                return (travel(sensation, me, beside, pile), Progress::Working);
+                return (travel(sensation, me, beside, pile_zone), Progress::Working);
             }
             *stage = SweepStage::LineUp;
             *headway = Headway::default();
@@ -222,7 +238,7 @@ fn sweep(
     }
     if *stage == SweepStage::LineUp {
         if !arrived(line_up, headway) {
-            return (travel(sensation, me, line_up, pile), Progress::Working);
+            return (travel(sensation, me, line_up, pile_zone), Progress::Working);
         }
         *stage = SweepStage::Push;
         *headway = Headway::default();
@@ -236,23 +252,12 @@ fn sweep(
 }
 
 /// A sweeper's drive to `target` with the plow down: around the objects on its way,
-/// except the pile it is going to push.
-fn travel(sensation: &Sensation, me: usize, target: Vec2, pile: Vec2) -> Command {
+/// except those within `spare` (centre, radius): the pile it is going to push.
+fn travel(sensation: &Sensation, me: usize, target: Vec2, spare: (Vec2, f32)) -> Command {
     let mut command = drive_to(sensation, me, target, 0.0);
-    let spare = sweep_geometry(&sensation.info).line_up as f32 * 0.5;
     command.velocity =
-        crate::motion::steer_clear_of_objects(sensation, me, command.velocity, (pile, spare));
+        crate::motion::steer_clear_of_objects(sensation, me, command.velocity, spare);
     command
-}
-
-/// Where sweeps start and stop on this field; the sweeper keeps this far from a pile it
-/// is not yet pushing.
-pub fn sweep_geometry(info: &protocol::WorldInfo) -> brain::model::SweepGeometry {
-    brain::model::SweepGeometry::for_field(
-        info.reach as f64,
-        info.robot_radius as f64,
-        info.object_radius as f64,
-    )
 }
 
 /// The nearest point a robot's centre can reach: a pile by a wall is lined up for as
@@ -263,19 +268,6 @@ fn inside_arena(info: &protocol::WorldInfo, p: Vec2) -> Vec2 {
         p[0].clamp(margin, info.arena[0] - margin),
         p[1].clamp(margin, info.arena[1] - margin),
     ]
-}
-
-fn unit(v: Vec2) -> Vec2 {
-    let l = crate::motion::length(v).max(1e-6);
-    [v[0] / l, v[1] / l]
-}
-
-fn along(p: Vec2, dir: Vec2, k: f32) -> Vec2 {
-    [p[0] + dir[0] * k, p[1] + dir[1] * k]
-}
-
-fn cross(a: Vec2, b: Vec2) -> f32 {
-    a[0] * b[1] - a[1] * b[0]
 }
 
 /// The distance from `p` to the segment from `a` to `b`.
@@ -395,23 +387,14 @@ mod tests {
         assert_eq!(step(&mut drop, &s, 0).1, Progress::Done);
     }
 
-    fn sweep_task(pile: Vec2, target: Vec2) -> Task {
-        Task::Sweep {
-            pile,
-            target,
-            stage: SweepStage::Approach,
-            headway: Headway::default(),
-        }
-    }
-
     #[test]
     fn a_sweep_lines_up_behind_the_pile_then_pushes_it_to_the_target() {
         let mut s = sensation([0.5, 1.0], Capability::S, &[]);
-        let mut task = sweep_task([2.0, 1.0], [4.0, 1.0]);
+        let mut task = Task::sweep([2.0, 1.0], [4.0, 1.0]);
         let (command, progress) = step(&mut task, &s, 0);
         assert_eq!(progress, Progress::Working);
         assert!(command.velocity[0] > 0.0, "towards the line-up point");
-        let line_up = 2.0 - sweep_geometry(&s.info).line_up as f32;
+        let line_up = 2.0 - SweepGeometry::for_world(&s.info).line_up as f32;
         s.robots[0].position = [line_up, 1.0];
         step(&mut task, &s, 0);
         assert!(matches!(
@@ -442,7 +425,7 @@ mod tests {
         // The robot stands between the pile and the target: the way to the line-up point
         // runs through the pile.
         let s = sensation([3.0, 1.0], Capability::S, &[]);
-        let mut task = sweep_task([2.0, 1.0], [4.0, 1.0]);
+        let mut task = Task::sweep([2.0, 1.0], [4.0, 1.0]);
         let (command, _) = step(&mut task, &s, 0);
         let [vx, vy] = command.velocity;
         assert!(vy.abs() > vx.abs() * 0.3, "it veers aside, got {vx}, {vy}");
