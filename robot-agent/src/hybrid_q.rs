@@ -224,15 +224,24 @@ impl HybridQ {
         drifted || changed || overdue
     }
 
+    /// NP's pick radius in this world: what one pick takes, m.
+    fn pick_radius(&self, sensation: &Sensation) -> f32 {
+        sensation.info.reach * self.config.pick_radius_factor as f32
+    }
+
     fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
+        let pick_radius = self.pick_radius(sensation);
         loop {
             if self.current.is_none() {
                 if let Some(Step::Collect {
+                    members,
+                    capacity,
                     wait: Some(gathering),
-                    ..
                 }) = self.queue.front_mut()
                 {
-                    if !gathering.ready(sensation) {
+                    let load = choose(members, *capacity, pick_radius, sensation, me);
+                    let full_load = load.len() >= share(members, *capacity, sensation);
+                    if !gathering.ready(sensation, full_load) {
                         let target = gathering.waiting_point(sensation);
                         return task::drive_to(sensation, me, target, 0.0);
                     }
@@ -240,8 +249,6 @@ impl HybridQ {
                 match self.queue.pop_front() {
                     Some(step) => {
                         self.collecting = step.retry();
-                        let pick_radius =
-                            sensation.info.reach * self.config.pick_radius_factor as f32;
                         let (task, rest) = step.into_task(sensation, me, pick_radius);
                         self.current = Some(task);
                         self.after_pick = rest;
@@ -434,9 +441,10 @@ enum Step {
 }
 
 /// A collect of an entity that the plan sweeps other objects onto waits for them: until
-/// every swept object still free lies near the entity, or every one was pushed and has
-/// come to rest with no sweeper near it (a pile that landed off the centre is as
-/// gathered as it will get), or until the deadline.
+/// the swept objects still free have come to rest, and either one pick would take a full
+/// load, or all swept ones were pushed and no sweeper is at work near them (a pile that
+/// landed off the centre is as gathered as it will get); or until the deadline. Objects
+/// NP saw apart may lie just beyond one pick before any sweep: near is not enough.
 struct Gathering {
     center: [f32; 2],
     swept: Vec<usize>,
@@ -448,13 +456,16 @@ struct Gathering {
     still_since_s: Option<f64>,
 }
 
-/// Swept objects count as gathered within this distance of the target entity, m.
-const GATHERED_WITHIN: f32 = 0.6;
 /// A swept object farther than this from where it was planned has been pushed, m.
 const PUSHED_BEYOND: f32 = 0.3;
-/// A pushed pile at rest this long, with no sweeper within `SWEEPER_CLEAR` of it, is done.
+/// Swept objects that moved less than 5 mm a tick for this long are at rest, s.
 const AT_REST_S: f64 = 1.0;
+/// How far from the entity a collect waits for its sweeps, m.
+const WAIT_OFF_ENTITY: f32 = 1.0;
+/// A pushed pile with no sweeper at work this close is left alone by the sweepers, m.
 const SWEEPER_CLEAR: f32 = 1.0;
+/// A sweeper moving faster than this is at work, m/s.
+const SWEEPER_AT_WORK: f32 = 0.05;
 
 impl Gathering {
     fn new(center: [f32; 2], swept: Vec<usize>, origins: Vec<[f32; 2]>, deadline_s: f64) -> Self {
@@ -468,7 +479,8 @@ impl Gathering {
         }
     }
 
-    fn ready(&mut self, sensation: &Sensation) -> bool {
+    /// `full_load`: whether one pick would now take the collect's full share.
+    fn ready(&mut self, sensation: &Sensation, full_load: bool) -> bool {
         use crate::motion::distance as planar;
         let now = sensation.sim_time_s;
         let free: Vec<(usize, [f32; 2])> = self
@@ -490,37 +502,55 @@ impl Gathering {
         } else {
             self.still_since_s.get_or_insert(now);
         }
-        if now >= self.deadline_s
-            || free
-                .iter()
-                .all(|&(_, p)| planar(p, self.center) <= GATHERED_WITHIN)
-        {
+        if now >= self.deadline_s {
             return true;
+        }
+        // Only a pile at rest: the pick chooses its objects where they lie when the
+        // collect starts, and a pile still sliding in would leave its target out.
+        let at_rest = self
+            .still_since_s
+            .is_some_and(|since| now - since >= AT_REST_S);
+        if !at_rest {
+            return false;
         }
         let pushed = free
             .iter()
             .all(|&(i, p)| planar(p, self.origins[i]) > PUSHED_BEYOND);
+        // An idle sweeper may wait beside the pile it pushed last; only one at work counts.
         let sweeper_near = sensation.robots().iter().any(|r| {
             r.alive == 1
                 && r.role == protocol::Role::S as u8
+                && crate::motion::length(r.velocity) > SWEEPER_AT_WORK
                 && free
                     .iter()
                     .any(|&(_, p)| planar(p, r.position) <= SWEEPER_CLEAR)
         });
-        let at_rest = self
-            .still_since_s
-            .is_some_and(|since| now - since >= AT_REST_S);
-        pushed && at_rest && !sweeper_near
+        full_load || (pushed && !sweeper_near)
     }
 
-    /// Wait a little short of the entity, on the deposit's side, out of the sweeper's way.
+    /// Wait a little off the entity, on the side away from the piles swept onto it: the
+    /// sweeper lines up behind each pile and pushes it towards the entity, so the deposit's
+    /// side may lie right on its way (a sweeper then shoves the waiting picker instead of
+    /// the pile).
     fn waiting_point(&self, sensation: &Sensation) -> [f32; 2] {
-        let deposit = sensation.info.deposit_center;
-        let d = crate::motion::distance(self.center, deposit).max(1e-6);
-        let back = (1.0f32).min(d);
+        use crate::motion::{add, along, scale, sub, unit};
+        let info = &sensation.info;
+        let towards_piles = self
+            .origins
+            .iter()
+            .fold([0.0, 0.0], |sum, &o| add(sum, unit(sub(o, self.center))));
+        let away = if crate::motion::length(towards_piles) > 0.1 {
+            scale(unit(towards_piles), -1.0)
+        } else {
+            // Piles on all sides: wait beside the first one's way.
+            let first = unit(sub(self.origins[0], self.center));
+            [-first[1], first[0]]
+        };
+        let point = along(self.center, away, WAIT_OFF_ENTITY);
+        let margin = info.robot_radius + 0.1;
         [
-            self.center[0] + (deposit[0] - self.center[0]) / d * back,
-            self.center[1] + (deposit[1] - self.center[1]) / d * back,
+            point[0].clamp(margin, info.arena[0] - margin),
+            point[1].clamp(margin, info.arena[1] - margin),
         ]
     }
 }
@@ -535,8 +565,7 @@ impl Step {
                 members, capacity, ..
             } => {
                 let objects = choose(&members, capacity, pick_radius, sensation, me);
-                let free = members.iter().filter(|&&o| is_free(sensation, o)).count();
-                let share = capacity.max(1).min(free);
+                let share = share(&members, capacity, sensation);
                 let rest = (objects.len() < share && !objects.is_empty()).then(|| Step::Collect {
                     members: members
                         .iter()
@@ -575,6 +604,12 @@ impl Step {
             Step::Then(_) => &[],
         }
     }
+}
+
+/// How many of a collect's free members its robot takes: its capacity, or what is left.
+fn share(members: &[usize], capacity: usize, sensation: &Sensation) -> usize {
+    let free = members.iter().filter(|&&o| is_free(sensation, o)).count();
+    capacity.max(1).min(free)
 }
 
 fn is_free(sensation: &Sensation, object: usize) -> bool {
@@ -672,12 +707,20 @@ fn choose(
         let mut trial = chosen.clone();
         trial.push(o);
         let points: Vec<[f32; 2]> = trial.iter().map(|&t| position(t)).collect();
-        let centre = task::centroid(&points);
-        if points.iter().all(|&p| planar(p, centre) <= pick_radius) {
+        if one_pick(&points, pick_radius) {
             chosen = trial;
         }
     }
     chosen
+}
+
+/// Whether one pick takes every point: all lie within NP's pick radius of their
+/// centroid, where the pick stops.
+fn one_pick(points: &[[f32; 2]], pick_radius: f32) -> bool {
+    let centre = task::centroid(points);
+    points
+        .iter()
+        .all(|&p| crate::motion::distance(p, centre) <= pick_radius)
 }
 
 fn idle(sensation: &Sensation, me: usize) -> Command {
@@ -709,4 +752,79 @@ fn idle(sensation: &Sensation, me: usize) -> Command {
             crate::motion::steer_clear_of_objects(sensation, me, command.velocity, nowhere);
     }
     command
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::sensation;
+    use protocol::Capability;
+
+    /// Objects 0 and 1 lie 0.58 m apart: near each other, but beyond one pick (NP's pick
+    /// radius is 0.28 m, so one pick spans 0.56 m). The plan sweeps 1 onto 0.
+    fn a_pair_just_beyond_one_pick() -> (Sensation, Gathering) {
+        let s = sensation(
+            &[([2.0, 8.0], Capability::P2), ([9.0, 9.0], Capability::S)],
+            &[[7.0, 8.0], [7.58, 8.0]],
+        );
+        let gathering = Gathering::new([7.0, 8.0], vec![1], vec![[7.58, 8.0]], 100.0);
+        (s, gathering)
+    }
+
+    fn full_load(s: &Sensation) -> bool {
+        let members = [0, 1];
+        choose(&members, 2, 0.28, s, 0).len() >= share(&members, 2, s)
+    }
+
+    /// Checks readiness over `seconds` of an unchanging world, tick by tick.
+    fn ready_after(gathering: &mut Gathering, s: &mut Sensation, seconds: f64) -> bool {
+        let mut ready = false;
+        for _ in 0..(seconds / 0.05) as usize {
+            s.sim_time_s += 0.05;
+            ready = gathering.ready(s, full_load(s));
+        }
+        ready
+    }
+
+    #[test]
+    fn a_collect_waits_for_a_sweep_onto_objects_just_beyond_one_pick() {
+        let (mut s, mut gathering) = a_pair_just_beyond_one_pick();
+        assert!(!full_load(&s));
+        assert!(
+            !ready_after(&mut gathering, &mut s, 5.0),
+            "near is not one pick: the sweep has yet to come"
+        );
+        // The sweep lands: the pair now fits one pick, and is ready once at rest.
+        s.objects[1].position = [7.1, 8.0];
+        assert!(!gathering.ready(&s, full_load(&s)), "just moved");
+        assert!(ready_after(&mut gathering, &mut s, 1.5));
+    }
+
+    #[test]
+    fn a_pile_pushed_off_its_target_is_ready_once_no_sweeper_works_near_it() {
+        let (mut s, mut gathering) = a_pair_just_beyond_one_pick();
+        // Pushed, but landed beside the target, and the sweeper stopped next to it.
+        s.objects[1].position = [7.3, 8.6];
+        s.robots[1].position = [7.3, 8.3];
+        assert!(ready_after(&mut gathering, &mut s, 1.5), "an idle sweeper");
+        s.robots[1].velocity = [0.3, 0.0];
+        assert!(
+            !ready_after(&mut gathering, &mut s, 1.5),
+            "a sweeper at work"
+        );
+    }
+
+    #[test]
+    fn a_collect_waits_on_the_far_side_from_the_piles_swept_in() {
+        let (s, _) = a_pair_just_beyond_one_pick();
+        let from_the_east = Gathering::new([7.0, 8.0], vec![1], vec![[8.0, 8.0]], 100.0);
+        let point = from_the_east.waiting_point(&s);
+        assert!(
+            (point[0] - 6.0).abs() < 1e-4 && (point[1] - 8.0).abs() < 1e-4,
+            "west of the entity, got {point:?}"
+        );
+        let by_a_wall = Gathering::new([9.5, 8.0], vec![1], vec![[8.5, 8.0]], 100.0);
+        let point = by_a_wall.waiting_point(&s);
+        assert!(point[0] <= 10.0 - 0.25, "inside the arena, got {point:?}");
+    }
 }

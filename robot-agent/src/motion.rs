@@ -9,6 +9,10 @@ use protocol::{RobotView, Sensation};
 
 pub type Vec2 = [f32; 2];
 
+pub fn add(a: Vec2, b: Vec2) -> Vec2 {
+    [a[0] + b[0], a[1] + b[1]]
+}
+
 pub fn sub(a: Vec2, b: Vec2) -> Vec2 {
     [a[0] - b[0], a[1] - b[1]]
 }

@@ -176,3 +176,29 @@ fn when_two_robots_collect_one_entity_the_second_takes_what_the_first_left() {
         summary.sim_time_s
     );
 }
+
+#[test]
+fn a_pair_swept_together_goes_home_in_one_trip() {
+    // Two objects 0.58 m apart, far from the deposit: NP sees two entities, just too far
+    // apart for one pick (0.56 m), so π* sweeps one onto the other and the picker takes
+    // both at once. A collect that started before the sweep landed took one object and
+    // left the other for a second trip.
+    let mut spec = scenario("even-pairs.toml");
+    spec.objects.count = None;
+    spec.objects.positions = Some(vec![[15.0, 15.0], [15.58, 15.0]]);
+    spec.robots = ["P2", "S"]
+        .iter()
+        .map(|&capability| world_server::scenario::RobotSpec {
+            capability: capability.into(),
+            start: None,
+        })
+        .collect();
+    let summary = run_spec("hybrid-q", spec, 1);
+    assert!(summary.completed, "{summary:?}");
+    // There and back is about 75 s at top speed; a second trip would add as much again.
+    assert!(
+        summary.sim_time_s < 120.0,
+        "took {:.1} s of simulated time",
+        summary.sim_time_s
+    );
+}
