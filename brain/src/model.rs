@@ -150,11 +150,14 @@ pub struct TeamModel {
 /// (`robot_agent::task`): the sweeper lines up `line_up` behind the pile (the plow is
 /// about a reach wide to each side, a pile up to 0.8 reach), pushes through it, and
 /// stops `stop_short` before the target, so that the pile ahead of its plow lands on
-/// the target. The model charges the drive to the line-up point and the whole push.
+/// the target; then it backs `back_off` straight away from the pile, so that its plow
+/// does not drag the pile along when it turns to go on. The model charges the drive to
+/// the line-up point, the whole push and the back-off.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepGeometry {
     pub line_up: f64,
     pub stop_short: f64,
+    pub back_off: f64,
 }
 
 impl SweepGeometry {
@@ -162,6 +165,8 @@ impl SweepGeometry {
         Self {
             line_up: 2.0 * reach,
             stop_short: robot_radius + 2.0 * object_radius,
+            // A robot radius and a pile object's width frees the plow's corners.
+            back_off: robot_radius + 2.0 * object_radius,
         }
     }
 
@@ -180,6 +185,16 @@ impl SweepGeometry {
         let dir = [(target[0] - pile[0]) / d, (target[1] - pile[1]) / d];
         let along = |p: Point, k: f64| [p[0] + dir[0] * k, p[1] + dir[1] * k];
         (along(pile, -self.line_up), along(target, -self.stop_short))
+    }
+
+    /// Where the sweeper is when it has backed off after pushing `pile` onto `target`.
+    pub fn leave(&self, pile: Point, target: Point) -> Point {
+        let d = distance(pile, target).max(1e-6);
+        let k = self.stop_short + self.back_off;
+        [
+            target[0] - (target[0] - pile[0]) / d * k,
+            target[1] - (target[1] - pile[1]) / d * k,
+        ]
     }
 }
 
@@ -433,14 +448,17 @@ impl TeamModel {
         let approach = distance(r.position, line_up);
         let push = distance(line_up, stop);
         let start = r.busy_until;
-        let end = start + approach / p.speed + push / (p.speed * p.sweep_speed_factor);
+        let landed = start + approach / p.speed + push / (p.speed * p.sweep_speed_factor);
+        let back_off = distance(stop, p.sweep_geometry.leave(a, b));
+        // From standstill to standstill over a short way: half the top speed on average.
+        let end = landed + 2.0 * back_off / p.speed;
         let moved = self.entities[from].count;
         self.entities[from].count = 0;
         let target = &mut self.entities[to];
         target.count += moved;
-        target.ready_at = target.ready_at.max(end);
-        self.robots[robot].position = stop;
-        Some((start, end, end - start, approach + push))
+        target.ready_at = target.ready_at.max(landed);
+        self.robots[robot].position = p.sweep_geometry.leave(a, b);
+        Some((start, end, end - start, approach + push + back_off))
     }
 }
 
@@ -509,10 +527,9 @@ pub(crate) mod tests {
             .unwrap();
         let p = params();
         let arrive = collect.end - p.pick_time - p.drop_time - 2.5 / p.speed;
-        assert!(
-            arrive >= sweep.end - 1e-9,
-            "the collect waited for the sweep"
-        );
+        // The pile is ready when it landed; the sweeper backs off after that.
+        let landed = sweep.end - 2.0 * p.sweep_geometry.back_off / p.speed;
+        assert!(arrive >= landed - 1e-9, "the collect waited for the sweep");
         assert!(m.is_complete());
     }
 

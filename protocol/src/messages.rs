@@ -170,13 +170,23 @@ pub enum Action {
     Drop = 2,
     /// Start switching to `Command::role` (S ↔ P1 for S/P1 robots).
     SwitchRole = 3,
+    /// Drive at the desired velocity without turning towards it: the robot keeps its
+    /// heading, so it can back away (a sweeper leaving a pile without swinging its plow
+    /// through it).
+    Back = 4,
 }
 
 impl Action {
     pub fn from_code(code: u8) -> Option<Self> {
-        [Self::Move, Self::Pick, Self::Drop, Self::SwitchRole]
-            .get(code as usize)
-            .copied()
+        [
+            Self::Move,
+            Self::Pick,
+            Self::Drop,
+            Self::SwitchRole,
+            Self::Back,
+        ]
+        .get(code as usize)
+        .copied()
     }
 }
 
@@ -311,6 +321,13 @@ impl Command {
             action: Action::Move as u8,
             ..Self::default()
         }
+    }
+
+    /// A command that drives at `velocity` keeping the heading (backing away).
+    pub fn back(robot_id: usize, velocity: [f32; 2]) -> Self {
+        let mut command = Self::drive(robot_id, velocity);
+        command.action = Action::Back as u8;
+        command
     }
 
     /// Stop and pick the given objects.

@@ -48,6 +48,8 @@ pub struct ValidCommand {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ValidAction {
     Move,
+    /// Drive keeping the heading.
+    Back,
     Pick(Vec<usize>),
     Drop,
     SwitchRole(Role),
@@ -111,6 +113,7 @@ fn decode_action(command: &Command, object_count: usize) -> Result<ValidAction, 
     };
     match action {
         Action::Move => Ok(ValidAction::Move),
+        Action::Back => Ok(ValidAction::Back),
         Action::Drop => Ok(ValidAction::Drop),
         Action::SwitchRole => Role::from_code(command.role)
             .map(ValidAction::SwitchRole)
@@ -296,6 +299,9 @@ mod tests {
         assert_eq!(valid.action, ValidAction::Move);
         let pick = validate_command(&Command::pick(3, &[4, 9]), 3, 10).unwrap();
         assert_eq!(pick.action, ValidAction::Pick(vec![4, 9]));
+        let back = validate_command(&Command::back(3, [-0.1, 0.0]), 3, 10).unwrap();
+        assert_eq!(back.action, ValidAction::Back);
+        assert_eq!(back.velocity, [-0.1, 0.0]);
     }
 
     #[test]

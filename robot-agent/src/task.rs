@@ -22,7 +22,7 @@ pub enum Task {
     /// Drop what is held where the robot stands.
     Drop,
     /// Push the pile at `pile` onto `target` with the plow (role S): line up behind the
-    /// pile, going around it rather than through it, then push.
+    /// pile, going around it rather than through it, push, then back away from it.
     Sweep {
         pile: Vec2,
         target: Vec2,
@@ -55,6 +55,9 @@ pub enum SweepStage {
     LineUp,
     /// Pushing the pile to the target.
     Push,
+    /// Backing straight away from the landed pile, keeping the heading: turning with the
+    /// pile at the plow would drag it off the target.
+    BackOff,
 }
 
 /// Whether a robot still gets closer to a goal: the closest it came, and when.
@@ -186,9 +189,9 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
 /// The sweep controller. Approach: head for the line-up point behind the pile; if the
 /// straight way there passes through the pile, first head for a point beside and behind
 /// it, on the robot's side, so the plow does not knock the pile away. Push: drive to just
-/// short of the target, so that the pile stops on it. A sweeper that stops getting closer
-/// to its goal (a pile jammed against a wall, a point it cannot reach) moves on: to
-/// pushing from where it is, or, when pushing, to the end of the sweep.
+/// short of the target, so that the pile stops on it. Back off: reverse away from it. A
+/// sweeper that stops getting closer to its goal (a pile jammed against a wall, a point
+/// it cannot reach) moves on to the next stage from where it is.
 fn sweep(
     sensation: &Sensation,
     me: usize,
@@ -244,11 +247,28 @@ fn sweep(
         *headway = Headway::default();
     }
     // The plow's front is a robot radius and a bit ahead of the centre.
-    let stop = along(target, dir, -(geometry.stop_short as f32));
-    if arrived(stop, headway) {
+    if *stage == SweepStage::Push {
+        let stop = along(target, dir, -(geometry.stop_short as f32));
+        if !arrived(stop, headway) {
+            return (drive_to(sensation, me, stop, 0.0), Progress::Working);
+        }
+        *stage = SweepStage::BackOff;
+        *headway = Headway::default();
+    }
+    let leave = inside_arena(info, to_f32(geometry.leave(to_f64(pile), to_f64(target))));
+    if arrived(leave, headway) {
         return (Command::drive(me, [0.0, 0.0]), Progress::Done);
     }
-    (drive_to(sensation, me, stop, 0.0), Progress::Working)
+    let backing = approach(here, leave, 0.0, info.max_speed, info.max_accel);
+    (Command::back(me, backing), Progress::Working)
+}
+
+fn to_f64(p: Vec2) -> [f64; 2] {
+    [p[0] as f64, p[1] as f64]
+}
+
+fn to_f32(p: [f64; 2]) -> Vec2 {
+    [p[0] as f32, p[1] as f32]
 }
 
 /// A sweeper's drive to `target` with the plow down: around the objects on its way,
@@ -388,7 +408,7 @@ mod tests {
     }
 
     #[test]
-    fn a_sweep_lines_up_behind_the_pile_then_pushes_it_to_the_target() {
+    fn a_sweep_lines_up_behind_the_pile_pushes_it_to_the_target_and_backs_off() {
         let mut s = sensation([0.5, 1.0], Capability::S, &[]);
         let mut task = Task::sweep([2.0, 1.0], [4.0, 1.0]);
         let (command, progress) = step(&mut task, &s, 0);
@@ -407,7 +427,18 @@ mod tests {
         s.robots[0].position = [3.0, 1.0];
         let (command, _) = step(&mut task, &s, 0);
         assert!(command.velocity[0] > 0.0, "pushing on towards the target");
-        s.robots[0].position = [4.0 - s.info.robot_radius - 2.0 * s.info.object_radius, 1.0];
+        let geometry = SweepGeometry::for_world(&s.info);
+        let stop = 4.0 - geometry.stop_short as f32;
+        s.robots[0].position = [stop, 1.0];
+        let (command, progress) = step(&mut task, &s, 0);
+        assert_eq!(progress, Progress::Working, "the pile has landed");
+        assert_eq!(
+            command.action,
+            Action::Back as u8,
+            "backing keeps the heading"
+        );
+        assert!(command.velocity[0] < 0.0, "away from the pile");
+        s.robots[0].position = [stop - geometry.back_off as f32, 1.0];
         assert_eq!(step(&mut task, &s, 0).1, Progress::Done);
     }
 

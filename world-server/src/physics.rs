@@ -2,7 +2,8 @@
 //!
 //! Robots are dynamic bodies. A bounded-force velocity servo drives each one towards its
 //! commanded velocity (force ≤ mass × max_accel, speed ≤ max_speed), and a bounded
-//! turn-rate servo points it where it drives. Kinematic bodies would pass through walls.
+//! turn-rate servo points it where it drives, unless it backs away keeping its heading
+//! (`Drive::keep_heading`). Kinematic bodies would pass through walls.
 //! The sweeper's plow is a second collider in front of the robot, enabled only in role S,
 //! so pushed objects really move. Carried and deposited objects leave the simulation.
 //! There is no gravity: the floor is the plane, and object damping stands in for friction.
@@ -12,6 +13,38 @@ use rapier2d::prelude::*;
 use crate::scenario::{PhysicsSpec, Scenario};
 
 const WALL_THICKNESS: f32 = 0.2;
+
+/// What a robot's servos track during a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Drive {
+    /// Desired velocity, m/s.
+    pub velocity: [f32; 2],
+    /// Keep the heading rather than turn towards the velocity: back away.
+    pub keep_heading: bool,
+}
+
+impl Drive {
+    pub const STOP: Drive = Drive {
+        velocity: [0.0, 0.0],
+        keep_heading: false,
+    };
+
+    /// Drive at `velocity`, facing where the robot goes.
+    pub fn toward(velocity: [f32; 2]) -> Self {
+        Drive {
+            velocity,
+            keep_heading: false,
+        }
+    }
+
+    /// Drive at `velocity` keeping the heading.
+    pub fn backing(velocity: [f32; 2]) -> Self {
+        Drive {
+            velocity,
+            keep_heading: true,
+        }
+    }
+}
 
 struct RobotBody {
     body: RigidBodyHandle,
@@ -68,14 +101,14 @@ impl Physics {
     }
 
     /// Advances one tick: `substeps` physics steps, each with the servos re-aimed at the
-    /// commanded velocities (`None` for a dead robot, whose body has left the field).
-    pub fn step(&mut self, commanded: &[[f32; 2]]) {
+    /// commanded drives (a dead robot's body has left the field and ignores its own).
+    pub fn step(&mut self, commanded: &[Drive]) {
         let dt = self.world.integration_parameters.dt;
         for _ in 0..self.spec.substeps {
-            for (robot, &velocity) in self.robots.iter().zip(commanded) {
+            for (robot, drive) in self.robots.iter().zip(commanded) {
                 let body = &mut self.world.bodies[robot.body];
                 if body.is_enabled() {
-                    servo(body, &self.spec, vec2(velocity), dt);
+                    servo(body, &self.spec, drive, dt);
                 }
             }
             self.world.step();
@@ -124,15 +157,16 @@ impl Physics {
 }
 
 /// One servo update: a force towards the commanded velocity, bounded by mass × max_accel,
-/// and a turn towards the direction of travel, bounded by max_turn_rate.
-fn servo(body: &mut RigidBody, spec: &PhysicsSpec, commanded: Vector, dt: f32) {
-    let target = commanded.clamp_length_max(spec.max_speed);
+/// and, unless the heading is kept, a turn towards the direction of travel, bounded by
+/// max_turn_rate.
+fn servo(body: &mut RigidBody, spec: &PhysicsSpec, drive: &Drive, dt: f32) {
+    let target = vec2(drive.velocity).clamp_length_max(spec.max_speed);
     let mass = body.mass();
     let force = (mass * (target - body.linvel()) / dt).clamp_length_max(mass * spec.max_accel);
     body.reset_forces(true);
     body.add_force(force, true);
 
-    let turn = if target.length() > 0.02 {
+    let turn = if target.length() > 0.02 && !drive.keep_heading {
         let wanted = target.y.atan2(target.x);
         let error = wrap_angle(wanted - body.rotation().angle());
         (error / dt).clamp(-spec.max_turn_rate, spec.max_turn_rate)
@@ -234,7 +268,7 @@ mod tests {
 
     fn run(physics: &mut Physics, velocity: [f32; 2], ticks: usize) {
         for _ in 0..ticks {
-            physics.step(&[velocity]);
+            physics.step(&[Drive::toward(velocity)]);
         }
     }
 
@@ -245,13 +279,44 @@ mod tests {
             "[[robots]]\ncapability = \"P2\"\nstart = [1.0, 2.0]",
         );
         let mut physics = Physics::new(&s);
-        physics.step(&[[5.0, 0.0]]);
+        physics.step(&[Drive::toward([5.0, 0.0])]);
         let after_one_tick = physics.robot_pose(0).velocity[0];
         let bound = s.physics.max_accel * s.physics.tick_s * 1.05;
         assert!(after_one_tick <= bound, "{after_one_tick} > {bound}");
         run(&mut physics, [5.0, 0.0], 20);
         let speed = physics.robot_pose(0).velocity[0];
         assert!((speed - s.physics.max_speed).abs() < 0.02, "speed {speed}");
+    }
+
+    #[test]
+    fn a_robot_backing_away_keeps_its_heading() {
+        let s = scenario(
+            "[[3.5, 3.5]]",
+            "[[robots]]\ncapability = \"S\"\nstart = [2.0, 2.0]",
+        );
+        let mut physics = Physics::new(&s);
+        run(&mut physics, [0.3, 0.0], 20);
+        let facing = physics.robot_pose(0).heading;
+        let before = physics.robot_pose(0).position[0];
+        for _ in 0..20 {
+            physics.step(&[Drive::backing([-0.3, 0.0])]);
+        }
+        let pose = physics.robot_pose(0);
+        assert!(
+            pose.position[0] < before - 0.1,
+            "backed away to {:?}",
+            pose.position
+        );
+        assert!(
+            (pose.heading - facing).abs() < 1e-3,
+            "turned to {}",
+            pose.heading
+        );
+        run(&mut physics, [-0.3, 0.0], 20);
+        assert!(
+            wrap_angle(physics.robot_pose(0).heading - facing).abs() > 2.0,
+            "an ordinary drive turns towards the travel"
+        );
     }
 
     #[test]
@@ -306,7 +371,7 @@ mod tests {
         );
         assert_eq!(physics.object_position(0), [1.5, 2.0]);
         physics.place_object(0, [3.0, 3.0]);
-        physics.step(&[[0.0, 0.0]]);
+        physics.step(&[Drive::STOP]);
         let p = physics.object_position(0);
         assert!((p[0] - 3.0).abs() < 1e-3 && (p[1] - 3.0).abs() < 1e-3);
     }

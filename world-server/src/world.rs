@@ -9,7 +9,7 @@ use protocol::limits::{MAX_OBJECTS, MAX_ROBOTS};
 use protocol::validate::{ValidAction, ValidCommand};
 use protocol::{EpisodeStatus, ObjectState, ObjectView, RobotView, Sensation, Stamp, WorldInfo};
 
-use crate::physics::Physics;
+use crate::physics::{Drive, Physics};
 use crate::rules::{self, DropOutcome, ObjectStatus, Refusal, RobotState};
 use crate::scenario::Scenario;
 use crate::summary::{DeathRecord, RobotSummary, Summary};
@@ -27,8 +27,8 @@ pub struct World {
     robots: Vec<RobotState>,
     objects: Vec<ObjectStatus>,
     object_positions: Vec<[f32; 2]>,
-    /// The velocity each robot last asked for; held while no new command arrives.
-    commanded: Vec<[f32; 2]>,
+    /// The drive each robot last asked for; held while no new command arrives.
+    commanded: Vec<Drive>,
     pids: Vec<Option<u32>>,
     tick: u64,
     status: EpisodeStatus,
@@ -49,7 +49,7 @@ impl World {
             .collect();
         let mut world = Self {
             physics,
-            commanded: vec![[0.0; 2]; robots.len()],
+            commanded: vec![Drive::STOP; robots.len()],
             pids: vec![None; robots.len()],
             objects: vec![ObjectStatus::Free; scenario.objects.len()],
             object_positions: scenario.objects.clone(),
@@ -105,7 +105,10 @@ impl World {
             if !self.robots[robot].alive {
                 continue;
             }
-            self.commanded[robot] = command.velocity;
+            self.commanded[robot] = Drive {
+                velocity: command.velocity,
+                keep_heading: command.action == ValidAction::Back,
+            };
             if let Err(refusal) = self.apply_action(robot, &command.action) {
                 refused.push(RefusedAction { robot, refusal });
             }
@@ -125,7 +128,7 @@ impl World {
 
     fn apply_action(&mut self, robot: usize, action: &ValidAction) -> Result<(), Refusal> {
         match action {
-            ValidAction::Move => Ok(()),
+            ValidAction::Move | ValidAction::Back => Ok(()),
             ValidAction::Pick(wanted) => self.pick(robot, wanted),
             ValidAction::Drop => self.drop_carried(robot),
             ValidAction::SwitchRole(role) => {
@@ -215,13 +218,19 @@ impl World {
     }
 
     fn advance_physics(&mut self) {
-        let velocities: Vec<[f32; 2]> = self
+        let drives: Vec<Drive> = self
             .robots
             .iter()
             .zip(&self.commanded)
-            .map(|(r, &v)| if r.alive && !r.is_busy() { v } else { [0.0; 2] })
+            .map(|(r, &d)| {
+                if r.alive && !r.is_busy() {
+                    d
+                } else {
+                    Drive::STOP
+                }
+            })
             .collect();
-        self.physics.step(&velocities);
+        self.physics.step(&drives);
         let dt = self.scenario.physics.tick_s;
         for robot in &mut self.robots {
             rules::advance_timers(robot, dt);
