@@ -22,10 +22,13 @@
 //! from where the plan saw it (compared with the plan's view, so that slow pushes add up)
 //! and out of its entity (farther than the pick radius plus the tolerance from the
 //! entity's centre: a nudge within its entity changes nothing the plan relies on; objects
-//! the plan itself sweeps are exempt), a robot that died, a role changed other
-//! than planned, and a plan overdue by half its predicted time plus 10 s with objects
-//! still out. All of these are read off the common sensation, so think-alike robots
-//! trigger together.
+//! the plan itself sweeps are exempt while its sweeps run), a swept pile that came to
+//! rest off its target (pushed, still for a second, no sweeper at work near it, and
+//! either not where the plan puts it, or the objects gathered there too scattered for
+//! the picks the plan counts on: a sweep that did not land), a robot that died, a role changed
+//! other than planned, and a plan overdue by half its predicted time plus 10 s with
+//! objects still out. All of these are read off the common sensation, so think-alike
+//! robots trigger together.
 
 use std::collections::VecDeque;
 use std::thread::JoinHandle;
@@ -42,6 +45,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::policy::{Activity, Decision, Intent, Policy};
+use crate::settling::{Settling, AT_REST_S, STILL_WITHIN};
 use crate::task::{self, Progress, Task};
 
 type Table = QTable<StateKey, PlanAction>;
@@ -75,6 +79,8 @@ pub struct HybridQ {
     pending: Option<Pending>,
     adopted: Option<Adopted>,
     previous: Option<View>,
+    /// Which objects lie still and which sweepers work, view by view.
+    settling: Settling,
     queue: VecDeque<Step>,
     current: Option<Task>,
     /// The rest of the current collect, if one pick cannot take all of its share.
@@ -101,6 +107,7 @@ impl HybridQ {
             pending: None,
             adopted: None,
             previous: None,
+            settling: Settling::default(),
             queue: VecDeque::new(),
             current: None,
             after_pick: None,
@@ -203,6 +210,7 @@ impl HybridQ {
                 }
                 _ => true,
             });
+        let landed_off = self.landed_off(&adopted.team, view, sensation.sim_time_s, slack);
         let changed = self.previous.as_ref().is_some_and(|previous| {
             inconsistencies(previous, view, &planned_roles, f64::INFINITY)
                 .iter()
@@ -211,17 +219,65 @@ impl HybridQ {
         let predicted = adopted.team.plan.predicted_completion_s;
         let overdue = sensation.sim_time_s - adopted.at_time_s > predicted * 1.5 + 10.0;
         let overdue = overdue && !view.objects.is_empty();
-        if drifted || changed || overdue {
+        if drifted || landed_off || changed || overdue {
             tracing::debug!(
                 tick = view.tick,
                 drifted,
+                landed_off,
                 changed,
                 overdue,
                 "relearning: {:?}",
                 inconsistencies(&adopted.view, view, &planned_roles, tolerance)
             );
         }
-        drifted || changed || overdue
+        drifted || landed_off || changed || overdue
+    }
+
+    /// Whether a pile the plan sweeps has come to rest where the plan does not put it, or
+    /// the objects swept onto an entity lie too scattered for the picks the plan counts
+    /// on: a sweep that did not land. Replanning then lets the team sweep again or fetch
+    /// the objects as they lie, instead of making each collect pick what it finds.
+    fn landed_off(&self, team: &TeamPlan, view: &View, now: f64, slack: f64) -> bool {
+        let seen = |object: usize| {
+            view.objects
+                .iter()
+                .find(|o| o.id == object)
+                .map(|o| o.position)
+        };
+        let settled = |object: usize, origin: [f64; 2]| {
+            seen(object).is_some_and(|p| {
+                distance(p, origin) > PUSHED_BEYOND as f64
+                    && self.settling.at_rest(object, now)
+                    && !self.settling.sweeper_at_work_near(p, SWEEPER_CLEAR as f64)
+            })
+        };
+        let sweeps = plan_sweeps(team);
+        let strayed = sweeps.iter().any(|&(from, _)| {
+            let origin = team.entities[from].center;
+            team.object_ids[from]
+                .iter()
+                .any(|&o| settled(o, origin) && !where_the_plan_puts_it(team, view, o, slack))
+        });
+        let radius = self.config.pick_radius_factor * view.info.reach as f64;
+        let scattered = sweeps
+            .iter()
+            .map(|&(_, to)| to)
+            .filter(|&to| !sweeps.iter().any(|&(from, _)| from == to))
+            .any(|to| {
+                let swept = swept_into(team, to);
+                let free: Vec<(usize, [f64; 2])> = swept
+                    .iter()
+                    .map(|&(o, _)| o)
+                    .chain(team.object_ids[to].iter().copied())
+                    .filter_map(|o| seen(o).map(|p| (o, p)))
+                    .collect();
+                let all_landed = swept
+                    .iter()
+                    .filter(|&&(o, _)| seen(o).is_some())
+                    .all(|&(o, origin)| settled(o, to_f64(origin)));
+                all_landed && !swept.is_empty() && !in_full_picks(&free, radius)
+            });
+        strayed || scattered
     }
 
     /// NP's pick radius in this world: what one pick takes, m.
@@ -243,7 +299,7 @@ impl HybridQ {
                     let full_load = load.len() >= share(members, *capacity, sensation);
                     if !gathering.ready(sensation, full_load) {
                         let target = gathering.waiting_point(sensation);
-                        return task::drive_to(sensation, me, target, 0.0);
+                        return task::travel(sensation, me, target, 0.0, task::SPARE_NONE);
                     }
                 }
                 match self.queue.pop_front() {
@@ -299,6 +355,7 @@ impl Policy for HybridQ {
         let view = self
             .memory
             .recall(sense(sensation, &self.config.noise, &mut self.noise_rng));
+        self.settling.observe(&view, sensation.sim_time_s);
         self.adopt_if_due(sensation, me);
         if let Some((goal, from_tick)) = self.goal_switch {
             if sensation.stamp.tick >= from_tick {
@@ -458,8 +515,6 @@ struct Gathering {
 
 /// A swept object farther than this from where it was planned has been pushed, m.
 const PUSHED_BEYOND: f32 = 0.3;
-/// Swept objects that moved less than 5 mm a tick for this long are at rest, s.
-const AT_REST_S: f64 = 1.0;
 /// How far from the entity a collect waits for its sweeps, m.
 const WAIT_OFF_ENTITY: f32 = 1.0;
 /// A pushed pile with no sweeper at work this close is left alone by the sweepers, m.
@@ -495,7 +550,7 @@ impl Gathering {
             || positions
                 .iter()
                 .zip(&self.last)
-                .any(|(p, q)| planar(*p, *q) > 0.005);
+                .any(|(p, q)| planar(*p, *q) >= STILL_WITHIN as f32);
         self.last = positions;
         if moved {
             self.still_since_s = None;
@@ -675,6 +730,34 @@ fn swept_into(team: &TeamPlan, entity: usize) -> Vec<(usize, [f32; 2])> {
     found
 }
 
+/// Whether these objects can go in picks of two (the largest capacity) as the plan
+/// counts on: ⌈n / 2⌉ picks, each within NP's pick radius of its centroid. Checked for
+/// up to four objects; more are let be.
+fn in_full_picks(objects: &[(usize, [f64; 2])], radius: f64) -> bool {
+    let fits = |points: &[[f64; 2]]| {
+        let n = points.len() as f64;
+        let c = [
+            points.iter().map(|p| p[0]).sum::<f64>() / n,
+            points.iter().map(|p| p[1]).sum::<f64>() / n,
+        ];
+        points.iter().all(|&p| distance(p, c) <= radius)
+    };
+    let p: Vec<[f64; 2]> = objects.iter().map(|&(_, p)| p).collect();
+    match p.len() {
+        0 | 1 => true,
+        2 => fits(&p),
+        3 => (0..3).any(|i| fits(&[p[(i + 1) % 3], p[(i + 2) % 3]])),
+        4 => [(0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2)]
+            .iter()
+            .any(|&(a, b, c, d)| fits(&[p[a], p[b]]) && fits(&[p[c], p[d]])),
+        _ => true,
+    }
+}
+
+fn to_f64(p: [f32; 2]) -> [f64; 2] {
+    [p[0] as f64, p[1] as f64]
+}
+
 fn to_f32(p: [f64; 2]) -> [f32; 2] {
     [p[0] as f32, p[1] as f32]
 }
@@ -745,13 +828,7 @@ fn idle(sensation: &Sensation, me: usize) -> Command {
         target: task::parking_spot(sensation, me),
         tolerance: 0.1,
     };
-    let mut command = task::step(&mut park, sensation, me).0;
-    if sweeper {
-        let nowhere = ([f32::INFINITY, f32::INFINITY], 0.0);
-        command.velocity =
-            crate::motion::steer_clear_of_objects(sensation, me, command.velocity, nowhere);
-    }
-    command
+    task::step(&mut park, sensation, me).0
 }
 
 #[cfg(test)]
@@ -812,6 +889,91 @@ mod tests {
             !ready_after(&mut gathering, &mut s, 1.5),
             "a sweeper at work"
         );
+    }
+
+    /// The brain's plan for a P2 and an S in a 20 m field, with two objects 0.58 m
+    /// apart far from the deposit, and the plan's sweep (from, to) as object ids.
+    fn a_planned_sweep() -> (TeamPlan, Sensation, (usize, usize)) {
+        let mut s = sensation(
+            &[([2.0, 2.5], Capability::P2), ([2.5, 2.0], Capability::S)],
+            &[[15.0, 15.0], [15.58, 15.0]],
+        );
+        s.info.arena = [20.0, 20.0];
+        s.info.deposit_center = [2.0, 2.0];
+        let config = BrainConfig::default();
+        let view = sense(&s, &config.noise, &mut ChaCha8Rng::seed_from_u64(0));
+        let team = perceive_and_plan(&view, &config, &mut Table::default());
+        let (from, to) = plan_sweeps(&team)[0];
+        let sweep = (team.object_ids[from][0], team.object_ids[to][0]);
+        (team, s, sweep)
+    }
+
+    /// Whether `landed_off` fires after the objects have lain as in `s` for 1.5 s, with
+    /// robot 1 (the sweeper) creeping along meanwhile if `sweeper_at_work`.
+    fn landed_off_after_rest(team: &TeamPlan, mut s: Sensation, sweeper_at_work: bool) -> bool {
+        let mut brain = HybridQ::new(BrainConfig::default(), 0, 4);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut view = sense(&s, &brain.config.noise, &mut rng);
+        for _ in 0..30 {
+            s.sim_time_s += 0.05;
+            if sweeper_at_work {
+                s.robots[1].position[0] += 0.01;
+            }
+            view = sense(&s, &brain.config.noise, &mut rng);
+            brain.settling.observe(&view, s.sim_time_s);
+        }
+        let slack = brain.config.pick_radius_factor * 0.35 + brain.config.relearn_tolerance;
+        brain.landed_off(team, &view, s.sim_time_s, slack)
+    }
+
+    #[test]
+    fn a_sweep_that_did_not_land_triggers_relearning_once_the_pile_is_at_rest() {
+        let (team, mut s, (pile, target)) = a_planned_sweep();
+        assert_eq!(
+            plan_sweeps(&team).len(),
+            1,
+            "the plan sweeps the pair together"
+        );
+        let [tx, ty] = s.objects[target].position;
+        let [px, py] = s.objects[pile].position;
+        // Pushed half way: 0.29 m from where it lay, 0.29 m short of its target.
+        s.objects[pile].position = [(px + tx) / 2.0, (py + ty) / 2.0];
+        assert!(
+            !landed_off_after_rest(&team, s, false),
+            "not pushed beyond 0.3 m yet: the sweep may still come"
+        );
+        // Pushed past its target, off to the side: pushed, at rest, and too far.
+        s.objects[pile].position = [tx + 0.3, ty + 0.5];
+        assert!(landed_off_after_rest(&team, s, false));
+        s.robots[1].position = [tx + 0.3, ty + 0.9];
+        assert!(
+            !landed_off_after_rest(&team, s, true),
+            "the sweeper is still at work beside it"
+        );
+        // Landed: on its target, within one pick.
+        s.objects[pile].position = [tx - 0.1, ty];
+        assert!(!landed_off_after_rest(&team, s, false));
+    }
+
+    #[test]
+    fn full_picks_pair_the_objects_within_the_pick_radius() {
+        let at = |points: &[[f64; 2]]| -> Vec<(usize, [f64; 2])> {
+            points.iter().copied().enumerate().collect()
+        };
+        assert!(in_full_picks(&at(&[[0.0, 0.0], [0.5, 0.0]]), 0.28));
+        assert!(!in_full_picks(&at(&[[0.0, 0.0], [0.6, 0.0]]), 0.28));
+        assert!(in_full_picks(
+            &at(&[[0.0, 0.0], [5.0, 0.0], [0.5, 0.0]]),
+            0.28
+        ));
+        assert!(!in_full_picks(
+            &at(&[[0.0, 0.0], [5.0, 0.0], [0.5, 0.0], [9.0, 0.0]]),
+            0.28
+        ));
+        assert!(in_full_picks(
+            &at(&[[0.0, 0.0], [5.0, 0.0], [5.5, 0.0], [0.5, 0.0]]),
+            0.28
+        ));
     }
 
     #[test]

@@ -18,4 +18,5 @@ pub mod hybrid_q;
 pub mod motion;
 pub mod noise_flags;
 pub mod policy;
+pub mod settling;
 pub mod task;

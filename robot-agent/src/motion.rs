@@ -99,11 +99,14 @@ pub fn right_of_way(sensation: &Sensation, me: usize, desired: Vec2) -> Vec2 {
     adjusted
 }
 
-/// Steers a sweeper's desired velocity around free objects ahead, so that its lowered
-/// plow does not bulldoze objects it is only driving past. Objects within `spare.1` of
-/// `spare.0` (the pile it is about to push) are left to the sweep controller. The most
-/// urgent object decides: the closer it lies ahead, the harder the robot veers away from
-/// its side.
+/// Room kept between a robot's hull and the objects it drives past, m.
+const HULL_MARGIN: f32 = 0.05;
+
+/// Steers a robot's desired velocity around free objects ahead, so that its hull, or a
+/// sweeper's lowered plow, does not bulldoze objects it is only driving past. Objects
+/// within `spare.1` of `spare.0` (the pile a sweeper is about to push, the objects a
+/// picker is about to pick) are left alone. The most urgent object decides: the closer
+/// it lies ahead, the harder the robot veers away from its side.
 pub fn steer_clear_of_objects(
     sensation: &Sensation,
     me: usize,
@@ -116,8 +119,14 @@ pub fn steer_clear_of_objects(
     }
     let heading = scale(desired, 1.0 / speed);
     let here = sensation.robots[me].position;
-    let corridor = sensation.info.reach;
-    let watch = sensation.info.reach * 3.0;
+    let info = &sensation.info;
+    // What the robot sweeps across: the plow, about a reach to each side, or the hull.
+    let corridor = if sensation.robots[me].role == protocol::Role::S as u8 {
+        info.reach
+    } else {
+        info.robot_radius + info.object_radius + HULL_MARGIN
+    };
+    let watch = info.reach * 3.0;
     let mut veer: f32 = 0.0;
     for object in sensation.objects() {
         if object.state != protocol::ObjectState::Free as u8

@@ -112,7 +112,10 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
             if distance(robot.position, *target) <= *tolerance {
                 (stop, Progress::Done)
             } else {
-                (drive_to(sensation, me, *target, 0.0), Progress::Working)
+                (
+                    travel(sensation, me, *target, 0.0, SPARE_NONE),
+                    Progress::Working,
+                )
             }
         }
         Task::Pick { objects } => pick(sensation, me, objects),
@@ -120,8 +123,9 @@ pub fn step(task: &mut Task, sensation: &Sensation, me: usize) -> (Command, Prog
             if distance(robot.position, info.deposit_center) <= info.deposit_radius * 0.8 {
                 (stop, Progress::Done)
             } else {
+                let entry = deposit_entry(sensation, me);
                 (
-                    drive_to(sensation, me, deposit_entry(sensation, me), 0.0),
+                    travel(sensation, me, entry, 0.0, SPARE_NONE),
                     Progress::Working,
                 )
             }
@@ -183,7 +187,11 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
     let target = centroid(&positions);
     let contact = info.robot_radius + info.object_radius + 0.02;
     let stop_at = if positions.len() > 1 { 0.0 } else { contact };
-    (drive_to(sensation, me, target, stop_at), Progress::Working)
+    let picking = (target, info.reach);
+    (
+        travel(sensation, me, target, stop_at, picking),
+        Progress::Working,
+    )
 }
 
 /// The sweep controller. Approach: head for the line-up point behind the pile; if the
@@ -233,7 +241,10 @@ fn sweep(
                 ),
             );
             if !arrived(beside, headway) {
-                return (travel(sensation, me, beside, pile_zone), Progress::Working);
+                return (
+                    travel(sensation, me, beside, 0.0, pile_zone),
+                    Progress::Working,
+                );
             }
             *stage = SweepStage::LineUp;
             *headway = Headway::default();
@@ -241,7 +252,10 @@ fn sweep(
     }
     if *stage == SweepStage::LineUp {
         if !arrived(line_up, headway) {
-            return (travel(sensation, me, line_up, pile_zone), Progress::Working);
+            return (
+                travel(sensation, me, line_up, 0.0, pile_zone),
+                Progress::Working,
+            );
         }
         *stage = SweepStage::Push;
         *headway = Headway::default();
@@ -271,14 +285,25 @@ fn to_f32(p: [f64; 2]) -> Vec2 {
     [p[0] as f32, p[1] as f32]
 }
 
-/// A sweeper's drive to `target` with the plow down: around the objects on its way,
-/// except those within `spare` (centre, radius): the pile it is going to push.
-fn travel(sensation: &Sensation, me: usize, target: Vec2, spare: (Vec2, f32)) -> Command {
-    let mut command = drive_to(sensation, me, target, 0.0);
+/// A drive to `target` (within `stop_at`) around the free objects on the way, so that
+/// the hull or a lowered plow does not knock them about, except those within `spare`
+/// (centre, radius): the pile a sweeper is going to push, or the objects a picker is
+/// going to pick ([`SPARE_NONE`] spares nothing).
+pub fn travel(
+    sensation: &Sensation,
+    me: usize,
+    target: Vec2,
+    stop_at: f32,
+    spare: (Vec2, f32),
+) -> Command {
+    let mut command = drive_to(sensation, me, target, stop_at);
     command.velocity =
         crate::motion::steer_clear_of_objects(sensation, me, command.velocity, spare);
     command
 }
+
+/// A `spare` zone holding no object.
+pub const SPARE_NONE: (Vec2, f32) = ([f32::INFINITY, f32::INFINITY], 0.0);
 
 /// The nearest point a robot's centre can reach: a pile by a wall is lined up for as
 /// far back as the wall allows.
