@@ -44,6 +44,7 @@ use protocol::{Command, ObjectState, Sensation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::motion::{to_f32, to_f64};
 use crate::policy::{Activity, Decision, Intent, Policy};
 use crate::settling::{Settling, AT_REST_S, STILL_WITHIN};
 use crate::task::{self, Progress, Task};
@@ -752,14 +753,6 @@ fn in_full_picks(objects: &[(usize, [f64; 2])], radius: f64) -> bool {
             .any(|&(a, b, c, d)| fits(&[p[a], p[b]]) && fits(&[p[c], p[d]])),
         _ => true,
     }
-}
-
-fn to_f64(p: [f32; 2]) -> [f64; 2] {
-    [p[0] as f64, p[1] as f64]
-}
-
-fn to_f32(p: [f64; 2]) -> [f32; 2] {
-    [p[0] as f32, p[1] as f32]
 }
 
 /// The free members nearest the robot that one pick can take together, up to

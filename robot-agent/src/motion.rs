@@ -9,6 +9,16 @@ use protocol::{RobotView, Sensation};
 
 pub type Vec2 = [f32; 2];
 
+/// A point of the brain's (f64) geometry as a motion vector.
+pub fn to_f32(p: [f64; 2]) -> Vec2 {
+    [p[0] as f32, p[1] as f32]
+}
+
+/// A motion vector in the brain's (f64) geometry.
+pub fn to_f64(p: Vec2) -> [f64; 2] {
+    [p[0] as f64, p[1] as f64]
+}
+
 pub fn add(a: Vec2, b: Vec2) -> Vec2 {
     [a[0] + b[0], a[1] + b[1]]
 }

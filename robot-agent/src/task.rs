@@ -9,7 +9,9 @@ use protocol::{Command, Role, Sensation};
 
 use brain::model::SweepGeometry;
 
-use crate::motion::{along, approach, cross, distance, right_of_way, sub, unit, Vec2};
+use crate::motion::{
+    along, approach, cross, distance, right_of_way, sub, to_f32, to_f64, unit, Vec2,
+};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Task {
@@ -275,14 +277,6 @@ fn sweep(
     }
     let backing = approach(here, leave, 0.0, info.max_speed, info.max_accel);
     (Command::back(me, backing), Progress::Working)
-}
-
-fn to_f64(p: Vec2) -> [f64; 2] {
-    [p[0] as f64, p[1] as f64]
-}
-
-fn to_f32(p: [f64; 2]) -> Vec2 {
-    [p[0] as f32, p[1] as f32]
 }
 
 /// A drive to `target` (within `stop_at`) around the free objects on the way, so that
