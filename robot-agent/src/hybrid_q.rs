@@ -12,8 +12,9 @@
 //! The robot executes its own task list of the adopted plan: a collect becomes pick →
 //! carry to the deposit → drop, a sweep becomes a push along a path with the plow down,
 //! a switch becomes a role switch. It knows the other robots' lists without being told:
-//! a collect of an entity that the sweeper gathers objects onto waits, near it, until the
-//! swept objects have arrived (as far as the common sensation shows), and takes them too.
+//! a collect of an entity that the sweeper gathers objects onto waits, off it and out of
+//! the sweeper's way, until the swept objects have arrived and come to rest (as far as the
+//! common sensation shows), and takes them too.
 //!
 //! A switch of the team goal (time ↔ energy, announced for a tick) takes effect at that
 //! tick and relearns: the paper's DP → RS path.
