@@ -26,10 +26,10 @@
 //! the plan itself sweeps are exempt while its sweeps run), a swept pile that came to
 //! rest off its target (pushed, still for a second, no sweeper at work near it, and
 //! either not where the plan puts it, or the objects gathered there too scattered for
-//! the picks the plan counts on: a sweep that did not land), a robot that died, a role changed
-//! other than planned, and a plan overdue by half its predicted time plus 10 s with
-//! objects still out. All of these are read off the common sensation, so think-alike
-//! robots trigger together.
+//! the picks the plan counts on: a sweep that did not land), a robot that died, a role
+//! changed other than planned, and a plan overdue by half its predicted time plus 10 s
+//! with objects still out. All of these are read off the common sensation, so
+//! think-alike robots trigger together.
 
 use std::collections::VecDeque;
 use std::thread::JoinHandle;
@@ -260,18 +260,18 @@ impl HybridQ {
                 .iter()
                 .any(|&o| settled(o, origin) && !where_the_plan_puts_it(team, view, o, slack))
         });
-        let radius = self.config.pick_radius_factor * view.info.reach as f64;
+        let radius = self.pick_radius_of(view.info.reach);
         let scattered = sweeps
             .iter()
             .map(|&(_, to)| to)
             .filter(|&to| !sweeps.iter().any(|&(from, _)| from == to))
             .any(|to| {
                 let swept = swept_into(team, to);
-                let free: Vec<(usize, [f64; 2])> = swept
+                let free: Vec<[f32; 2]> = swept
                     .iter()
                     .map(|&(o, _)| o)
                     .chain(team.object_ids[to].iter().copied())
-                    .filter_map(|o| seen(o).map(|p| (o, p)))
+                    .filter_map(|o| seen(o).map(to_f32))
                     .collect();
                 let all_landed = swept
                     .iter()
@@ -284,7 +284,11 @@ impl HybridQ {
 
     /// NP's pick radius in this world: what one pick takes, m.
     fn pick_radius(&self, sensation: &Sensation) -> f32 {
-        sensation.info.reach * self.config.pick_radius_factor as f32
+        self.pick_radius_of(sensation.info.reach)
+    }
+
+    fn pick_radius_of(&self, reach: f32) -> f32 {
+        reach * self.config.pick_radius_factor as f32
     }
 
     fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
@@ -732,22 +736,14 @@ fn swept_into(team: &TeamPlan, entity: usize) -> Vec<(usize, [f32; 2])> {
     found
 }
 
-/// Whether these objects can go in picks of two (the largest capacity) as the plan
-/// counts on: ⌈n / 2⌉ picks, each within NP's pick radius of its centroid. Checked for
-/// up to four objects; more are let be.
-fn in_full_picks(objects: &[(usize, [f64; 2])], radius: f64) -> bool {
-    let fits = |points: &[[f64; 2]]| {
-        let n = points.len() as f64;
-        let c = [
-            points.iter().map(|p| p[0]).sum::<f64>() / n,
-            points.iter().map(|p| p[1]).sum::<f64>() / n,
-        ];
-        points.iter().all(|&p| distance(p, c) <= radius)
-    };
-    let p: Vec<[f64; 2]> = objects.iter().map(|&(_, p)| p).collect();
+/// Whether objects lying at `p` can go in picks of two (the largest capacity) as the
+/// plan counts on: ⌈n / 2⌉ picks, each [`one_pick`]. Checked for up to four objects;
+/// more are let be.
+fn in_full_picks(p: &[[f32; 2]], radius: f32) -> bool {
+    let fits = |points: &[[f32; 2]]| one_pick(points, radius);
     match p.len() {
         0 | 1 => true,
-        2 => fits(&p),
+        2 => fits(p),
         3 => (0..3).any(|i| fits(&[p[(i + 1) % 3], p[(i + 2) % 3]])),
         4 => [(0, 1, 2, 3), (0, 2, 1, 3), (0, 3, 1, 2)]
             .iter()
@@ -951,23 +947,13 @@ mod tests {
 
     #[test]
     fn full_picks_pair_the_objects_within_the_pick_radius() {
-        let at = |points: &[[f64; 2]]| -> Vec<(usize, [f64; 2])> {
-            points.iter().copied().enumerate().collect()
-        };
-        assert!(in_full_picks(&at(&[[0.0, 0.0], [0.5, 0.0]]), 0.28));
-        assert!(!in_full_picks(&at(&[[0.0, 0.0], [0.6, 0.0]]), 0.28));
-        assert!(in_full_picks(
-            &at(&[[0.0, 0.0], [5.0, 0.0], [0.5, 0.0]]),
-            0.28
-        ));
-        assert!(!in_full_picks(
-            &at(&[[0.0, 0.0], [5.0, 0.0], [0.5, 0.0], [9.0, 0.0]]),
-            0.28
-        ));
-        assert!(in_full_picks(
-            &at(&[[0.0, 0.0], [5.0, 0.0], [5.5, 0.0], [0.5, 0.0]]),
-            0.28
-        ));
+        assert!(in_full_picks(&[[0.0, 0.0], [0.5, 0.0]], 0.28));
+        assert!(!in_full_picks(&[[0.0, 0.0], [0.6, 0.0]], 0.28));
+        assert!(in_full_picks(&[[0.0, 0.0], [5.0, 0.0], [0.5, 0.0]], 0.28));
+        let two_strays = [[0.0, 0.0], [5.0, 0.0], [0.5, 0.0], [9.0, 0.0]];
+        assert!(!in_full_picks(&two_strays, 0.28));
+        let two_pairs = [[0.0, 0.0], [5.0, 0.0], [5.5, 0.0], [0.5, 0.0]];
+        assert!(in_full_picks(&two_pairs, 0.28));
     }
 
     #[test]
