@@ -169,6 +169,7 @@ fn other_has_way(other: &RobotView, other_id: usize, me: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::task::SPARE_NONE;
     use protocol::RobotView;
 
     fn sensation(robots: &[(Vec2, Vec2)]) -> Sensation {
@@ -217,6 +218,7 @@ mod tests {
     #[test]
     fn a_sweeper_veers_around_an_object_ahead_but_not_the_spared_pile() {
         let mut s = sensation(&[([0.0, 0.0], [0.5, 0.0])]);
+        s.robots[0].role = protocol::Role::S as u8;
         s.info.reach = 0.35;
         s.object_count = 1;
         s.objects[0].position = [0.5, 0.05];
@@ -228,6 +230,31 @@ mod tests {
         );
         let spared = steer_clear_of_objects(&s, 0, [0.5, 0.0], ([0.5, 0.0], 0.3));
         assert_eq!(spared, [0.5, 0.0], "the pile to push is not avoided");
+    }
+
+    #[test]
+    fn the_hull_and_the_plow_each_keep_clear_of_what_they_would_hit() {
+        let mut s = sensation(&[([0.0, 0.0], [0.5, 0.0])]);
+        s.info.reach = 0.35;
+        s.info.object_radius = 0.05;
+        s.object_count = 1;
+        s.objects[0].state = protocol::ObjectState::Free as u8;
+        let ahead = [0.5, 0.0];
+        s.objects[0].position = [0.5, -0.2];
+        let veered = steer_clear_of_objects(&s, 0, ahead, SPARE_NONE);
+        assert!(
+            veered[1] > 0.0,
+            "in the hull's way: veer left, got {veered:?}"
+        );
+        s.objects[0].position = [0.5, -0.3];
+        assert_eq!(
+            steer_clear_of_objects(&s, 0, ahead, SPARE_NONE),
+            ahead,
+            "clear of the hull"
+        );
+        s.robots[0].role = protocol::Role::S as u8;
+        let veered = steer_clear_of_objects(&s, 0, ahead, SPARE_NONE);
+        assert!(veered[1] > 0.0, "in the plow's way, got {veered:?}");
     }
 
     #[test]
