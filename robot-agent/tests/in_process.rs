@@ -22,6 +22,22 @@ fn scenario(name: &str) -> ScenarioSpec {
     ScenarioSpec::from_file(&path).unwrap()
 }
 
+/// The field of scenario file `name` with objects at `positions` and robots of these
+/// capabilities at their default starts.
+fn placed(name: &str, positions: Vec<[f32; 2]>, capabilities: &[&str]) -> ScenarioSpec {
+    let mut spec = scenario(name);
+    spec.objects.count = None;
+    spec.objects.positions = Some(positions);
+    spec.robots = capabilities
+        .iter()
+        .map(|&capability| world_server::scenario::RobotSpec {
+            capability: capability.into(),
+            start: None,
+        })
+        .collect();
+    spec
+}
+
 fn run_spec(policy: &str, spec: ScenarioSpec, seed: u64) -> world_server::summary::Summary {
     let team = spec.robots.len();
     let mut world = World::new(spec.build(seed));
@@ -157,15 +173,11 @@ fn when_two_robots_collect_one_entity_the_second_takes_what_the_first_left() {
     // two), and Least Workload gives the two collects to the two robots.
     // Both go for the nearest pair; the one that comes second must take the third
     // object instead of leaving it to a relearning when the plan is overdue.
-    let mut spec = scenario("default.toml");
-    spec.objects.count = None;
-    spec.objects.positions = Some(vec![[8.5, 8.5], [8.62, 8.5], [8.56, 8.6]]);
-    spec.robots = (0..2)
-        .map(|_| world_server::scenario::RobotSpec {
-            capability: "P2".into(),
-            start: None,
-        })
-        .collect();
+    let spec = placed(
+        "default.toml",
+        vec![[8.5, 8.5], [8.62, 8.5], [8.56, 8.6]],
+        &["P2", "P2"],
+    );
     let summary = run_spec("hybrid-q", spec, 1);
     assert!(summary.completed, "{summary:?}");
     // One trip each is about 21 s; a stranded third object would wait for the overdue
@@ -183,16 +195,11 @@ fn a_pair_swept_together_goes_home_in_one_trip() {
     // apart for one pick (0.56 m), so π* sweeps one onto the other and the picker takes
     // both at once. A collect that started before the sweep landed took one object and
     // left the other for a second trip.
-    let mut spec = scenario("even-pairs.toml");
-    spec.objects.count = None;
-    spec.objects.positions = Some(vec![[15.0, 15.0], [15.58, 15.0]]);
-    spec.robots = ["P2", "S"]
-        .iter()
-        .map(|&capability| world_server::scenario::RobotSpec {
-            capability: capability.into(),
-            start: None,
-        })
-        .collect();
+    let spec = placed(
+        "even-pairs.toml",
+        vec![[15.0, 15.0], [15.58, 15.0]],
+        &["P2", "S"],
+    );
     let summary = run_spec("hybrid-q", spec, 1);
     assert!(summary.completed, "{summary:?}");
     // There and back is about 75 s at top speed; a second trip would add as much again.
