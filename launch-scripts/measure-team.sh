@@ -15,7 +15,8 @@ shift || true
 sizes=("$@")
 [[ ${#sizes[@]} -gt 0 ]] || sizes=(3 8 16)
 
-(cd "$here" && cargo build --release --quiet -p world-server -p robot-agent)
+# The same build as the README's and team.sh's, so that team.sh rebuilds nothing.
+(cd "$here" && cargo build --release --quiet)
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 

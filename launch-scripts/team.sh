@@ -4,7 +4,8 @@
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
 #
-# It builds what it needs (release), starts the world-server and N robot-agent processes
+# It builds the workspace (release; `cargo build --release`, as the README does, so that a
+# build made by hand is reused), starts the world-server and N robot-agent processes
 # in their own iceoryx2 namespace, waits, prints the JSON summary and exits 0 only if the
 # episode completed. Without --scenario it uses scenarios/default.toml with the default
 # team for N robots (about two thirds P2, the rest S/P1); with --scenario, the file's
@@ -15,7 +16,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -55,8 +56,11 @@ done
 [[ "$namespace" =~ ^[A-Za-z0-9_-]{1,48}$ ]] ||
   die "--namespace may only hold letters, digits, '-' and '_' (at most 48)"
 
-echo "team.sh: building world-server and robot-agent (release)..." >&2
-(cd "$here" && cargo build --release --quiet -p world-server -p robot-agent) || die "build failed"
+echo "team.sh: building (release)..." >&2
+# Exactly the README's build: the same packages, hence the same features, so that nothing
+# is rebuilt after it (building only `-p world-server -p robot-agent` unifies features
+# differently and rebuilds both binaries).
+(cd "$here" && cargo build --release --quiet) || die "build failed"
 bin="${CARGO_TARGET_DIR:-$here/target}/release"
 "$bin/robot-agent" --id 0 --policy "$policy" --check || die "--policy: see the error above"
 
@@ -91,9 +95,9 @@ cleanup() {
   wait_for_children
   for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  # Every process of the namespace is gone: its iceoryx2 files can go too.
-  rm -f /dev/shm/iox2_"${namespace}"_* 2>/dev/null || true
-  find /tmp/iceoryx2 -name "iox2_${namespace}_*" -delete 2>/dev/null || true
+  # Every process of the namespace is gone: its iceoryx2 files can go too (protocol knows
+  # where they are).
+  "$bin/world-server" --namespace "$namespace" --remove-namespace-files || true
   rm -f "$summary"
 }
 trap cleanup EXIT

@@ -3,12 +3,10 @@
 //! completion tick, deposits, end state and plan digests for the same scenario and seed,
 //! with and without perception noise.
 
-mod common;
-
 use brain::sensation::NoiseModel;
-use common::{scenario_path, Team};
 use forage_lab::episode::{self, RobotConfig};
 use serde_json::Value;
+use thinkalike::harness::{scenario_path, Team};
 use world_server::scenario::ScenarioSpec;
 
 fn in_process(scenario: &str, seed: u64, robots: &RobotConfig) -> Value {

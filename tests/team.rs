@@ -1,14 +1,11 @@
 //! Multi-process integration tests: real world-server and robot-agent processes over
 //! iceoryx2, each test in its own namespace, leaving no process or shared memory behind.
 
-mod common;
-mod observer;
-
 use std::collections::HashSet;
 use std::time::Duration;
 
-use common::{deposited_by_robots, plan_sequences, robots, Team};
-use observer::Observer;
+use thinkalike::harness::{deposited_by_robots, plan_sequences, robots, Team};
+use thinkalike::observer::Observer;
 
 fn assert_clean(team: Team) {
     let leftovers = team.shutdown();

@@ -6,8 +6,11 @@
 //! before the earliest any picker could bring back the farthest remaining entity. It is
 //! exponential; use it up to about 8 objects ([`EXACT_OBJECT_LIMIT`]).
 
-use crate::hybrid_state::Role;
-use crate::model::{distance, Goal, PlanAction, TeamModel};
+use geometry::distance;
+use protocol::team::TeamGoal;
+use protocol::Role;
+
+use crate::model::{PlanAction, TeamModel};
 
 pub const EXACT_OBJECT_LIMIT: u32 = 8;
 
@@ -80,8 +83,8 @@ impl Search {
 /// No plan from here can do better than this.
 fn lower_bound(model: &TeamModel) -> f64 {
     match model.goal {
-        Goal::Energy => model.objective(),
-        Goal::Time => {
+        TeamGoal::Energy => model.objective(),
+        TeamGoal::Time => {
             let p = &model.params;
             let fetch = |at: [f64; 2]| {
                 model
@@ -119,9 +122,9 @@ fn lower_bound(model: &TeamModel) -> f64 {
 mod tests {
     use super::*;
     use crate::model::tests::model;
-    use crate::model::Capability;
     use crate::plan::plan;
     use crate::q_learning::{Budget, LearningConfig, QTable};
+    use protocol::Capability;
 
     #[test]
     fn the_optimum_of_a_tiny_instance_is_obvious() {

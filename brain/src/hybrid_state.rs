@@ -5,43 +5,10 @@
 //! planning model but are not part of the state, as in the paper: this keeps the state
 //! space small and lets one Q-table serve both task planning and role emergence.
 
+use protocol::Role;
+
 /// The roles a state counts robots in, in key order.
-pub const ROLES: [Role; 3] = [Role::P2, Role::P1, Role::S];
-
-/// A robot role within the planning model (mirrors the protocol's roles).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Role {
-    P2,
-    P1,
-    S,
-}
-
-impl Role {
-    /// Objects one collect takes at most.
-    pub fn capacity(self) -> u32 {
-        match self {
-            Role::P2 => 2,
-            Role::P1 => 1,
-            Role::S => 0,
-        }
-    }
-
-    pub fn index(self) -> usize {
-        match self {
-            Role::P2 => 0,
-            Role::P1 => 1,
-            Role::S => 2,
-        }
-    }
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Role::P2 => "P2",
-            Role::P1 => "P1",
-            Role::S => "S",
-        }
-    }
-}
+pub const ROLES: [Role; 3] = Role::ALL;
 
 /// s̃ = [o, e].
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]

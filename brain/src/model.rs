@@ -5,46 +5,14 @@
 //! action is taken by the robot of its role that is free first (ties by id); its cost
 //! comes from distances, the speed, and the pick, drop and switch times. RS defines the
 //! reward as the negative increase of the team objective: the team completion time (the
-//! slowest member's) for [`Goal::Time`], or the total distance driven for
-//! [`Goal::Energy`]. An episode's return is then −(completion time) or −(distance).
+//! slowest member's) for [`TeamGoal::Time`], or the total distance driven for
+//! [`TeamGoal::Energy`]. An episode's return is then −(completion time) or −(distance).
 
-use crate::hybrid_state::{HybridState, Role};
+use geometry::{distance, Point};
+use protocol::team::TeamGoal;
+use protocol::{Capability, Role};
 
-pub type Point = [f64; 2];
-
-pub fn distance(a: Point, b: Point) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-/// A robot's static capability within the model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Capability {
-    P2,
-    SweepOrPick1,
-    P1,
-    S,
-}
-
-impl Capability {
-    pub fn allows(self, role: Role) -> bool {
-        matches!(
-            (self, role),
-            (Capability::P2, Role::P2)
-                | (Capability::P1, Role::P1)
-                | (Capability::S, Role::S)
-                | (Capability::SweepOrPick1, Role::S | Role::P1)
-        )
-    }
-}
-
-/// The team objective the rewards measure; switchable at run time (the DP → RS path).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Goal {
-    /// Minimize the team completion time (the slowest robot's).
-    Time,
-    /// Minimize the total distance driven.
-    Energy,
-}
+use crate::hybrid_state::HybridState;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelRobot {
@@ -143,7 +111,7 @@ pub struct TeamModel {
     pub robots: Vec<ModelRobot>,
     pub entities: Vec<ModelEntity>,
     pub params: ModelParams,
-    pub goal: Goal,
+    pub goal: TeamGoal,
 }
 
 /// Where a sweep starts and stops, as the robot's sweep controller runs it
@@ -211,65 +179,6 @@ pub struct SweepModel {
 const SWEEP_TARGETS: usize = 3;
 
 impl TeamModel {
-    /// The model of a view whose free objects NP grouped into `entities`. Dead robots are
-    /// left out; a robot that carries objects first delivers them.
-    pub fn from_view(
-        view: &crate::sensation::View,
-        entities: &[crate::perception::Entity],
-        goal: Goal,
-        sweep: SweepModel,
-    ) -> Self {
-        let info = &view.info;
-        let params = ModelParams {
-            deposit: [info.deposit_center[0] as f64, info.deposit_center[1] as f64],
-            deposit_radius: info.deposit_radius as f64,
-            speed: info.max_speed as f64,
-            sweep_speed_factor: sweep.speed_factor,
-            max_push: sweep.max_push,
-            sweep_geometry: SweepGeometry::for_world(info),
-            pick_time: info.pick_time_s as f64,
-            drop_time: info.drop_time_s as f64,
-            switch_time: info.switch_time_s as f64,
-        };
-        let robots = view
-            .robots
-            .iter()
-            .filter(|r| r.alive)
-            .map(|r| {
-                let mut busy_until = r.busy_s;
-                let mut position = r.position;
-                if r.carrying > 0 {
-                    let d = (distance(r.position, params.deposit) - params.deposit_radius * 0.5)
-                        .max(0.0);
-                    busy_until += d / params.speed + params.drop_time;
-                    position = params.deposit;
-                }
-                ModelRobot {
-                    id: r.id,
-                    capability: r.capability,
-                    role: r.role,
-                    position,
-                    busy_until,
-                    distance: 0.0,
-                }
-            })
-            .collect();
-        let entities = entities
-            .iter()
-            .map(|e| ModelEntity {
-                position: e.center,
-                count: e.members.len() as u32,
-                ready_at: 0.0,
-            })
-            .collect();
-        Self {
-            robots,
-            entities,
-            params,
-            goal,
-        }
-    }
-
     pub fn state(&self) -> HybridState {
         let mut roles = [0; 3];
         for robot in &self.robots {
@@ -288,8 +197,8 @@ impl TeamModel {
     /// The team objective so far.
     pub fn objective(&self) -> f64 {
         match self.goal {
-            Goal::Time => self.makespan(),
-            Goal::Energy => self.robots.iter().map(|r| r.distance).sum(),
+            TeamGoal::Time => self.makespan(),
+            TeamGoal::Energy => self.robots.iter().map(|r| r.distance).sum(),
         }
     }
 
@@ -432,7 +341,7 @@ impl TeamModel {
         let arrive = (r.busy_until + to_entity / p.speed).max(target.ready_at);
         let end = arrive + p.pick_time + back / p.speed + p.drop_time;
         let start = r.busy_until;
-        self.entities[entity].count -= role.capacity().min(target.count);
+        self.entities[entity].count -= (role.capacity() as u32).min(target.count);
         self.robots[robot].position = drop_at;
         Some((start, end, end - start, to_entity + back))
     }
@@ -486,7 +395,7 @@ pub(crate) mod tests {
                 })
                 .collect(),
             params: params(),
-            goal: Goal::Time,
+            goal: TeamGoal::Time,
         }
     }
 
@@ -566,7 +475,7 @@ pub(crate) mod tests {
     #[test]
     fn the_energy_goal_rewards_distance_not_time() {
         let mut m = model(&[(Capability::P1, Role::P1)], &[([9.0, 5.0], 1)]);
-        m.goal = Goal::Energy;
+        m.goal = TeamGoal::Energy;
         let outcome = m
             .apply(&PlanAction::Collect {
                 entity: 0,

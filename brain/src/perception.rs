@@ -23,7 +23,7 @@
 
 use nalgebra::Vector3;
 
-use crate::model::distance;
+use geometry::distance;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

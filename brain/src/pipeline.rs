@@ -3,7 +3,13 @@
 //! Every robot runs this same function; with the same view and seed, every robot gets the
 //! same plan (its digest shows it), which is the think-alike assumption.
 
-use crate::model::{Goal, PlanAction, SweepModel, TeamModel};
+use geometry::distance;
+use protocol::team::TeamGoal;
+
+use crate::hybrid_state::StateKey;
+use crate::model::{
+    ModelEntity, ModelParams, ModelRobot, PlanAction, SweepGeometry, SweepModel, TeamModel,
+};
 use crate::perception::{competitive_entities, Entity, PerceptionConfig};
 use crate::plan::{plan, Plan};
 use crate::q_learning::{LearningConfig, QTable};
@@ -12,7 +18,7 @@ use crate::sensation::{NoiseModel, View};
 #[derive(Debug, Clone, PartialEq)]
 pub struct BrainConfig {
     pub learning: LearningConfig,
-    pub goal: Goal,
+    pub goal: TeamGoal,
     /// NP's cluster size: objects within this distance of a centre are taken together.
     /// By default 0.8 × the pick reach, so that a robot stopped at the centre reaches all.
     pub pick_radius_factor: f64,
@@ -41,7 +47,7 @@ impl Default for BrainConfig {
     fn default() -> Self {
         Self {
             learning: LearningConfig::default(),
-            goal: Goal::Time,
+            goal: TeamGoal::Time,
             pick_radius_factor: 0.8,
             sweep_speed_factor: 1.0,
             max_push_m: MAX_PUSH_M,
@@ -72,13 +78,117 @@ impl TeamPlan {
             .position(|&r| r == robot)
             .map_or(&[], |i| self.plan.tasks[i].as_slice())
     }
+
+    /// The plan's sweeps, as (from, to) entity pairs: robot by robot, each robot's in
+    /// its list's order.
+    pub fn sweeps(&self) -> Vec<(usize, usize)> {
+        self.plan
+            .tasks
+            .iter()
+            .flatten()
+            .filter_map(|a| match *a {
+                PlanAction::Sweep { from, to } => Some((from, to)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The objects a sweep of the plan moves, while the sweeps run: those pushed, and
+    /// those of the entity they are pushed onto, which the arriving pile nudges. Sweep by
+    /// sweep, the pushed entity's then the target's (an object may appear twice).
+    pub fn swept_objects(&self) -> Vec<usize> {
+        self.sweeps()
+            .into_iter()
+            .flat_map(|(from, to)| self.object_ids[from].iter().chain(&self.object_ids[to]))
+            .copied()
+            .collect()
+    }
+
+    /// Every object the plan's sweeps bring onto `entity`, directly or along a chain of
+    /// sweeps (a pile swept onto a pile that is swept on), each with the centre of the
+    /// entity it was planned in. Each entity's objects appear once, however many sweeps
+    /// or cycles lead from it.
+    pub fn swept_into(&self, entity: usize) -> Vec<(usize, geometry::Point)> {
+        let sweeps = self.sweeps();
+        let mut found = Vec::new();
+        let mut frontier = vec![entity];
+        let mut seen = vec![entity];
+        while let Some(onto) = frontier.pop() {
+            for &(from, _) in sweeps.iter().filter(|&&(_, to)| to == onto) {
+                if seen.contains(&from) {
+                    continue;
+                }
+                seen.push(from);
+                frontier.push(from);
+                let origin = self.entities[from].center;
+                found.extend(self.object_ids[from].iter().map(|&o| (o, origin)));
+            }
+        }
+        found
+    }
+}
+
+impl TeamModel {
+    /// The model of a view whose free objects NP grouped into `entities`. Dead robots are
+    /// left out; a robot that carries objects first delivers them.
+    pub fn from_view(view: &View, entities: &[Entity], goal: TeamGoal, sweep: SweepModel) -> Self {
+        let info = &view.info;
+        let params = ModelParams {
+            deposit: [info.deposit_center[0] as f64, info.deposit_center[1] as f64],
+            deposit_radius: info.deposit_radius as f64,
+            speed: info.max_speed as f64,
+            sweep_speed_factor: sweep.speed_factor,
+            max_push: sweep.max_push,
+            sweep_geometry: SweepGeometry::for_world(info),
+            pick_time: info.pick_time_s as f64,
+            drop_time: info.drop_time_s as f64,
+            switch_time: info.switch_time_s as f64,
+        };
+        let robots = view
+            .robots
+            .iter()
+            .filter(|r| r.alive)
+            .map(|r| {
+                let mut busy_until = r.busy_s;
+                let mut position = r.position;
+                if r.carrying > 0 {
+                    let d = (distance(r.position, params.deposit) - params.deposit_radius * 0.5)
+                        .max(0.0);
+                    busy_until += d / params.speed + params.drop_time;
+                    position = params.deposit;
+                }
+                ModelRobot {
+                    id: r.id,
+                    capability: r.capability,
+                    role: r.role,
+                    position,
+                    busy_until,
+                    distance: 0.0,
+                }
+            })
+            .collect();
+        let entities = entities
+            .iter()
+            .map(|e| ModelEntity {
+                position: e.center,
+                count: e.members.len() as u32,
+                ready_at: 0.0,
+            })
+            .collect();
+        Self {
+            robots,
+            entities,
+            params,
+            goal,
+        }
+    }
 }
 
 /// NP then DP for `view`, warm-starting from `table`.
 pub fn perceive_and_plan(
     view: &View,
     config: &BrainConfig,
-    table: &mut QTable<crate::hybrid_state::StateKey, PlanAction>,
+    table: &mut QTable<StateKey, PlanAction>,
 ) -> TeamPlan {
     let points: Vec<[f64; 2]> = view.objects.iter().map(|o| o.position).collect();
     let perception = PerceptionConfig::new(
@@ -103,5 +213,114 @@ pub fn perceive_and_plan(
         object_ids,
         robot_ids,
         plan,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::Role;
+
+    /// A plan over entities with these centres and member ids, whose robots' lists are
+    /// `tasks`.
+    fn team(entities: &[([f64; 2], &[usize])], tasks: Vec<Vec<PlanAction>>) -> TeamPlan {
+        let robots = tasks.len();
+        TeamPlan {
+            entities: entities
+                .iter()
+                .map(|&(center, ids)| Entity {
+                    members: (0..ids.len()).collect(),
+                    center,
+                })
+                .collect(),
+            object_ids: entities.iter().map(|&(_, ids)| ids.to_vec()).collect(),
+            robot_ids: (0..robots).collect(),
+            plan: Plan {
+                digest: 0,
+                predicted_completion_s: 0.0,
+                tasks,
+                roles: vec![Role::S; robots],
+                sweeps_done_s: vec![0.0; entities.len()],
+                learning_episodes: 0,
+                q_updates: 0,
+                q_states: 0,
+                best_actions: Vec::new(),
+            },
+        }
+    }
+
+    fn sweep(from: usize, to: usize) -> PlanAction {
+        PlanAction::Sweep { from, to }
+    }
+
+    fn collect(entity: usize) -> PlanAction {
+        PlanAction::Collect {
+            entity,
+            role: Role::P2,
+        }
+    }
+
+    /// Entities a (objects 10, 11), b (12), c (13) and d (14, 15), at known centres.
+    const FIELD: [([f64; 2], &[usize]); 4] = [
+        ([1.0, 1.0], &[10, 11]),
+        ([2.0, 1.5], &[12]),
+        ([3.0, 2.25], &[13]),
+        ([8.0, 8.0], &[14, 15]),
+    ];
+
+    /// The sweeper's list a → b → c, then a collect of c by a second robot.
+    fn a_chain() -> TeamPlan {
+        team(
+            &FIELD,
+            vec![
+                vec![PlanAction::Switch { to: Role::S }, sweep(0, 1), sweep(1, 2)],
+                vec![collect(3), collect(2)],
+            ],
+        )
+    }
+
+    #[test]
+    fn the_sweeps_are_every_robots_sweeps_in_list_order() {
+        assert_eq!(a_chain().sweeps(), vec![(0, 1), (1, 2)]);
+        let two_sweepers = team(
+            &FIELD,
+            vec![vec![sweep(1, 2), collect(0)], vec![sweep(3, 0)]],
+        );
+        assert_eq!(two_sweepers.sweeps(), vec![(1, 2), (3, 0)]);
+        assert!(team(&FIELD, vec![vec![collect(0)]]).sweeps().is_empty());
+    }
+
+    #[test]
+    fn the_swept_objects_are_each_sweeps_pile_and_target() {
+        assert_eq!(a_chain().swept_objects(), vec![10, 11, 12, 12, 13]);
+        assert!(team(&FIELD, vec![vec![collect(0)]])
+            .swept_objects()
+            .is_empty());
+    }
+
+    #[test]
+    fn swept_into_follows_the_chain_with_the_planned_centres() {
+        let team = a_chain();
+        let b = FIELD[1].0;
+        let a = FIELD[0].0;
+        assert_eq!(team.swept_into(2), vec![(12, b), (10, a), (11, a)]);
+        assert_eq!(team.swept_into(1), vec![(10, a), (11, a)]);
+        assert!(team.swept_into(0).is_empty(), "nothing is swept onto a");
+        assert!(team.swept_into(3).is_empty(), "d is only collected");
+    }
+
+    #[test]
+    fn swept_into_repeats_no_pile_for_duplicate_sweeps_or_cycles() {
+        let (a, b, c) = (FIELD[0].0, FIELD[1].0, FIELD[2].0);
+        let twice = team(
+            &FIELD,
+            vec![vec![sweep(0, 1), sweep(0, 1)], vec![sweep(0, 1)]],
+        );
+        assert_eq!(twice.swept_into(1), vec![(10, a), (11, a)]);
+        let cycle = team(&FIELD, vec![vec![sweep(0, 1), sweep(1, 2), sweep(2, 0)]]);
+        assert_eq!(cycle.swept_into(0), vec![(13, c), (12, b)]);
+        assert_eq!(cycle.swept_into(2), vec![(12, b), (10, a), (11, a)]);
+        let onto_itself = team(&FIELD, vec![vec![sweep(3, 3)]]);
+        assert!(onto_itself.swept_into(3).is_empty());
     }
 }

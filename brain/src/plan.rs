@@ -8,7 +8,8 @@
 //! and a collect of a swept entity waits for its sweep) to predict the team completion
 //! time. The plan's digest is what think-alike robots compare.
 
-use crate::hybrid_state::Role;
+use protocol::Role;
+
 use crate::model::{PlanAction, TeamModel};
 use crate::q_learning::{self, Environment, Learned, LearningConfig, QTable};
 use crate::schedule;
@@ -225,8 +226,8 @@ fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
 mod tests {
     use super::*;
     use crate::model::tests::model;
-    use crate::model::Capability;
     use crate::q_learning::Budget;
+    use protocol::Capability;
 
     /// HeRe's robots: two P2 and a flexible sweeper.
     const HERE_TEAM: [(Capability, Role); 3] = [
@@ -276,25 +277,52 @@ mod tests {
         assert!(collects >= 5, "every entity is collected at least once");
     }
 
+    /// π*'s objective in the model: its actions replayed in order.
+    fn objective_of(m: &TeamModel, actions: &[PlanAction]) -> f64 {
+        let mut replay = m.clone();
+        for action in actions {
+            replay
+                .apply(action)
+                .expect("π* holds only possible actions");
+        }
+        assert!(replay.is_complete(), "π* collects every object");
+        replay.objective()
+    }
+
     #[test]
-    fn more_budget_does_not_make_the_best_episode_worse() {
-        let m = heterogeneous();
-        let run = |episodes| {
+    fn learning_approaches_the_exact_optimum_and_beats_a_single_episode() {
+        // Seven objects: small enough for the exhaustive search.
+        let m = model(
+            &HERE_TEAM,
+            &[
+                ([1.0, 1.0], 2),
+                ([9.0, 1.0], 1),
+                ([9.0, 9.0], 2),
+                ([1.0, 9.0], 2),
+            ],
+        );
+        let optimum = crate::exact::optimum(&m).expect("small instance").objective;
+        let learned = |episodes| {
             let config = LearningConfig {
                 budget: Budget::Episodes(episodes),
                 seed: 1,
                 ..LearningConfig::default()
             };
-            let scale = reward_scale(&m);
             let start = Scaled {
+                scale: reward_scale(&m),
                 model: m.clone(),
-                scale,
             };
-            q_learning::learn(&start, &config, &mut QTable::default()).best_return
+            let best = q_learning::learn(&start, &config, &mut QTable::default()).best_actions;
+            objective_of(&m, &best)
         };
+        let (one, full) = (learned(1), learned(400));
         assert!(
-            run(400) >= run(40),
-            "anytime: the best so far only improves"
+            full <= optimum * 1.05,
+            "400 episodes: {full:.2} s against the optimum {optimum:.2} s"
+        );
+        assert!(
+            full < one,
+            "400 episodes ({full:.2} s) beat one ({one:.2} s)"
         );
     }
 

@@ -36,6 +36,16 @@ pub enum LearningRate {
     },
 }
 
+impl LearningRate {
+    /// α at a pair's `n`-th update (n ≥ 1: the visits before it, plus this one).
+    pub fn at(self, n: u32) -> f64 {
+        match self {
+            LearningRate::Constant(a) => a,
+            LearningRate::Visits { omega } => 1.0 / (n as f64).powf(omega),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Budget {
     /// Deterministic: this many learning episodes.
@@ -245,10 +255,7 @@ fn episode<E: Environment>(
             .find(|e| e.action == action)
             .expect("row holds every current action");
         entry.visits += 1;
-        let alpha = match config.alpha {
-            LearningRate::Constant(a) => a,
-            LearningRate::Visits { omega } => 1.0 / (entry.visits as f64).powf(omega),
-        };
+        let alpha = config.alpha.at(entry.visits);
         entry.q = (1.0 - alpha) * entry.q + alpha * (reward + config.gamma * next);
         taken.push(action);
         total += reward;
@@ -346,11 +353,64 @@ mod tests {
 
     #[test]
     fn a_visit_count_learning_rate_satisfies_eq_3() {
-        // Σ 1/n^ω diverges and Σ 1/n^(2ω) converges for ω ∈ (0.5, 1].
-        let omega: f64 = 0.8;
-        let partial =
-            |power: f64, n: u32| (1..=n).map(|k| 1.0 / (k as f64).powf(power)).sum::<f64>();
-        assert!(partial(omega, 100_000) > 2.0 * partial(omega, 1_000));
-        assert!(partial(2.0 * omega, 100_000) - partial(2.0 * omega, 1_000) < 0.03);
+        // Σα diverges and Σα² converges for ω ∈ (0.5, 1]: the partial sums of the
+        // learner's own α grow without bound, and their squares' tail stays small.
+        let alpha = LearningRate::Visits { omega: 0.8 };
+        let partial = |square: bool, n: u32| {
+            (1..=n)
+                .map(|k| {
+                    if square {
+                        alpha.at(k).powi(2)
+                    } else {
+                        alpha.at(k)
+                    }
+                })
+                .sum::<f64>()
+        };
+        assert_eq!(alpha.at(1), 1.0, "the first update takes the target whole");
+        assert!(partial(false, 100_000) > 2.0 * partial(false, 1_000));
+        assert!(partial(true, 100_000) - partial(true, 1_000) < 0.03);
+    }
+
+    /// One step to the end, rewarded by how often it was taken before: episode k (from
+    /// 1) earns k, so the Q-value shows which α each update used.
+    #[derive(Clone)]
+    struct Counting(std::rc::Rc<std::cell::Cell<u32>>, bool);
+
+    impl Environment for Counting {
+        type Key = ();
+        type Action = ();
+        fn key(&self) {}
+        fn actions(&self) -> Vec<()> {
+            vec![()]
+        }
+        fn step(&mut self, _: ()) -> f64 {
+            self.1 = true;
+            self.0.set(self.0.get() + 1);
+            self.0.get() as f64
+        }
+        fn is_terminal(&self) -> bool {
+            self.1
+        }
+    }
+
+    #[test]
+    fn the_learner_updates_q_with_the_visit_count_rate() {
+        let alpha = LearningRate::Visits { omega: 0.8 };
+        let config = LearningConfig {
+            alpha,
+            budget: Budget::Episodes(3),
+            ..LearningConfig::default()
+        };
+        let mut table = QTable::default();
+        learn(&Counting(Default::default(), false), &config, &mut table);
+        // Q₁ = 1 (α = 1), then Q ← (1 − αₙ) Q + αₙ n for n = 2, 3.
+        let mut expected = 1.0;
+        for n in 2..=3u32 {
+            expected = (1.0 - alpha.at(n)) * expected + alpha.at(n) * n as f64;
+        }
+        let q = table.values(&(), &[()])[0];
+        assert!((q - expected).abs() < 1e-12, "Q = {q}, expected {expected}");
+        assert!(q > 1.0 && q < 3.0);
     }
 }

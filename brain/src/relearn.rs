@@ -7,8 +7,9 @@
 //! detection), a robot that died, and a robot whose role changed other than as planned.
 //! Position noise below the tolerance raises nothing.
 
-use crate::hybrid_state::Role;
-use crate::model::distance;
+use geometry::distance;
+use protocol::Role;
+
 use crate::sensation::View;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -66,8 +67,8 @@ pub fn inconsistencies(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Capability;
     use crate::sensation::{SeenObject, SeenRobot};
+    use protocol::Capability;
 
     fn view(objects: &[(usize, [f64; 2])], taken: &[usize], roles: &[(Role, bool)]) -> View {
         View {

@@ -6,12 +6,9 @@
 //! (a probability per object) and role misreads (a probability per robot). With noise off
 //! no random number is drawn at all, so every robot's view is identical bit for bit.
 
-use protocol::{Capability as WireCapability, ObjectState, Role as WireRole, Sensation, WorldInfo};
+use protocol::{Capability, ObjectState, Role, Sensation, WorldInfo};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-
-use crate::hybrid_state::Role;
-use crate::model::Capability;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct NoiseModel {
@@ -81,35 +78,18 @@ pub struct View {
     pub info: WorldInfo,
 }
 
-pub fn capability(code: u8) -> Capability {
-    match WireCapability::from_code(code) {
-        Some(WireCapability::P2) => Capability::P2,
-        Some(WireCapability::SweepOrPick1) => Capability::SweepOrPick1,
-        Some(WireCapability::P1) => Capability::P1,
-        _ => Capability::S,
-    }
+/// A validated sensation's capability code (anything else reads as a sweeper).
+fn capability(code: u8) -> Capability {
+    Capability::from_code(code).unwrap_or(Capability::S)
 }
 
-pub fn role(code: u8) -> Role {
-    match WireRole::from_code(code) {
-        Some(WireRole::P2) => Role::P2,
-        Some(WireRole::P1) => Role::P1,
-        _ => Role::S,
-    }
-}
-
-pub fn wire_role(role: Role) -> WireRole {
-    match role {
-        Role::P2 => WireRole::P2,
-        Role::P1 => WireRole::P1,
-        Role::S => WireRole::S,
-    }
+/// A validated sensation's role code (anything else reads as a sweeper).
+fn role(code: u8) -> Role {
+    Role::from_code(code).unwrap_or(Role::S)
 }
 
 fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
-    let u2: f64 = rng.gen_range(0.0..1.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    geometry::standard_normal_pair::<f64, _>(rng)[0]
 }
 
 /// The view of a (validated) sensation, through `noise`.
@@ -140,7 +120,7 @@ pub fn sense(sensation: &Sensation, noise: &NoiseModel, rng: &mut ChaCha8Rng) ->
             if noise.role_misread_probability > 0.0
                 && rng.gen_bool(noise.role_misread_probability.min(1.0))
             {
-                seen_role = crate::hybrid_state::ROLES[(seen_role.index() + 1) % 3];
+                seen_role = Role::ALL[(seen_role.index() + 1) % 3];
             }
             SeenRobot {
                 id,
@@ -176,14 +156,14 @@ mod tests {
         };
         s.robots[0] = RobotView {
             alive: 1,
-            capability: WireCapability::P2 as u8,
+            capability: Capability::P2 as u8,
             ..RobotView::default()
         };
         s.robots[1] = RobotView {
             alive: 1,
-            capability: WireCapability::SweepOrPick1 as u8,
-            role: WireRole::S as u8,
-            target_role: WireRole::S as u8,
+            capability: Capability::SweepOrPick1 as u8,
+            role: Role::S as u8,
+            target_role: Role::S as u8,
             ..RobotView::default()
         };
         for (i, object) in s.objects[..3].iter_mut().enumerate() {

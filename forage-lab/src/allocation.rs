@@ -94,7 +94,7 @@ pub fn fig6_trials(trials: usize, seed: u64) -> Result<Vec<Trial>, String> {
 /// Fig. 7's task count: N(10, 2.5²), rounded, within 5–15.
 fn fig7_tasks(rng: &mut ChaCha8Rng) -> usize {
     let (u, v): (f64, f64) = (rng.gen_range(f64::EPSILON..1.0), rng.gen());
-    let normal = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+    let normal = geometry::box_muller(u, v)[0];
     (10.0 + 2.5 * normal).round().clamp(5.0, 15.0) as usize
 }
 

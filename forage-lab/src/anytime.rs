@@ -8,10 +8,11 @@
 use std::path::Path;
 
 use brain::exact::optimum;
-use brain::hybrid_state::Role;
-use brain::model::{Capability, Goal, ModelEntity, ModelParams, ModelRobot, TeamModel};
+use brain::model::{ModelEntity, ModelParams, ModelRobot, TeamModel};
 use brain::plan::plan;
 use brain::q_learning::{Budget, LearningConfig, QTable};
+use protocol::team::TeamGoal;
+use protocol::{Capability, Role};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use world_server::scenario::ScenarioSpec;
@@ -56,7 +57,7 @@ pub fn small_instance(rng: &mut ChaCha8Rng) -> TeamModel {
         ],
         entities,
         params: ModelParams::default_field(),
-        goal: Goal::Time,
+        goal: TeamGoal::Time,
     }
 }
 

@@ -111,7 +111,7 @@ fn perception_comparison(seeds: u64) -> Result<(), String> {
         let fits = |e: &brain::perception::Entity| {
             e.members
                 .iter()
-                .all(|&m| brain::model::distance(points[m], e.center) <= radius + 1e-12)
+                .all(|&m| geometry::distance(points[m], e.center) <= radius + 1e-12)
         };
         km_fit.push(km.iter().filter(|e| fits(e)).count() as f64 / km.len().max(1) as f64 * 100.0);
     }

@@ -1,8 +1,9 @@
 //! In-process episodes: the world-server's lockstep loop and one robot-agent per robot,
 //! over the in-memory transport.
 //!
-//! Nothing here re-implements the processes: the world is `world_server::world::World`,
-//! each robot is a `robot_agent::agent::Agent` with its own policy (its own brain, its own
+//! Nothing here re-implements the processes: the world and its rules of admission are
+//! `world_server::referee::Referee`, the same the world-server runs over iceoryx2, each
+//! robot is a `robot_agent::agent::Agent` with its own policy (its own brain, its own
 //! perception and noise RNG), and messages travel through `protocol::transport::memory`
 //! with the same validation as over iceoryx2. A lockstep run of the processes and an
 //! in-process run of the same scenario and seed therefore reach the same ticks, deposits
@@ -17,15 +18,15 @@ use std::time::Instant;
 use brain::q_learning::Budget;
 use brain::sensation::NoiseModel;
 use protocol::transport::{memory, WorldLink};
-use protocol::validate::validate_command;
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
-use robot_agent::policy::{self, Activity, Intent, PolicyOptions};
+use robot_agent::hybrid_q::PlannerKind;
+use robot_agent::policy::{Activity, Intent};
+use robot_agent::registry::{self, PolicyOptions};
 use serde::Serialize;
+use world_server::referee::Referee;
 use world_server::scenario::Scenario;
 use world_server::summary::{PlanRecord, Summary};
-use world_server::team_record::TeamRecord;
-use world_server::world::World;
 
 /// How every robot of a team is configured: the robot-agent's flags, as values.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,8 +53,11 @@ impl Default for RobotConfig {
 
 impl RobotConfig {
     /// The policy options of robot `robot`, as robot-agent builds them from its flags.
+    /// In-process, plans are computed inline: the episodes already run in parallel, and
+    /// every planner adopts the same plan at the same tick.
     pub fn options(&self, robot: usize) -> PolicyOptions {
         let mut options = PolicyOptions::new(robot);
+        options.planner = PlannerKind::Inline;
         options.brain.learning.budget = Budget::Episodes(self.budget);
         options.brain.learning.seed = self.brain_seed;
         options.brain.noise = self.noise;
@@ -121,50 +125,38 @@ pub fn run(scenario: Scenario, robots: &RobotConfig) -> Result<EpisodeReport, St
     let started = Instant::now();
     let team = scenario.robots.len();
     let tick_s = scenario.physics.tick_s as f64;
-    let mut world = World::new(scenario);
+    let mut referee = Referee::new(scenario);
     let (mut world_link, mut links) = memory::bus(team);
     let mut agents: Vec<Agent> = (0..team)
         .map(|id| {
-            let policy = policy::by_name(&robots.policy, &robots.options(id))
+            let policy = registry::by_name(&robots.policy, &robots.options(id))
                 .map_err(|e| format!("policy: {e}"))?;
             Ok(Agent::new(id, policy))
         })
         .collect::<Result<_, String>>()?;
-    let mut record = TeamRecord::default();
-    let mut invalid = 0u64;
     let mut observer = ConductObserver::default();
-    while !world.status().is_over() {
-        let sensation = world.sensation();
+    while !referee.status().is_over() {
+        let sensation = referee.sensation();
         world_link
             .publish_sensation(&sensation)
             .map_err(|e| e.to_string())?;
         take_turns(&mut agents, &mut links)?;
-        record.record_all(world_link.team_messages().map_err(|e| e.to_string())?);
-        let tick = world.tick();
-        let mut pending = vec![None; team];
+        referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
         for (robot, command) in world_link.receive_commands().map_err(|e| e.to_string())? {
-            match validate_command(&command, robot, sensation.object_count as usize) {
-                Ok(valid) if valid.stamp.tick == tick => pending[robot] = Some(valid),
-                Ok(_) => {} // an answer to an older tick: the server drops it too
-                Err(_) => invalid += 1,
-            }
+            // A rejected command is counted by the referee; an answer to an older tick
+            // is kept but not applied, as over iceoryx2.
+            let _ = referee.admit(robot, &command);
         }
         observer.observe(&sensation, &intents(&agents), tick_s);
-        world.step(&pending);
+        referee.step_lockstep();
     }
     // Tell the robots the episode is over, as the server does; they leave.
     world_link
-        .publish_sensation(&world.sensation())
+        .publish_sensation(&referee.sensation())
         .map_err(|e| e.to_string())?;
     take_turns(&mut agents, &mut links)?;
-    record.record_all(world_link.team_messages().map_err(|e| e.to_string())?);
-    let mut summary = world.summary(
-        started.elapsed().as_secs_f64(),
-        "in-process",
-        &record.policy_label(),
-        invalid + record.invalid(),
-    );
-    summary.plans = record.into_plans();
+    referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
+    let summary = referee.finish(started.elapsed().as_secs_f64(), "in-process");
     let conduct = observer.finish();
     Ok(EpisodeReport { summary, conduct })
 }

@@ -2,7 +2,8 @@
 //!
 //! - [`episode`]: in-process episodes on the processes' own code (world, agents,
 //!   policies), over the in-memory transport; [`processes`] runs the same episode as real
-//!   processes, for comparison.
+//!   processes, for comparison, started by [`launcher`] (which the multi-process tests
+//!   use too).
 //! - [`teams`]: the paper's team configurations (HoSr, HeFr, HeRe) and the greedy
 //!   baseline.
 //! - The experiments: [`fig5`] (team configurations), [`allocation`] (Figs. 6 and 7:
@@ -21,6 +22,7 @@ pub mod brain_report;
 pub mod cluster;
 pub mod episode;
 pub mod fig5;
+pub mod launcher;
 pub mod noise;
 pub mod output;
 pub mod parallel;

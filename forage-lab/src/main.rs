@@ -347,12 +347,7 @@ fn dispatch(command: &Command) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let filter = tracing_subscriber::EnvFilter::try_from_env("THINKALIKE_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    telemetry::init("warn");
     match dispatch(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {

@@ -4,150 +4,46 @@
 //! The binaries are taken from the directory of the running forage-lab (build them with
 //! `cargo build --release`, which builds every binary of the workspace). A binary older
 //! than the sources it is built from is refused: it would run other code than the
-//! in-process episode it is compared with. Every child is ended by pid, and the
-//! namespace's shared-memory files are removed, whatever happens.
+//! in-process episode it is compared with. The team is started by [`crate::launcher`]:
+//! every child is ended by pid, and the namespace's shared-memory files are removed,
+//! whatever happens.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::time::Duration;
 
+use protocol::Namespace;
 use world_server::scenario::ScenarioSpec;
 use world_server::summary::Summary;
 
 use crate::episode::RobotConfig;
+use crate::launcher::{Binaries, Output, Team};
 
 /// How long a process episode may take before it is abandoned.
 const EPISODE_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// How long robots have to leave by themselves once the world-server is done.
+const ROBOTS_LEAVE: Duration = Duration::from_secs(2);
 
 /// Whether the process binaries are there and built from the current sources.
 pub fn check_binaries() -> Result<(), String> {
     binaries().map(|_| ())
 }
 
-/// The world-server and robot-agent binaries next to this executable.
-fn binaries() -> Result<(PathBuf, PathBuf), String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot locate forage-lab: {e}"))?;
-    let dir = exe.parent().ok_or("forage-lab has no directory")?;
-    // Test binaries live one level deeper, in deps/.
-    let candidates = [dir.to_path_buf(), dir.join("..")];
-    for dir in candidates {
-        let world = dir.join("world-server");
-        let agent = dir.join("robot-agent");
-        if world.is_file() && agent.is_file() {
-            check_not_stale(&world, &["protocol/src", "world-server/src"])?;
-            check_not_stale(&agent, &["protocol/src", "brain/src", "robot-agent/src"])?;
-            return Ok((world, agent));
-        }
-    }
-    Err(format!(
-        "world-server and robot-agent are not built next to {} (run `cargo build --release`)",
-        exe.display()
-    ))
+/// The world-server and robot-agent binaries next to this executable, if fresh.
+fn binaries() -> Result<Binaries, String> {
+    let binaries = Binaries::find().map_err(|e| format!("{e} (run `cargo build --release`)"))?;
+    binaries.check_fresh()?;
+    Ok(binaries)
 }
 
-/// Refuses `binary` if a file in the source directories it is built from (relative to the
-/// workspace) changed after it was built. Where the source tree is not around (an
-/// installed forage-lab), there is nothing to check.
-fn check_not_stale(binary: &Path, sources: &[&str]) -> Result<(), String> {
-    let built = modified(binary).ok_or_else(|| format!("cannot read {}", binary.display()))?;
-    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let root = manifest.parent().unwrap_or(manifest);
-    for dir in sources {
-        if let Some((file, changed)) = newest_file(&root.join(dir)) {
-            if changed > built {
-                return Err(format!(
-                    "{} is older than {}: it would run other code than this forage-lab \
-                     (run `cargo build --release`)",
-                    binary.display(),
-                    file.display()
-                ));
-            }
-        }
-    }
-    Ok(())
-}
+/// Scratch files removed when dropped.
+struct Scratch(Vec<PathBuf>);
 
-fn modified(path: &Path) -> Option<std::time::SystemTime> {
-    std::fs::metadata(path).and_then(|m| m.modified()).ok()
-}
-
-/// The most recently modified file under `dir`, with its time.
-fn newest_file(dir: &Path) -> Option<(PathBuf, std::time::SystemTime)> {
-    let mut newest: Option<(PathBuf, std::time::SystemTime)> = None;
-    for entry in std::fs::read_dir(dir).ok()?.flatten() {
-        let path = entry.path();
-        let candidate = if path.is_dir() {
-            newest_file(&path)
-        } else {
-            modified(&path).map(|t| (path, t))
-        };
-        if let Some((p, t)) = candidate {
-            if newest.as_ref().is_none_or(|(_, best)| t > *best) {
-                newest = Some((p, t));
-            }
-        }
-    }
-    newest
-}
-
-/// Starts `command` (the binary `bin`) with its output silenced and only errors logged.
-fn spawn_quiet(mut command: Command, bin: &Path) -> Result<Child, String> {
-    command
-        .env("THINKALIKE_LOG", "error")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", bin.display()))
-}
-
-/// Children ended by pid when dropped, and the namespace's files removed.
-struct Team {
-    namespace: String,
-    children: Vec<Child>,
-    files: Vec<PathBuf>,
-}
-
-impl Drop for Team {
+impl Drop for Scratch {
     fn drop(&mut self) {
-        let deadline = Instant::now() + Duration::from_secs(2);
-        for child in &mut self.children {
-            while Instant::now() < deadline && matches!(child.try_wait(), Ok(None)) {
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            if matches!(child.try_wait(), Ok(None)) {
-                let _ = child.kill();
-            }
-            let _ = child.wait();
-        }
-        remove_namespace_files(&self.namespace);
-        for file in &self.files {
+        for file in &self.0 {
             let _ = std::fs::remove_file(file);
         }
-    }
-}
-
-/// Removes `iox2_<namespace>_*` from /dev/shm and /tmp/iceoryx2, once every process of
-/// the namespace has ended.
-fn remove_namespace_files(namespace: &str) {
-    let prefix = format!("iox2_{namespace}_");
-    let mut dirs = vec![PathBuf::from("/dev/shm")];
-    let mut i = 0;
-    if Path::new("/tmp/iceoryx2").is_dir() {
-        dirs.push(PathBuf::from("/tmp/iceoryx2"));
-    }
-    while i < dirs.len() {
-        if let Ok(entries) = std::fs::read_dir(&dirs[i]) {
-            for entry in entries.flatten() {
-                let path = entry.path();
-                let name = entry.file_name().to_string_lossy().into_owned();
-                if path.is_dir() && dirs[i] != Path::new("/dev/shm") {
-                    dirs.push(path);
-                } else if name.starts_with(&prefix) {
-                    let _ = std::fs::remove_file(&path);
-                }
-            }
-        }
-        i += 1;
     }
 }
 
@@ -158,43 +54,37 @@ pub fn run(
     robots: &RobotConfig,
     tag: &str,
 ) -> Result<Summary, String> {
-    let (world_bin, agent_bin) = binaries()?;
+    let binaries = binaries()?;
     let namespace = format!("lab-{}-{tag}", std::process::id());
+    let namespace = Namespace::new(&namespace).map_err(|e| format!("{e}"))?;
     let scratch = std::env::temp_dir();
     let scenario_file = scratch.join(format!("{namespace}.toml"));
     let summary_file = scratch.join(format!("{namespace}.json"));
     let text = toml::to_string(spec).map_err(|e| format!("cannot write the scenario: {e}"))?;
+    let _scratch = Scratch(vec![scenario_file.clone(), summary_file.clone()]);
     crate::output::write(&scenario_file, &text)?;
-    let mut team = Team {
-        namespace: namespace.clone(),
-        children: Vec::new(),
-        files: vec![scenario_file.clone(), summary_file.clone()],
-    };
-    let mut world = Command::new(&world_bin);
-    world
-        .args(["--scenario", &scenario_file.to_string_lossy()])
-        .args(["--seed", &seed.to_string(), "--namespace", &namespace])
-        .args(["--expect-robots", &spec.robots.len().to_string()])
-        .args(["--summary-file", &summary_file.to_string_lossy()]);
-    team.children.push(spawn_quiet(world, &world_bin)?);
+    let mut team = Team::new(binaries, namespace, Output::Quiet);
+    let seed = seed.to_string();
+    let expect_robots = spec.robots.len().to_string();
+    team.start_world(&[
+        "--scenario".as_ref(),
+        scenario_file.as_os_str(),
+        "--seed".as_ref(),
+        seed.as_ref(),
+        "--expect-robots".as_ref(),
+        expect_robots.as_ref(),
+        "--summary-file".as_ref(),
+        summary_file.as_os_str(),
+    ])?;
     for id in 0..spec.robots.len() {
-        let mut agent = Command::new(&agent_bin);
-        agent
-            .args(["--id", &id.to_string(), "--namespace", &namespace])
-            .args(robots.robot_agent_args());
-        team.children.push(spawn_quiet(agent, &agent_bin)?);
+        team.start_robot(id, &robots.robot_agent_args())?;
     }
-    let started = Instant::now();
-    loop {
-        match team.children[0].try_wait() {
-            Ok(Some(_)) => break,
-            Ok(None) if started.elapsed() > EPISODE_TIMEOUT => {
-                return Err(format!("the process episode took over {EPISODE_TIMEOUT:?}"))
-            }
-            Ok(None) => std::thread::sleep(Duration::from_millis(20)),
-            Err(e) => return Err(format!("waiting for world-server: {e}")),
-        }
+    match team.wait_world(EPISODE_TIMEOUT) {
+        Ok(Some(_)) => {}
+        Ok(None) => return Err(format!("the process episode took over {EPISODE_TIMEOUT:?}")),
+        Err(e) => return Err(format!("waiting for world-server: {e}")),
     }
+    team.end(ROBOTS_LEAVE);
     let text = crate::read_input(&summary_file)?;
     serde_json::from_str(&text).map_err(|e| format!("world-server's summary: {e}"))
 }

@@ -11,9 +11,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use brain::model::{Goal, PlanAction, SweepModel, TeamModel};
+use brain::model::{PlanAction, SweepModel, TeamModel};
 use brain::perception::{competitive_entities, Entity, PerceptionConfig};
 use brain::pipeline::BrainConfig;
+use protocol::team::TeamGoal;
 use protocol::validate::validate_command;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -163,7 +164,7 @@ pub fn run_trial(field: &ScenarioSpec, trial: &Trial) -> Outcome {
     let target = positions[0];
     let miss_m = positions[1..]
         .iter()
-        .map(|p| brain::model::distance(*p, target))
+        .map(|p| geometry::distance(*p, target))
         .fold(0.0, f64::max);
     Outcome {
         trial: *trial,
@@ -196,7 +197,7 @@ fn predicted_s(world: &World, trial: &Trial, from: [f32; 2], to: [f32; 2]) -> f6
         speed_factor: config.sweep_speed_factor,
         max_push: f64::INFINITY,
     };
-    let mut model = TeamModel::from_view(&view, &entities, Goal::Time, sweep);
+    let mut model = TeamModel::from_view(&view, &entities, TeamGoal::Time, sweep);
     model
         .apply(&PlanAction::Sweep { from: 1, to: 0 })
         .map_or(f64::NAN, |outcome| outcome.cost)

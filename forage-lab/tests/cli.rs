@@ -41,7 +41,22 @@ fn schedule_answers_each_line_in_order() {
     assert_eq!(lines[0]["exact"]["makespan"], 6.0);
     assert_eq!(lines[0]["brute"]["makespan"], 6.0);
     assert_eq!(lines[0]["exact"]["assignment"].as_array().unwrap().len(), 2);
-    assert!(lines[0]["lpt"]["micros"].as_f64().unwrap() >= 0.0);
+    // Every allocator's assignment shares out each task exactly once, and its makespan
+    // is its fullest robot's load.
+    let costs = [3.0, 3.0, 2.0, 2.0, 2.0];
+    for allocator in ["lpt", "exact", "brute"] {
+        let result = &lines[0][allocator];
+        let lists: Vec<Vec<usize>> = serde_json::from_value(result["assignment"].clone()).unwrap();
+        let mut tasks: Vec<usize> = lists.iter().flatten().copied().collect();
+        tasks.sort_unstable();
+        assert_eq!(tasks, [0, 1, 2, 3, 4], "{allocator}: {lists:?}");
+        let fullest = lists
+            .iter()
+            .map(|l| l.iter().map(|&t| costs[t]).sum::<f64>())
+            .fold(0.0, f64::max);
+        assert_eq!(result["makespan"], fullest, "{allocator}");
+        assert!(result["micros"].is_number(), "{allocator} reports its time");
+    }
     assert_eq!(lines[1]["exact"]["makespan"], 5.5);
 }
 

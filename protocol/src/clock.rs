@@ -21,10 +21,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn monotonic_clock_never_goes_back() {
+    fn monotonic_ns_counts_nanoseconds_of_the_clock_instant_reads() {
+        // std's Instant reads CLOCK_MONOTONIC too: two stamps taken between two Instants
+        // lie no farther apart than the Instants, and at least the sleep between them.
+        let outer = std::time::Instant::now();
         let first = monotonic_ns();
+        std::thread::sleep(std::time::Duration::from_millis(20));
         let second = monotonic_ns();
-        assert!(second >= first);
-        assert!(first > 0);
+        let bracket = outer.elapsed().as_nanos() as u64;
+        let stamped = second - first;
+        assert!(stamped >= 20_000_000, "{stamped} ns across a 20 ms sleep");
+        assert!(stamped <= bracket, "{stamped} ns inside {bracket} ns");
     }
 }

@@ -10,6 +10,15 @@
 //! | `NS/robot/K/command`       | pub-sub `Command`       | 1 (robot K)| one service per robot      |
 //! | `NS/command-ready`         | event                   | robots     | wakes the world            |
 //! | `NS/team`                  | pub-sub `[u8]` slice    | robots     | bincode `TeamMessage`s     |
+//!
+//! [`namespace_files`] and [`remove_namespace_files`] are the one place that knows where a
+//! namespace's iceoryx2 files are on the host; launchers call them once every process of
+//! the namespace has ended.
+
+use std::ffi::OsStr;
+use std::io;
+use std::os::unix::ffi::OsStrExt;
+use std::path::{Path, PathBuf};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
@@ -152,4 +161,119 @@ pub fn command_event(
     namespace: &Namespace,
 ) -> Result<EventService, IpcError> {
     event_service(node, &namespace.command_event())
+}
+
+/// Every iceoryx2 file of `namespace` on this host: the files whose name starts with the
+/// namespace's file prefix (`iox2_NS_`, [`Namespace::file_prefix`]), in
+///
+/// - the platform's POSIX shared-memory directory (`/dev/shm` on Linux): services' data
+///   segments, dynamic configs and connections, the per-namespace management segment.
+///   iceoryx2's `Config` has no entry for it (`shm_open` decides), so it comes from
+///   iceoryx2's platform settings, `iceoryx2_pal_configuration::SHARED_MEMORY_DIRECTORY`;
+/// - and anywhere under the namespace configuration's root path (`/tmp/iceoryx2` by
+///   default): the services' static configs in `Global::service_dir()`, node details and
+///   monitors in `Global::node_dir()` (one directory per node), event sockets.
+///
+/// The per-node directories under `node_dir()` are named by node id alone, not by the
+/// prefix, so they cannot be told apart from another namespace's and are left (a node
+/// that ends cleanly removes its own). The prefix of namespace `a` is also the start of
+/// namespace `a_b`'s: namespaces that run side by side should not extend one another by
+/// `_…` (the launchers' generated names do not).
+pub fn namespace_files(namespace: &Namespace) -> Vec<PathBuf> {
+    // A namespace whose prefix is not a valid file name has no node, hence no file.
+    let Ok(config) = config(namespace) else {
+        return Vec::new();
+    };
+    let prefix = OsStr::from_bytes(config.global.prefix.as_bytes());
+    let shm_dir = Path::new(OsStr::from_bytes(
+        iceoryx2_pal_configuration::SHARED_MEMORY_DIRECTORY,
+    ));
+    let root = Path::new(OsStr::from_bytes(config.global.root_path().as_bytes()));
+    let mut found = Vec::new();
+    collect(shm_dir, prefix, false, &mut found);
+    collect(root, prefix, true, &mut found);
+    found
+}
+
+/// The files in `dir` (and, if `recurse`, its subdirectories) whose name starts with
+/// `prefix`. A directory that is not there (or not readable) holds none.
+fn collect(dir: &Path, prefix: &OsStr, recurse: bool, found: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if entry.file_type().is_ok_and(|t| t.is_dir()) {
+            if recurse {
+                collect(&path, prefix, recurse, found);
+            }
+        } else if entry.file_name().as_bytes().starts_with(prefix.as_bytes()) {
+            found.push(path);
+        }
+    }
+}
+
+/// Removes every iceoryx2 file of `namespace` ([`namespace_files`]) and returns how many
+/// it removed. Call it only once every process of the namespace has ended: it removes
+/// what live nodes use. A file that is already gone (removed by its owner meanwhile) is
+/// not an error; the first other failure is returned, after trying every file.
+pub fn remove_namespace_files(namespace: &Namespace) -> io::Result<usize> {
+    let mut removed = 0;
+    let mut failure = None;
+    for path in namespace_files(namespace) {
+        match std::fs::remove_file(&path) {
+            Ok(()) => removed += 1,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => {
+                failure.get_or_insert_with(|| {
+                    io::Error::new(e.kind(), format!("cannot remove {}: {e}", path.display()))
+                });
+            }
+        }
+    }
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(removed),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_namespace_s_files_are_found_and_removed_and_no_other_s() {
+        let ns = Namespace::new(&format!("ptest-{}-files", std::process::id())).unwrap();
+        let other = Namespace::new(&format!("ptest-{}-other", std::process::id())).unwrap();
+        assert!(namespace_files(&ns).is_empty());
+        {
+            let node = node(&ns, &ns.world_node()).unwrap();
+            let _sensation = sensation_service(&node, &ns).unwrap();
+            let _event = sensation_event(&node, &ns).unwrap();
+            let _other_node = super::node(&other, &other.world_node()).unwrap();
+            let files = namespace_files(&ns);
+            let prefix = ns.file_prefix();
+            assert!(
+                files
+                    .iter()
+                    .any(|f| f.starts_with("/dev/shm") && f.is_file()),
+                "shared memory in /dev/shm: {files:?}"
+            );
+            assert!(
+                files.iter().any(|f| f.starts_with("/tmp/iceoryx2")),
+                "node and service files under /tmp/iceoryx2: {files:?}"
+            );
+            assert!(files.iter().all(|f| f
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with(&prefix)));
+        }
+        let removed = remove_namespace_files(&ns).unwrap();
+        assert!(removed > 0);
+        assert!(namespace_files(&ns).is_empty());
+        assert_eq!(remove_namespace_files(&ns).unwrap(), 0);
+        remove_namespace_files(&other).unwrap();
+        assert!(namespace_files(&other).is_empty());
+    }
 }

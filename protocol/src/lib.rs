@@ -5,15 +5,18 @@
 //! messages ([`messages`]), their validation ([`validate`]), the serde/bincode encoding
 //! of variable-sized data ([`codec`]), the team channel ([`team`]), the shared monotonic
 //! clock ([`clock`]), the plan and state digest ([`digest`]), the transport abstraction
-//! with its in-memory implementation ([`transport`]) and the iceoryx2 service settings
-//! ([`ipc`]).
+//! with its in-memory implementation ([`transport`]) and, with the default `ipc` feature,
+//! the iceoryx2 service settings and a namespace's iceoryx2 files (`ipc`).
 //!
 //! Processes never build iceoryx2 services or parse messages themselves; they call this
-//! crate so that both ends of every channel agree by construction.
+//! crate so that both ends of every channel agree by construction. Pure users of the
+//! contract (the brain) depend on it with `default-features = false` and do not build
+//! iceoryx2; the messages then lack only their `ZeroCopySend` impls.
 
 pub mod clock;
 pub mod codec;
 pub mod digest;
+#[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod limits;
 pub mod messages;

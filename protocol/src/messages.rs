@@ -4,13 +4,17 @@
 //! so they are written straight into shared memory. Small enumerations travel as `u8`
 //! codes; [`crate::validate`] turns them back into the enums below, or rejects the message.
 
+// The derive expands to `unsafe impl ZeroCopySend for …` with the trait's bare name, so
+// the trait (imported with the derive macro of the same name) must be in scope.
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 use crate::limits::{MAX_OBJECTS, MAX_PICK, MAX_ROBOTS};
 
 /// Who sent a message, when: the sender's tick and its `CLOCK_MONOTONIC` time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct Stamp {
     pub tick: u64,
@@ -99,6 +103,11 @@ impl Role {
             Role::P1 => "P1",
             Role::S => "S",
         }
+    }
+
+    /// The role's position in [`Role::ALL`] (and its wire code).
+    pub fn index(self) -> usize {
+        self as usize
     }
 
     /// How many objects one pick may take in this role.
@@ -191,7 +200,8 @@ impl Action {
 }
 
 /// The static facts of the arena and the physics that robots plan with.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct WorldInfo {
     pub arena: [f32; 2],
@@ -211,7 +221,8 @@ pub struct WorldInfo {
 }
 
 /// One robot as everyone sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct RobotView {
     pub position: [f32; 2],
@@ -232,7 +243,8 @@ pub struct RobotView {
 }
 
 /// One object as everyone sees it. Object ids are indices and never change.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct ObjectView {
     pub position: [f32; 2],
@@ -243,7 +255,8 @@ pub struct ObjectView {
 }
 
 /// World → robots, once per tick: everything a robot may sense.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct Sensation {
     pub stamp: Stamp,
@@ -292,7 +305,8 @@ impl Sensation {
 }
 
 /// Robot → world, once per tick (lockstep) or whenever it decides (realtime).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct Command {
     /// `stamp.tick` is the tick of the sensation this command answers.
@@ -356,3 +370,11 @@ impl Command {
         command
     }
 }
+
+/// A [`Sensation`]'s size, bytes: what the world writes into shared memory every tick
+/// (at [`MAX_ROBOTS`] robots and [`MAX_OBJECTS`] objects, whatever the arena holds).
+pub const SENSATION_BYTES: usize = 4192;
+/// A [`Command`]'s size, bytes.
+pub const COMMAND_BYTES: usize = 48;
+const _: () = assert!(std::mem::size_of::<Sensation>() == SENSATION_BYTES);
+const _: () = assert!(std::mem::size_of::<Command>() == COMMAND_BYTES);

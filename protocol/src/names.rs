@@ -58,7 +58,8 @@ impl Namespace {
         &self.0
     }
 
-    /// The iceoryx2 file prefix: every shared-memory and node file of the team starts with it.
+    /// The iceoryx2 file prefix: every shared-memory and node file of the team starts with it
+    /// (set in `ipc::config`; `ipc::namespace_files` finds the team's files by it).
     pub fn file_prefix(&self) -> String {
         format!("iox2_{}_", self.0)
     }

@@ -7,7 +7,7 @@
 //! preceded by a hello naming the policy. Waiting, clocks and timeouts belong to the
 //! caller: the process waits on iceoryx2 events, the experiments call turns in lockstep.
 
-use protocol::team::{TeamBody, TeamGoal, TeamMessage};
+use protocol::team::{TeamBody, TeamMessage};
 use protocol::transport::RobotLink;
 use protocol::validate::{validate_sensation, Rejection};
 use protocol::{Sensation, Stamp};
@@ -117,10 +117,6 @@ impl Agent {
                     body: TeamBody::SetGoal { goal, from_tick },
                     ..
                 }) => {
-                    let goal = match goal {
-                        TeamGoal::Time => brain::model::Goal::Time,
-                        TeamGoal::Energy => brain::model::Goal::Energy,
-                    };
                     info!(
                         robot = self.id,
                         from_tick,

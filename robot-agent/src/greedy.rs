@@ -10,9 +10,9 @@
 
 use protocol::{Capability, Command, ObjectState, Role, Sensation};
 
-use crate::motion::distance;
 use crate::policy::{Activity, Decision, Intent, Policy};
 use crate::task::{self, Progress, Task};
+use geometry::distance;
 
 #[derive(Debug, Default)]
 pub struct Greedy {

@@ -4,7 +4,7 @@
 //! [`task`]s (go to, pick, carry to the deposit, drop, sweep along a path, switch role),
 //! which [`task::step`] turns into motor commands with the [`motion`] controller
 //! (arrival and right of way). [`hybrid_q`] is the paper's brain (the default policy),
-//! [`greedy`] the baseline.
+//! [`greedy`] the baseline; [`registry`] builds them by name.
 //! [`agent`] is one robot's turn over any transport (read the team channel and the
 //! newest sensation, answer once per tick, announce the plan digest). The robot-agent
 //! binary is a thin iceoryx2 shell around it, and the experiments run the same agents
@@ -18,5 +18,6 @@ pub mod hybrid_q;
 pub mod motion;
 pub mod noise_flags;
 pub mod policy;
+pub mod registry;
 pub mod settling;
 pub mod task;

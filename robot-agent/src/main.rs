@@ -24,7 +24,8 @@ use protocol::transport::RobotLink;
 use protocol::{clock, Command, Namespace, Sensation};
 use robot_agent::agent::{Agent, Leave, Turn, TurnError};
 use robot_agent::noise_flags::NoiseFlags;
-use robot_agent::policy::{self, Policy};
+use robot_agent::policy::Policy;
+use robot_agent::registry::{self, PolicyOptions};
 use tracing::{debug, info, warn};
 
 #[derive(Debug, Parser)]
@@ -66,12 +67,12 @@ struct Cli {
 
 impl Cli {
     /// The policy options these flags describe, or the flag that is wrong.
-    fn policy_options(&self) -> Result<policy::PolicyOptions, String> {
-        let mut options = policy::PolicyOptions::new(self.id);
+    fn policy_options(&self) -> Result<PolicyOptions, String> {
+        let mut options = PolicyOptions::new(self.id);
         let brain = &mut options.brain;
         brain.goal = match self.goal.as_str() {
-            "time" => brain::model::Goal::Time,
-            "energy" => brain::model::Goal::Energy,
+            "time" => protocol::team::TeamGoal::Time,
+            "energy" => protocol::team::TeamGoal::Energy,
             other => return Err(format!("--goal: `{other}` is not \"time\" or \"energy\"")),
         };
         if self.budget == 0 {
@@ -119,7 +120,7 @@ fn main() -> ExitCode {
         Ok(options) => options,
         Err(message) => return bad_input(&message),
     };
-    let policy = match policy::by_name(&cli.policy, &options) {
+    let policy = match registry::by_name(&cli.policy, &options) {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
     };
@@ -143,12 +144,7 @@ fn bad_input(message: &str) -> ExitCode {
 }
 
 fn init_tracing(id: usize) {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("THINKALIKE_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,iceoryx2=warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    telemetry::init("info,iceoryx2=warn");
     debug!(robot = id, "tracing up");
 }
 

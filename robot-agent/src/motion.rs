@@ -5,6 +5,7 @@
 //! lower priority (higher id) yields, slowing and veering right; everyone veers right
 //! around busy or stopped robots. Both robots of a head-on pair veer right, so they pass.
 
+use geometry::distance;
 use protocol::{RobotView, Sensation};
 
 pub type Vec2 = [f32; 2];
@@ -29,10 +30,6 @@ pub fn sub(a: Vec2, b: Vec2) -> Vec2 {
 
 pub fn length(v: Vec2) -> f32 {
     v[0].hypot(v[1])
-}
-
-pub fn distance(a: Vec2, b: Vec2) -> f32 {
-    length(sub(a, b))
 }
 
 pub fn scale(v: Vec2, k: f32) -> Vec2 {

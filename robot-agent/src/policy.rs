@@ -22,7 +22,7 @@ pub trait Policy: Send {
 
     /// Switches the team objective from tick `from_tick` on. Policies without an
     /// objective ignore it.
-    fn switch_goal(&mut self, _goal: brain::model::Goal, _from_tick: u64) {}
+    fn switch_goal(&mut self, _goal: protocol::team::TeamGoal, _from_tick: u64) {}
 
     /// What the robot intends right now, for the experiments' conflict measures. It is
     /// an observation only: nothing is sent, and decisions never depend on it.
@@ -86,45 +86,5 @@ impl Activity {
             Activity::WaitingForSweep => "waiting_for_sweep",
             Activity::Idle => "idle",
         }
-    }
-}
-
-/// The policies `--policy` accepts; the first is the default.
-pub const POLICY_NAMES: [&str; 2] = ["hybrid-q", "greedy"];
-
-/// What a policy is built with.
-#[derive(Debug, Clone)]
-pub struct PolicyOptions {
-    /// This robot's id.
-    pub robot: usize,
-    /// The brain's configuration (hybrid-q); its learning seed must be the team's.
-    pub brain: brain::pipeline::BrainConfig,
-    /// Ticks between the start of a (re)plan and its adoption (hybrid-q).
-    pub plan_lag_ticks: u64,
-}
-
-impl PolicyOptions {
-    pub fn new(robot: usize) -> Self {
-        Self {
-            robot,
-            brain: brain::pipeline::BrainConfig::default(),
-            plan_lag_ticks: 4,
-        }
-    }
-}
-
-/// Builds the policy named `name`, or says which names exist.
-pub fn by_name(name: &str, options: &PolicyOptions) -> Result<Box<dyn Policy>, String> {
-    match name {
-        "greedy" => Ok(Box::<crate::greedy::Greedy>::default()),
-        "hybrid-q" => Ok(Box::new(crate::hybrid_q::HybridQ::new(
-            options.brain.clone(),
-            options.robot,
-            options.plan_lag_ticks,
-        ))),
-        other => Err(format!(
-            "unknown policy `{other}`; expected one of: {}",
-            POLICY_NAMES.join(", ")
-        )),
     }
 }

@@ -8,8 +8,9 @@
 
 use std::collections::BTreeMap;
 
-use brain::model::distance;
 use brain::sensation::View;
+use geometry::distance;
+use protocol::Role;
 
 type Point = [f64; 2];
 
@@ -41,11 +42,7 @@ impl Settling {
         self.objects = objects;
         let mut sweepers = BTreeMap::new();
         self.sweepers_at_work.clear();
-        for robot in view
-            .robots
-            .iter()
-            .filter(|r| r.alive && r.role == brain::hybrid_state::Role::S)
-        {
+        for robot in view.robots.iter().filter(|r| r.alive && r.role == Role::S) {
             let moved = self
                 .sweepers
                 .get(&robot.id)
@@ -76,9 +73,8 @@ impl Settling {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use brain::hybrid_state::Role;
-    use brain::model::Capability;
     use brain::sensation::{SeenObject, SeenRobot};
+    use protocol::Capability;
 
     fn view(object_at: Point, sweeper_at: Point) -> View {
         View {

@@ -9,9 +9,8 @@ use protocol::{Command, Role, Sensation};
 
 use brain::model::SweepGeometry;
 
-use crate::motion::{
-    along, approach, cross, distance, right_of_way, sub, to_f32, to_f64, unit, Vec2,
-};
+use crate::motion::{along, approach, cross, right_of_way, sub, to_f32, to_f64, unit, Vec2};
+use geometry::distance;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Task {

@@ -2,7 +2,8 @@
 //! same world library the world-server runs.
 
 use protocol::validate::{validate_command, validate_sensation};
-use robot_agent::policy::{by_name, Policy, PolicyOptions};
+use robot_agent::policy::Policy;
+use robot_agent::registry::{by_name, PolicyOptions};
 use world_server::scenario::ScenarioSpec;
 use world_server::world::World;
 
@@ -131,7 +132,7 @@ fn a_goal_switch_replans_every_brain_at_the_announced_tick() {
         let tick = sensation.stamp.tick;
         if tick == announce {
             for brain in &mut brains {
-                brain.switch_goal(brain::model::Goal::Energy, switch_at);
+                brain.switch_goal(protocol::team::TeamGoal::Energy, switch_at);
             }
         }
         let decisions: Vec<_> = brains

@@ -45,6 +45,14 @@ pub struct Cli {
     /// Also write the JSON summary to this file.
     #[arg(long)]
     summary_file: Option<PathBuf>,
+    /// Run no episode: remove the namespace's iceoryx2 files (shared memory, service and
+    /// node files) and exit 0. Only once every process of the namespace has ended (for
+    /// launch scripts).
+    #[arg(long, conflicts_with_all = [
+        "scenario", "seed", "team_size", "realtime", "speedup", "lockstep_timeout_s",
+        "startup_timeout_s", "expect_robots", "summary_file",
+    ])]
+    remove_namespace_files: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,9 +80,18 @@ pub struct Setup {
 }
 
 impl Cli {
+    /// Whether to remove the namespace's iceoryx2 files instead of running an episode.
+    pub fn removes_namespace_files(&self) -> bool {
+        self.remove_namespace_files
+    }
+
+    /// The namespace: --namespace, else $THINKALIKE_NAMESPACE, else the default.
+    pub fn namespace(&self) -> Result<Namespace, String> {
+        Namespace::resolve(self.namespace.as_deref()).map_err(|e| format!("--namespace: {e}"))
+    }
+
     pub fn setup(&self) -> Result<Setup, String> {
-        let namespace = Namespace::resolve(self.namespace.as_deref())
-            .map_err(|e| format!("--namespace: {e}"))?;
+        let namespace = self.namespace()?;
         let mut spec = match &self.scenario {
             Some(path) => {
                 ScenarioSpec::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?
@@ -131,5 +148,39 @@ fn positive(flag: &str, value: f32) -> Result<f32, String> {
         Err(format!(
             "{flag}: must be a positive number of seconds (got {value})"
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{CommandFactory, Parser};
+
+    use super::Cli;
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn removing_namespace_files_takes_only_the_namespace() {
+        let cli = Cli::try_parse_from(["world-server", "--remove-namespace-files"]).unwrap();
+        assert!(cli.removes_namespace_files());
+        let cli = Cli::try_parse_from([
+            "world-server",
+            "--namespace",
+            "team-1",
+            "--remove-namespace-files",
+        ])
+        .unwrap();
+        assert_eq!(cli.namespace().unwrap().as_str(), "team-1");
+        for episode_flag in [["--seed", "3"], ["--team-size", "2"], ["--speedup", "2"]] {
+            let mut args = vec!["world-server", "--remove-namespace-files"];
+            args.extend(episode_flag);
+            assert!(Cli::try_parse_from(&args).is_err(), "{args:?}");
+        }
+        assert!(!Cli::try_parse_from(["world-server"])
+            .unwrap()
+            .removes_namespace_files());
     }
 }

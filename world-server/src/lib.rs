@@ -3,11 +3,14 @@
 //! [`scenario`] loads an arena; [`rules`] decides what robots may do; [`physics`] moves
 //! bodies with rapier2d; [`world`] ties them into one deterministic tick function from
 //! commands to sensation; [`liveness`] decides which robots are dead; [`summary`] is the
-//! episode's report, and [`team_record`] what it keeps of the team channel. The world-server binary is a thin IPC shell around this library,
-//! and the experiments run the same library in-process.
+//! episode's report, and [`team_record`] what it keeps of the team channel. [`referee`]
+//! runs an episode on them: it admits commands and team messages, steps the world and
+//! writes the summary. The world-server binary is a thin IPC shell around a referee, and
+//! the experiments drive the same referee in-process.
 
 pub mod liveness;
 pub mod physics;
+pub mod referee;
 pub mod rules;
 pub mod scenario;
 pub mod summary;

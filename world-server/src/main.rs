@@ -6,6 +6,9 @@
 //!
 //! Exit codes: 0 completed, 1 the episode failed (time limit, or no robot left),
 //! 2 bad input or an IPC failure, 130 interrupted.
+//!
+//! `--remove-namespace-files` runs no episode: it removes the namespace's iceoryx2 files
+//! (`protocol::ipc::remove_namespace_files`) and exits 0, or 2 if one could not go.
 
 mod cli;
 mod server;
@@ -16,7 +19,10 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    init_tracing();
+    telemetry::init("info,iceoryx2=warn");
+    if cli.removes_namespace_files() {
+        return remove_namespace_files(&cli);
+    }
     let setup = match cli.setup() {
         Ok(setup) => setup,
         Err(message) => {
@@ -46,11 +52,23 @@ fn main() -> ExitCode {
     }
 }
 
-fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("THINKALIKE_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,iceoryx2=warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+/// `--remove-namespace-files`: what a launch script runs once its team has ended.
+fn remove_namespace_files(cli: &cli::Cli) -> ExitCode {
+    let namespace = match cli.namespace() {
+        Ok(namespace) => namespace,
+        Err(message) => {
+            eprintln!("world-server: {message}");
+            return ExitCode::from(2);
+        }
+    };
+    match protocol::ipc::remove_namespace_files(&namespace) {
+        Ok(removed) => {
+            tracing::debug!(%namespace, removed, "removed the namespace's iceoryx2 files");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("world-server: namespace {namespace}: {e}");
+            ExitCode::from(2)
+        }
+    }
 }

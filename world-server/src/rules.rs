@@ -9,7 +9,7 @@ use std::fmt;
 
 use protocol::{Capability, EpisodeStatus, Role};
 
-use crate::scenario::distance;
+use geometry::distance;
 
 /// Where an object is, as the rules see it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,11 +1,12 @@
-//! The world-server's IPC shell: runs a [`World`] over iceoryx2.
+//! The world-server's IPC shell: runs a [`Referee`] (and its world) over iceoryx2.
 //!
 //! Each tick it publishes the sensation and wakes the robots through an event; it then
 //! waits (on a WaitSet, woken by the robots' command event) for the live robots'
-//! commands. Every received command is validated and checked against the publisher
-//! bound to its robot before the world sees it. Deaths are detected two ways: iceoryx2's
-//! dead-node detection (a killed process), and the liveness timeouts (a robot that never
-//! starts, or stops answering).
+//! commands. Every received command goes to the [`Referee`], which validates it, and the
+//! shell checks it against the publisher bound to its robot before the referee keeps it;
+//! the referee steps the world and writes the summary. Deaths are detected two ways:
+//! iceoryx2's dead-node detection (a killed process), and the liveness timeouts (a robot
+//! that never starts, or stops answering).
 
 use std::time::{Duration, Instant};
 
@@ -18,13 +19,12 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression};
 use protocol::ipc::{self as services, ipc_error, IpcError};
 use protocol::team::TeamMessage;
-use protocol::validate::{validate_command, ValidCommand};
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
+use world_server::referee::Referee;
 use world_server::summary::Summary;
-use world_server::team_record::TeamRecord;
-use world_server::world::World;
+use world_server::world::RefusedAction;
 
 use crate::cli::{Clock, Setup};
 
@@ -114,16 +114,12 @@ fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
     })
 }
 
-/// The world and everything the shell tracks around it.
+/// The referee and everything the shell tracks around it.
 struct Session<'a> {
     setup: &'a Setup,
     ports: Ports,
-    world: World,
+    referee: Referee,
     liveness: Liveness<UniquePublisherId>,
-    /// The newest valid command of each robot not yet applied.
-    pending: Vec<Option<ValidCommand>>,
-    invalid_messages: u64,
-    team_record: TeamRecord,
     started: Instant,
     last_recheck: Instant,
     interrupted: bool,
@@ -135,15 +131,12 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     let timing = &setup.scenario.timing;
     let mut session = Session {
         ports,
-        world: World::new(setup.scenario.clone()),
+        referee: Referee::new(setup.scenario.clone()),
         liveness: Liveness::new(
             robots,
             timing.startup_timeout_s as f64,
             timing.lockstep_timeout_s as f64,
         ),
-        pending: vec![None; robots],
-        invalid_messages: 0,
-        team_record: TeamRecord::default(),
         started: Instant::now(),
         last_recheck: Instant::now(),
         interrupted: false,
@@ -167,24 +160,20 @@ impl Session<'_> {
     }
 
     fn run_lockstep(&mut self) -> Result<(), IpcError> {
-        while !self.world.status().is_over() && !self.interrupted {
+        while !self.referee.status().is_over() && !self.interrupted {
             self.check_termination();
             self.publish_sensation()?;
-            let tick = self.world.tick();
+            let tick = self.referee.tick();
             let since = if tick == 0 { 0.0 } else { self.now_s() };
             while !self.liveness.waiting_on(tick).is_empty() && !self.interrupted {
                 self.wait_for_commands(POLL)?;
                 self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
             }
-            if self.world.status().is_over() {
+            if self.referee.status().is_over() {
                 break; // the last robot died while we waited
             }
-            let commands: Vec<Option<ValidCommand>> =
-                std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()])
-                    .into_iter()
-                    .map(|c| c.filter(|c| c.stamp.tick == tick))
-                    .collect();
-            self.step(&commands);
+            let refused = self.referee.step_lockstep();
+            self.log_refused(&refused);
         }
         Ok(())
     }
@@ -199,25 +188,24 @@ impl Session<'_> {
         }
         let start = self.now_s();
         let mut next = Instant::now() + period;
-        while !self.world.status().is_over() && !self.interrupted {
+        while !self.referee.status().is_over() && !self.interrupted {
             while Instant::now() < next && !self.interrupted {
                 self.wait_for_commands(next.saturating_duration_since(Instant::now()).min(POLL))?;
             }
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
-            let commands =
-                std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
-            self.step(&commands);
+            let refused = self.referee.step_realtime();
+            self.log_refused(&refused);
             self.publish_sensation()?;
         }
         Ok(())
     }
 
-    fn step(&mut self, commands: &[Option<ValidCommand>]) {
-        for refused in self.world.step(commands) {
+    fn log_refused(&self, refused: &[RefusedAction]) {
+        for refused in refused {
             debug!(
                 robot = refused.robot,
-                tick = self.world.tick(),
+                tick = self.referee.tick(),
                 "action refused: {}",
                 refused.refusal
             );
@@ -225,7 +213,7 @@ impl Session<'_> {
     }
 
     fn publish_sensation(&mut self) -> Result<(), IpcError> {
-        let mut sensation = self.world.sensation();
+        let mut sensation = self.referee.sensation();
         sensation.stamp.monotonic_ns = clock::monotonic_ns();
         let sample = self
             .ports
@@ -283,7 +271,6 @@ impl Session<'_> {
 
     fn receive_commands(&mut self) {
         let now = self.now_s();
-        let object_count = self.setup.scenario.objects.len();
         for robot in 0..self.ports.commands.len() {
             loop {
                 let sample = match self.ports.commands[robot].receive() {
@@ -297,24 +284,17 @@ impl Session<'_> {
                 let origin = sample.origin();
                 let command = *sample.payload();
                 drop(sample);
-                let verdict = validate_command(&command, robot, object_count)
-                    .map_err(|r| r.to_string())
-                    .and_then(|valid| {
-                        self.liveness
-                            .admit(robot, &origin)
-                            .map(|()| valid)
-                            .map_err(|i| i.to_string())
-                    });
+                let liveness = &mut self.liveness;
+                let verdict = self
+                    .referee
+                    .admit_if(robot, &command, |_| liveness.admit(robot, &origin))
+                    .map(|valid| (valid.pid, valid.stamp.tick));
                 match verdict {
-                    Ok(valid) => {
-                        self.world.record_pid(robot, valid.pid);
-                        self.liveness.answered(robot, valid.stamp.tick, now);
-                        self.pending[robot] = Some(valid);
+                    Ok((pid, tick)) => {
+                        self.referee.world_mut().record_pid(robot, pid);
+                        self.liveness.answered(robot, tick, now);
                     }
-                    Err(reason) => {
-                        self.invalid_messages += 1;
-                        warn!(robot, "dropped a command: {reason}");
-                    }
+                    Err(reason) => warn!(robot, "dropped a command: {reason}"),
                 }
             }
         }
@@ -325,7 +305,7 @@ impl Session<'_> {
         while let Ok(Some(sample)) = self.ports.team.receive() {
             messages.push(TeamMessage::decode(sample.payload()).map_err(|r| r.to_string()));
         }
-        for reason in self.team_record.record_all(messages) {
+        for reason in self.referee.record_team(messages) {
             warn!("dropped a team message: {reason}");
         }
     }
@@ -365,7 +345,9 @@ impl Session<'_> {
                     .details()
                     .as_ref()
                     .and_then(|d| namespace.robot_of_node(d.name().as_str()))
-                    .filter(|&r| r < self.world.robot_count() && self.liveness.has_started(r));
+                    .filter(|&r| {
+                        r < self.referee.world().robot_count() && self.liveness.has_started(r)
+                    });
                 if let Some(robot) = robot {
                     dead.push(robot);
                     report_cleanup(view.try_remove_stale_resources());
@@ -394,36 +376,32 @@ impl Session<'_> {
     }
 
     fn declare_dead(&mut self, robot: usize, cause: DeathCause) {
-        if self.liveness.mark_dead(robot) && self.world.declare_dead(robot, &cause.to_string()) {
+        if self.liveness.mark_dead(robot) && self.referee.declare_dead(robot, &cause.to_string()) {
             warn!(
                 robot,
-                tick = self.world.tick(),
+                tick = self.referee.tick(),
                 "robot declared dead: {cause}"
             );
-            self.pending[robot] = None;
         }
     }
 
     fn finish(mut self) -> Result<Outcome, IpcError> {
-        if self.interrupted && !self.world.status().is_over() {
-            self.world.time_out();
+        if self.interrupted && !self.referee.status().is_over() {
+            self.referee.world_mut().time_out();
         }
         // Tell the robots the episode is over; they exit when they see it.
         self.publish_sensation()?;
         self.sweep_dead_nodes();
-        let status = self.world.status();
+        let status = self.referee.status();
         self.receive_team_messages();
-        let mut summary = self.world.summary(
+        let (free, carried, deposited) = self.referee.world().object_census();
+        let mut summary = self.referee.finish(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),
-            &self.team_record.policy_label(),
-            self.invalid_messages + self.team_record.invalid(),
         );
-        summary.plans = std::mem::take(&mut self.team_record).into_plans();
         if self.interrupted {
             summary.status = "interrupted".into();
         }
-        let (free, carried, deposited) = self.world.object_census();
         info!(
             status = ?status, ticks = summary.ticks, sim_time_s = summary.sim_time_s,
             wall_time_s = summary.wall_time_s, free, carried, deposited, "episode over"

@@ -530,7 +530,7 @@ mod tests {
         assert_eq!(w.object_census(), (3, 0, 0));
         let s = w.sensation();
         for object in &s.objects[..2] {
-            let d = crate::scenario::distance(object.position, [3.0, 3.0]);
+            let d = geometry::distance(object.position, [3.0, 3.0]);
             assert!(d < 0.2, "fell {d} m from the robot");
         }
         assert_eq!(s.robots[0].alive, 0);

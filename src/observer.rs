@@ -2,8 +2,6 @@
 //! would, so a test can act at a precise moment of the episode (a tick, a robot
 //! carrying objects) instead of after a wall-clock sleep.
 
-#![allow(dead_code)]
-
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;

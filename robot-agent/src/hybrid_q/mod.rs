@@ -1,0 +1,357 @@
+//! The think-alike brain as a robot's policy (`--policy hybrid-q`).
+//!
+//! Each tick: ES turns the sensation into this robot's view (with object permanence: a
+//! missed detection is not an object gone). If there is no plan yet, or
+//! the perception is inconsistent with the one the plan was made on ([`triggers`]), the
+//! robot starts relearning — by default on a worker thread ([`planner`]), so it keeps
+//! executing its current task meanwhile. A plan started at tick t is adopted at tick
+//! t + `plan_lag_ticks`, whatever the wall clock says (the robot waits for the worker then
+//! if it must). Every robot that saw the same view at t therefore adopts the same plan at
+//! the same tick: in lockstep, runs stay deterministic across processes.
+//!
+//! The robot executes its own task list of the adopted plan ([`steps`]): a collect becomes
+//! pick → carry to the deposit → drop, a sweep becomes a push along a path with the plow
+//! down, a switch becomes a role switch. It knows the other robots' lists without being
+//! told: a collect of an entity that the sweeper gathers objects onto waits, off it and
+//! out of the sweeper's way, until the swept objects have arrived and come to rest (as far
+//! as the common sensation shows; [`gathering`]), and takes them too ([`picks`]).
+//!
+//! A switch of the team goal (time ↔ energy, announced for a tick) takes effect at that
+//! tick and relearns: the paper's DP → RS path.
+
+mod gathering;
+mod picks;
+pub mod planner;
+mod steps;
+mod triggers;
+
+use std::collections::VecDeque;
+
+use brain::object_memory::ObjectMemory;
+use brain::pipeline::{BrainConfig, TeamPlan};
+use brain::sensation::{sense, View};
+use geometry::distance;
+use protocol::team::TeamGoal;
+use protocol::{Command, Sensation};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::policy::{Activity, Decision, Intent, Policy};
+use crate::settling::Settling;
+use crate::task::{self, Progress, Task};
+
+pub use planner::{InlinePlanner, Planner, PlannerKind, Table, ThreadPlanner};
+
+use picks::{choose, pick_radius};
+use steps::{expand, share, Step};
+use triggers::sweep_deadline;
+
+struct Adopted {
+    team: TeamPlan,
+    view: View,
+    at_time_s: f64,
+    /// Until then, the objects the plan sweeps may be anywhere on their way.
+    sweeps_due_s: f64,
+}
+
+pub struct HybridQ {
+    config: BrainConfig,
+    plan_lag_ticks: u64,
+    noise_rng: ChaCha8Rng,
+    memory: ObjectMemory,
+    table: Option<Table>,
+    /// Where the plans are computed.
+    planner: Box<dyn Planner>,
+    /// The tick the plan under way is adopted at, while one is.
+    adopt_at: Option<u64>,
+    adopted: Option<Adopted>,
+    previous: Option<View>,
+    /// Which objects lie still and which sweepers work, view by view.
+    settling: Settling,
+    queue: VecDeque<Step>,
+    current: Option<Task>,
+    /// The rest of the current collect, if one pick cannot take all of its share.
+    after_pick: Option<Step>,
+    /// The collect the current pick serves, retried if someone else takes its objects.
+    collecting: Option<Step>,
+    replans: u32,
+    /// A goal switch announced for a future tick.
+    goal_switch: Option<(TeamGoal, u64)>,
+    replan_requested: bool,
+}
+
+impl HybridQ {
+    /// `seed` seeds NP and DP and must be the same for the whole team; the robot's own
+    /// noise RNG is derived from it and `robot`. Plans on a worker thread.
+    pub fn new(config: BrainConfig, robot: usize, plan_lag_ticks: u64) -> Self {
+        Self::with_planner(
+            config,
+            robot,
+            plan_lag_ticks,
+            PlannerKind::default().build(),
+        )
+    }
+
+    /// As [`HybridQ::new`], with plans computed by `planner`.
+    pub fn with_planner(
+        config: BrainConfig,
+        robot: usize,
+        plan_lag_ticks: u64,
+        planner: Box<dyn Planner>,
+    ) -> Self {
+        let noise_seed =
+            config.learning.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1));
+        Self {
+            plan_lag_ticks,
+            noise_rng: ChaCha8Rng::seed_from_u64(noise_seed),
+            memory: ObjectMemory::new(config.miss_memory_ticks),
+            table: Some(Table::default()),
+            planner,
+            adopt_at: None,
+            adopted: None,
+            previous: None,
+            settling: Settling::default(),
+            queue: VecDeque::new(),
+            current: None,
+            after_pick: None,
+            collecting: None,
+            replans: 0,
+            goal_switch: None,
+            replan_requested: false,
+            config,
+        }
+    }
+
+    /// How many plans (first plan and relearnings) this robot has made.
+    pub fn plans_made(&self) -> u32 {
+        self.replans
+    }
+
+    fn start_planning(&mut self, view: View) {
+        let config = self.config.clone();
+        let table = self
+            .table
+            .take()
+            .filter(|t| t.states() <= self.config.max_warm_states)
+            .unwrap_or_default();
+        self.adopt_at = Some(view.tick + self.plan_lag_ticks);
+        self.planner.start(view, config, table);
+        self.replans += 1;
+    }
+
+    fn adopt_if_due(&mut self, sensation: &Sensation, me: usize) {
+        let due = self
+            .adopt_at
+            .is_some_and(|adopt_at| sensation.stamp.tick >= adopt_at);
+        if !due {
+            return;
+        }
+        self.adopt_at = None;
+        let (team, table, view) = self.planner.take().expect("due implies a plan under way");
+        self.table = Some(table);
+        let start_s = sensation.sim_time_s;
+        self.queue = team
+            .tasks_of(me)
+            .iter()
+            .flat_map(|action| expand(action, &team, start_s))
+            .collect();
+        self.current = None;
+        self.after_pick = None;
+        self.collecting = None;
+        if sensation.robots[me].carrying > 0 {
+            // The plan counted on this robot delivering what it holds first.
+            self.queue.push_front(Step::Then(Task::Drop));
+            self.queue.push_front(Step::Then(Task::CarryToDeposit));
+        }
+        tracing::debug!(
+            robot = me,
+            tick = sensation.stamp.tick,
+            predicted_s = team.plan.predicted_completion_s,
+            "adopted: {:?} (entities' objects: {:?})",
+            team.tasks_of(me),
+            team.object_ids
+        );
+        let last_sweep = team.plan.sweeps_done_s.iter().copied().fold(0.0, f64::max);
+        self.adopted = Some(Adopted {
+            sweeps_due_s: sweep_deadline(start_s, last_sweep),
+            team,
+            view,
+            at_time_s: start_s,
+        });
+    }
+
+    fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
+        let Some(adopted) = &self.adopted else {
+            return self.adopt_at.is_none(); // no plan yet
+        };
+        if self.adopt_at.is_some() {
+            return false;
+        }
+        if self.replan_requested {
+            return true;
+        }
+        triggers::inconsistent(
+            adopted,
+            self.previous.as_ref(),
+            view,
+            sensation.sim_time_s,
+            &self.settling,
+            &self.config,
+        )
+    }
+
+    fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
+        let pick_radius = pick_radius(&self.config, sensation.info.reach);
+        loop {
+            if self.current.is_none() {
+                if let Some(Step::Collect {
+                    members,
+                    capacity,
+                    wait: Some(gathering),
+                }) = self.queue.front_mut()
+                {
+                    let load = choose(members, *capacity, pick_radius, sensation, me);
+                    let full_load = load.len() >= share(members, *capacity, sensation);
+                    if !gathering.ready(sensation, full_load) {
+                        let target = gathering.waiting_point(sensation);
+                        return task::travel(sensation, me, target, 0.0, task::SPARE_NONE);
+                    }
+                }
+                match self.queue.pop_front() {
+                    Some(step) => {
+                        self.collecting = step.retry();
+                        let (task, rest) = step.into_task(sensation, me, pick_radius);
+                        self.current = Some(task);
+                        self.after_pick = rest;
+                    }
+                    None => return idle(sensation, me),
+                }
+            }
+            let task = self.current.as_mut().expect("set above");
+            let (command, progress) = task::step(task, sensation, me);
+            if progress == Progress::Working {
+                return command;
+            }
+            tracing::debug!(
+                robot = me,
+                tick = sensation.stamp.tick,
+                ?progress,
+                "task ended: {task:?}"
+            );
+            let picked = matches!(task, Task::Pick { .. }) && progress == Progress::Done;
+            self.current = None;
+            let rest = self.after_pick.take();
+            let retry = self.collecting.take();
+            if progress == Progress::Failed {
+                // Another robot took the chosen objects first (two collects of one
+                // entity); the collect goes on with what is left of the entity.
+                if let Some(retry) = retry.filter(|r| r.any_free(sensation)) {
+                    self.queue.push_front(retry);
+                }
+            }
+            if picked {
+                // What one pick could not take of this collect is fetched on a next trip.
+                if let Some(rest) = rest {
+                    self.queue.push_front(rest);
+                }
+                self.queue.push_front(Step::Then(Task::Drop));
+                self.queue.push_front(Step::Then(Task::CarryToDeposit));
+            }
+        }
+    }
+
+    fn activity(&self) -> Activity {
+        match &self.current {
+            Some(Task::Pick { .. }) => Activity::Fetching,
+            Some(Task::CarryToDeposit | Task::Drop) => Activity::Delivering,
+            Some(Task::Sweep { .. }) => Activity::Sweeping,
+            Some(Task::SwitchRole { .. }) => Activity::Switching,
+            Some(Task::GoTo { .. }) => Activity::Fetching,
+            None if self.adopted.is_none() => Activity::Planning,
+            None => match self.queue.front() {
+                Some(Step::Collect { wait: Some(_), .. }) => Activity::WaitingForSweep,
+                Some(_) => Activity::Fetching,
+                None if self.adopt_at.is_some() => Activity::Planning,
+                None => Activity::Idle,
+            },
+        }
+    }
+}
+
+impl Policy for HybridQ {
+    fn name(&self) -> &'static str {
+        "hybrid-q"
+    }
+
+    fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
+        let view = self
+            .memory
+            .recall(sense(sensation, &self.config.noise, &mut self.noise_rng));
+        self.settling.observe(&view, sensation.sim_time_s);
+        self.adopt_if_due(sensation, me);
+        if let Some((goal, from_tick)) = self.goal_switch {
+            if sensation.stamp.tick >= from_tick {
+                self.config.goal = goal;
+                self.goal_switch = None;
+                self.replan_requested = true;
+            }
+        }
+        if self.needs_relearning(&view, sensation) && !sensation.status().is_over() {
+            self.replan_requested = false;
+            self.start_planning(view.clone());
+        }
+        self.previous = Some(view);
+        let command = self.execute(sensation, me);
+        Decision {
+            command,
+            plan_digest: self.adopted.as_ref().map_or(0, |a| a.team.plan.digest),
+        }
+    }
+
+    fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {
+        self.goal_switch = Some((goal, from_tick));
+    }
+
+    fn intent(&self) -> Intent {
+        let heading_for = match &self.current {
+            Some(Task::Pick { objects }) => objects.clone(),
+            _ => Vec::new(),
+        };
+        let mut claimed = heading_for.clone();
+        for step in self.queue.iter().chain(&self.after_pick) {
+            claimed.extend(step.claimed());
+        }
+        claimed.sort_unstable();
+        claimed.dedup();
+        Intent {
+            heading_for,
+            claimed,
+            plans_made: self.replans,
+            activity: self.activity(),
+        }
+    }
+}
+
+fn idle(sensation: &Sensation, me: usize) -> Command {
+    let robot = &sensation.robots[me];
+    if robot.carrying > 0 {
+        let mut carry = Task::CarryToDeposit;
+        return match task::step(&mut carry, sensation, me) {
+            (_, Progress::Done) => Command::drop_all(me),
+            (command, _) => command,
+        };
+    }
+    let info = &sensation.info;
+    let sweeper = robot.role == protocol::Role::S as u8;
+    let in_the_way = distance(robot.position, info.deposit_center) <= info.deposit_radius;
+    if sweeper && !in_the_way {
+        // With its plow down, a sweeper driving to its parking spot would push whatever
+        // lies on the way; out of the deposit zone it waits where it is.
+        return Command::drive(me, [0.0, 0.0]);
+    }
+    let mut park = Task::GoTo {
+        target: task::parking_spot(sensation, me),
+        tolerance: 0.1,
+    };
+    task::step(&mut park, sensation, me).0
+}

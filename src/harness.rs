@@ -1,0 +1,175 @@
+//! A harness that runs real teams: one world-server and N robot-agent processes, each
+//! test in its own namespace, started by `forage_lab::launcher`. Every child is ended by
+//! pid when the harness drops, and the namespace's shared-memory files are checked and
+//! removed.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitStatus;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use forage_lab::launcher::{self, Binaries, Output};
+use protocol::Namespace;
+use serde_json::Value;
+
+/// Generous wall-clock bounds: the machine may be loaded by parallel tests.
+pub const EPISODE_DEADLINE: Duration = Duration::from_secs(240);
+
+static NEXT: AtomicUsize = AtomicUsize::new(0);
+
+/// A namespace no other test (or run) uses.
+pub fn unique_namespace(test: &str) -> String {
+    let n = NEXT.fetch_add(1, Ordering::SeqCst);
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(16)
+        .collect();
+    format!("t{}-{n}-{short}", std::process::id())
+}
+
+/// The workspace's binaries, next to this test executable.
+pub fn binaries() -> Binaries {
+    Binaries::find().unwrap_or_else(|e| {
+        panic!("{e}: run the tests with `cargo test --workspace`, which builds them")
+    })
+}
+
+pub fn scenario_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name)
+}
+
+/// A team of real processes in one namespace.
+pub struct Team {
+    pub namespace: String,
+    processes: launcher::Team,
+    world_exit: Option<ExitStatus>,
+}
+
+impl Team {
+    /// Starts the world-server with `world_args` and the robots whose ids are in `robots`,
+    /// with their default policy.
+    pub fn start(test: &str, world_args: &[&str], robots: &[usize]) -> Self {
+        Self::start_with(test, world_args, robots, &[])
+    }
+
+    /// Like `start`, with `robot_args` for every robot-agent.
+    pub fn start_with(
+        test: &str,
+        world_args: &[&str],
+        robots: &[usize],
+        robot_args: &[&str],
+    ) -> Self {
+        let namespace = unique_namespace(test);
+        let ns = Namespace::new(&namespace).expect("a valid namespace");
+        let mut processes = launcher::Team::new(binaries(), ns, Output::Inherit);
+        processes
+            .start_world(world_args)
+            .expect("spawn world-server");
+        let mut team = Self {
+            namespace,
+            processes,
+            world_exit: None,
+        };
+        for &id in robots {
+            team.start_robot(id, robot_args);
+        }
+        team
+    }
+
+    pub fn start_robot(&mut self, id: usize, extra: &[&str]) {
+        self.processes
+            .start_robot(id, extra)
+            .expect("spawn robot-agent");
+    }
+
+    pub fn robot_pid(&self, id: usize) -> u32 {
+        self.processes.robot(id).expect("robot started").id()
+    }
+
+    pub fn signal_robot(&mut self, id: usize, signal: i32) {
+        let pid = self.robot_pid(id);
+        self.processes
+            .signal_robot(id, signal)
+            .unwrap_or_else(|e| panic!("kill({pid}, {signal}): {e}"));
+    }
+
+    /// Waits for the world-server to end and returns its exit status and JSON summary.
+    pub fn wait_summary(&mut self) -> (ExitStatus, Value) {
+        assert!(self.world_exit.is_none(), "world running");
+        let status = self
+            .processes
+            .wait_world(EPISODE_DEADLINE)
+            .expect("wait world-server")
+            .unwrap_or_else(|| panic!("world-server did not finish within {EPISODE_DEADLINE:?}"));
+        self.world_exit = Some(status);
+        let mut stdout = String::new();
+        use std::io::Read;
+        self.processes
+            .world_mut()
+            .and_then(|world| world.stdout.take())
+            .expect("piped stdout")
+            .read_to_string(&mut stdout)
+            .expect("read summary");
+        let summary: Value = serde_json::from_str(&stdout)
+            .unwrap_or_else(|e| panic!("summary is not JSON ({e}): {stdout}"));
+        (status, summary)
+    }
+
+    /// Waits for robot `id` to exit by itself, within `timeout`.
+    pub fn wait_robot(&mut self, id: usize, timeout: Duration) -> Option<ExitStatus> {
+        self.processes.wait_robot(id, timeout).expect("wait robot")
+    }
+
+    /// Waits for every robot to exit by itself; returns their statuses (None: killed by us).
+    pub fn wait_all_robots(&mut self) -> Vec<Option<ExitStatus>> {
+        (0..self.processes.robot_slots())
+            .map(|id| self.wait_robot(id, Duration::from_secs(30)))
+            .collect()
+    }
+
+    /// Ends every child, then returns the namespace's leftover iceoryx2 files, except the
+    /// per-domain management segment that iceoryx2 keeps by design (removed here).
+    pub fn shutdown(mut self) -> Vec<PathBuf> {
+        // Once the episode is over, robots leave by themselves, removing their own shared
+        // memory. Give them the time to, rather than ending them mid-way.
+        let grace = if self.world_exit.is_some() {
+            Duration::from_secs(10)
+        } else {
+            Duration::ZERO
+        };
+        self.processes.end(grace);
+        let leftovers = protocol::ipc::namespace_files(self.processes.namespace());
+        // Dropping the processes removes the namespace's files.
+        drop(self.processes);
+        leftovers
+            .into_iter()
+            .filter(|p| !p.to_string_lossy().ends_with(".global_mgmt"))
+            .collect()
+    }
+}
+
+pub fn robots(summary: &Value) -> &Vec<Value> {
+    summary["robots"].as_array().expect("robots array")
+}
+
+pub fn deposited_by_robots(summary: &Value) -> u64 {
+    robots(summary)
+        .iter()
+        .map(|r| r["objects_deposited"].as_u64().unwrap())
+        .sum()
+}
+
+/// Each robot's announced plan digests, in order.
+pub fn plan_sequences(summary: &Value) -> Vec<Vec<String>> {
+    let mut sequences = vec![Vec::new(); robots(summary).len()];
+    for record in summary["plans"].as_array().expect("plans array") {
+        let robot = record["robot"].as_u64().unwrap() as usize;
+        let digest = record["digest"].as_str().unwrap();
+        let tick = record["tick"].as_u64().unwrap();
+        sequences[robot].push(format!("{digest}@{tick}"));
+    }
+    sequences
+}
