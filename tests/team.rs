@@ -4,6 +4,7 @@
 use std::collections::HashSet;
 use std::time::Duration;
 
+use protocol::ObjectState;
 use thinkalike::harness::{deposited_by_robots, plan_sequences, robots, Team};
 use thinkalike::observer::Observer;
 
@@ -94,8 +95,26 @@ fn a_robot_killed_while_carrying_drops_its_objects_and_the_rest_complete() {
     let moment = observer.wait_for(Duration::from_secs(120), |s| {
         s.stamp.tick > 200 && s.robots[victim].carrying > 0 && s.robots[victim].busy_s == 0.0
     });
+    let carried: Vec<usize> = (0..moment.object_count as usize)
+        .filter(|&o| {
+            moment.objects[o].state == ObjectState::Carried as u8
+                && moment.objects[o].carrier as usize == victim
+        })
+        .collect();
+    assert!(!carried.is_empty());
     team.signal_robot(victim, libc::SIGKILL);
+    let seen_dead = observer.wait_for(Duration::from_secs(120), |s| s.robots[victim].alive == 0);
     drop(observer);
+    // What it carried fell: free, or already taken on by a live robot, or deposited.
+    for &o in &carried {
+        let object = &seen_dead.objects[o];
+        let held_by_the_dead =
+            object.state == ObjectState::Carried as u8 && object.carrier as usize == victim;
+        assert!(
+            !held_by_the_dead,
+            "object {o} still rides with the dead robot"
+        );
+    }
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "the rest complete: {summary:#}");
     assert_every_object_deposited_once(&summary);
@@ -107,7 +126,14 @@ fn a_robot_killed_while_carrying_drops_its_objects_and_the_rest_complete() {
         death["reason"].as_str().unwrap().contains("process died"),
         "{death}"
     );
-    assert!(death["tick"].as_u64().unwrap() >= moment.stamp.tick);
+    // The summary's death tick lies between the kill and the first sensation showing it.
+    let tick = death["tick"].as_u64().unwrap();
+    assert!(
+        (moment.stamp.tick..=seen_dead.stamp.tick).contains(&tick),
+        "death at tick {tick}: killed after {}, seen dead at {}",
+        moment.stamp.tick,
+        seen_dead.stamp.tick
+    );
     assert_clean(team);
 }
 

@@ -18,28 +18,6 @@ pub struct NoiseModel {
 }
 
 impl NoiseModel {
-    /// A checked noise model, from the values of the command-line flags that every
-    /// shell shares (`--noise-sigma`, `--miss-probability`, `--role-misread-probability`);
-    /// an error names the flag and the problem.
-    pub fn from_flags(sigma: f64, miss: f64, role_misread: f64) -> Result<Self, String> {
-        if !(sigma.is_finite() && sigma >= 0.0) {
-            return Err(format!("--noise-sigma: {sigma} is not a distance >= 0"));
-        }
-        for (flag, p) in [
-            ("--miss-probability", miss),
-            ("--role-misread-probability", role_misread),
-        ] {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(format!("{flag}: {p} is not a probability in [0, 1]"));
-            }
-        }
-        Ok(Self {
-            position_sigma: sigma,
-            miss_probability: miss,
-            role_misread_probability: role_misread,
-        })
-    }
-
     pub fn is_off(&self) -> bool {
         self.position_sigma == 0.0
             && self.miss_probability == 0.0

@@ -21,6 +21,7 @@ use protocol::transport::{memory, WorldLink};
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
 use robot_agent::hybrid_q::PlannerKind;
+use robot_agent::noise_flags::NoiseFlags;
 use robot_agent::policy::{Activity, Intent};
 use robot_agent::registry::{self, PolicyOptions};
 use serde::Serialize;
@@ -70,18 +71,10 @@ impl RobotConfig {
             ("--policy", self.policy.clone()),
             ("--budget", self.budget.to_string()),
             ("--brain-seed", self.brain_seed.to_string()),
-            ("--noise-sigma", self.noise.position_sigma.to_string()),
-            (
-                "--miss-probability",
-                self.noise.miss_probability.to_string(),
-            ),
-            (
-                "--role-misread-probability",
-                self.noise.role_misread_probability.to_string(),
-            ),
         ]
         .into_iter()
         .flat_map(|(flag, value)| [flag.to_owned(), value])
+        .chain(NoiseFlags::args(&self.noise))
         .collect()
     }
 }

@@ -43,20 +43,14 @@ fn a_robot_gives_up_when_no_world_appears() {
     // The robot cleaned up its own services; only iceoryx2's per-namespace management
     // segment persists by design, and nobody else uses this namespace. Removed before
     // any assertion, so that a failure leaves nothing behind either.
-    let prefix = format!("iox2_{ns}_");
-    let left: Vec<_> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|name| name.starts_with(&prefix))
-        .collect();
-    for name in &left {
-        let _ = std::fs::remove_file(format!("/dev/shm/{name}"));
-    }
+    let namespace = protocol::Namespace::new(&ns).unwrap();
+    let left = protocol::ipc::namespace_files(&namespace);
+    protocol::ipc::remove_namespace_files(&namespace).unwrap();
     assert_eq!(code, Some(3), "{stderr}");
     assert!(stderr.contains("no sensation"), "{stderr}");
     assert!(
-        left.iter().all(|name| name.ends_with(".global_mgmt")),
+        left.iter()
+            .all(|path| path.to_string_lossy().ends_with(".global_mgmt")),
         "leftover shared memory: {left:?}"
     );
 }
