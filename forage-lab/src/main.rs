@@ -72,6 +72,18 @@ impl Experiment {
     }
 }
 
+/// The flags of the allocation figures (fig6, fig7).
+#[derive(Debug, Args)]
+struct AllocationTrials {
+    /// Trials per problem size (per task count in fig6, per robot count in fig7).
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long)]
+    out: PathBuf,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Allocate task costs to robots: Least Workload (LPT), exact, and brute force.
@@ -124,25 +136,9 @@ enum Command {
         experiment: Experiment,
     },
     /// Fig. 6: Least Workload against Brute Force and exact, 2 robots, 1–15 tasks.
-    Fig6 {
-        /// Trials per task count.
-        #[arg(long, default_value_t = 100)]
-        trials: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Fig6(AllocationTrials),
     /// Fig. 7: Least Workload against Brute Force and exact, 2–5 robots, 5–15 tasks.
-    Fig7 {
-        /// Trials per robot count.
-        #[arg(long, default_value_t = 100)]
-        trials: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Fig7(AllocationTrials),
     /// Plan quality against the learning budget: predicted, measured, and exact gap.
     Anytime {
         /// Budgets T_b to compare, comma-separated.
@@ -291,8 +287,8 @@ fn dispatch(command: &Command) -> Result<(), String> {
             };
             fig5::run(&fig, &experiment.out)
         }
-        Command::Fig6 { trials, seed, out } => allocation::run_fig6(*trials, *seed, out),
-        Command::Fig7 { trials, seed, out } => allocation::run_fig7(*trials, *seed, out),
+        Command::Fig6(t) => allocation::run_fig6(t.trials, t.seed, &t.out),
+        Command::Fig7(t) => allocation::run_fig7(t.trials, t.seed, &t.out),
         Command::Anytime {
             budgets,
             trials,

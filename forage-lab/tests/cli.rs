@@ -1,20 +1,10 @@
 //! forage-lab's command-line interface, end to end.
 
-use std::process::Command;
-
 use serde_json::Value;
 
-fn forage_lab(args: &[&str]) -> (Option<i32>, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_forage-lab"))
-        .args(args)
-        .output()
-        .expect("run forage-lab");
-    (
-        output.status.code(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
+mod common;
+
+use common::forage_lab;
 
 fn input_file(name: &str, text: &str) -> String {
     let dir = std::env::temp_dir().join(format!("forage-lab-cli-{}", std::process::id()));

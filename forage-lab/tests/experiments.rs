@@ -2,19 +2,10 @@
 //! is written, the CSV has the promised columns, and bad flags are refused by name.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn forage_lab(args: &[&str]) -> (Option<i32>, String, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_forage-lab"))
-        .args(args)
-        .output()
-        .expect("run forage-lab");
-    (
-        output.status.code(),
-        String::from_utf8_lossy(&output.stdout).into_owned(),
-        String::from_utf8_lossy(&output.stderr).into_owned(),
-    )
-}
+mod common;
+
+use common::forage_lab;
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("forage-lab-exp-{}-{name}", std::process::id()));

@@ -130,10 +130,11 @@ pub enum ObjectState {
 }
 
 impl ObjectState {
+    /// Every state, in code order.
+    pub const ALL: [ObjectState; 3] = [Self::Free, Self::Carried, Self::Deposited];
+
     pub fn from_code(code: u8) -> Option<Self> {
-        [Self::Free, Self::Carried, Self::Deposited]
-            .get(code as usize)
-            .copied()
+        Self::ALL.get(code as usize).copied()
     }
 }
 
@@ -151,15 +152,16 @@ pub enum EpisodeStatus {
 }
 
 impl EpisodeStatus {
+    /// Every status, in code order.
+    pub const ALL: [EpisodeStatus; 4] = [
+        Self::Running,
+        Self::Completed,
+        Self::TimedOut,
+        Self::TeamLost,
+    ];
+
     pub fn from_code(code: u8) -> Option<Self> {
-        [
-            Self::Running,
-            Self::Completed,
-            Self::TimedOut,
-            Self::TeamLost,
-        ]
-        .get(code as usize)
-        .copied()
+        Self::ALL.get(code as usize).copied()
     }
 
     pub fn is_over(self) -> bool {
@@ -186,16 +188,17 @@ pub enum Action {
 }
 
 impl Action {
+    /// Every action, in code order.
+    pub const ALL: [Action; 5] = [
+        Self::Move,
+        Self::Pick,
+        Self::Drop,
+        Self::SwitchRole,
+        Self::Back,
+    ];
+
     pub fn from_code(code: u8) -> Option<Self> {
-        [
-            Self::Move,
-            Self::Pick,
-            Self::Drop,
-            Self::SwitchRole,
-            Self::Back,
-        ]
-        .get(code as usize)
-        .copied()
+        Self::ALL.get(code as usize).copied()
     }
 }
 

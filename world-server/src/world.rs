@@ -4,6 +4,9 @@
 //! drives the [`physics`] one tick, and updates object and episode state. It reads no
 //! clock and does no IO, so the same scenario, seed and commands give a bit-identical
 //! episode, whether the commands came over iceoryx2 or from brains in the same process.
+//!
+//! The file is one job, the state of the field and its tick: the sensation and the summary
+//! are read off that state here, and a quarter of the file is its tests.
 
 use protocol::limits::{MAX_OBJECTS, MAX_ROBOTS};
 use protocol::validate::{ValidAction, ValidCommand};

@@ -112,7 +112,7 @@ pub(super) fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<
             });
             vec![Step::Collect {
                 members,
-                capacity: role.capacity() as usize,
+                capacity: role.capacity(),
                 wait,
             }]
         }
