@@ -45,6 +45,8 @@ pub fn scenario_path(name: &str) -> PathBuf {
 pub struct Team {
     pub namespace: String,
     processes: launcher::Team,
+    /// Where the world-server writes its summary (removed when the team is dropped).
+    summary_file: PathBuf,
     world_exit: Option<ExitStatus>,
 }
 
@@ -65,12 +67,15 @@ impl Team {
         let namespace = unique_namespace(test);
         let ns = Namespace::new(&namespace).expect("a valid namespace");
         let mut processes = launcher::Team::new(binaries(), ns, Output::Inherit);
-        processes
-            .start_world(world_args)
-            .expect("spawn world-server");
+        let summary_file = std::env::temp_dir().join(format!("{namespace}-summary.json"));
+        let summary_arg = summary_file.to_string_lossy().into_owned();
+        let mut args = world_args.to_vec();
+        args.extend(["--summary-file", &summary_arg]);
+        processes.start_world(&args).expect("spawn world-server");
         let mut team = Self {
             namespace,
             processes,
+            summary_file,
             world_exit: None,
         };
         for &id in robots {
@@ -105,16 +110,10 @@ impl Team {
             .expect("wait world-server")
             .unwrap_or_else(|| panic!("world-server did not finish within {EPISODE_DEADLINE:?}"));
         self.world_exit = Some(status);
-        let mut stdout = String::new();
-        use std::io::Read;
-        self.processes
-            .world_mut()
-            .and_then(|world| world.stdout.take())
-            .expect("piped stdout")
-            .read_to_string(&mut stdout)
-            .expect("read summary");
-        let summary: Value = serde_json::from_str(&stdout)
-            .unwrap_or_else(|e| panic!("summary is not JSON ({e}): {stdout}"));
+        let text = std::fs::read_to_string(&self.summary_file)
+            .unwrap_or_else(|e| panic!("no summary at {}: {e}", self.summary_file.display()));
+        let summary: Value = serde_json::from_str(&text)
+            .unwrap_or_else(|e| panic!("summary is not JSON ({e}): {text}"));
         (status, summary)
     }
 
@@ -141,9 +140,9 @@ impl Team {
             Duration::ZERO
         };
         self.processes.end(grace);
-        let leftovers = protocol::ipc::namespace_files(self.processes.namespace());
-        // Dropping the processes removes the namespace's files.
-        drop(self.processes);
+        let namespace = self.processes.namespace();
+        let leftovers = protocol::ipc::namespace_files(namespace);
+        protocol::ipc::remove_namespace_files(namespace).expect("remove the namespace's files");
         leftovers
             .into_iter()
             .filter(|p| !p.to_string_lossy().ends_with(".global_mgmt"))
@@ -172,4 +171,10 @@ pub fn plan_sequences(summary: &Value) -> Vec<Vec<String>> {
         sequences[robot].push(format!("{digest}@{tick}"));
     }
     sequences
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.summary_file);
+    }
 }

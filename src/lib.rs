@@ -1,6 +1,7 @@
 //! thinkalike: cooperative multi-robot reinforcement learning in hybrid state space.
 //!
-//! The system lives in the workspace crates: `protocol` (the contract between processes),
+//! The system lives in the workspace crates: `geometry` (the shared plane geometry),
+//! `protocol` (the contract between processes),
 //! `world-server` (the field and its rules), `robot-agent` (one robot per process),
 //! `brain` (the paper's decision framework), `forage-lab` (experiments) and `telemetry`
 //! (the binaries' tracing set-up).

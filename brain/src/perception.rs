@@ -149,11 +149,7 @@ fn group(winners: &[usize], neurons: usize) -> Vec<Vec<usize>> {
 }
 
 fn centroid(points: &[[f64; 2]], members: &[usize]) -> [f64; 2] {
-    let n = members.len().max(1) as f64;
-    let (x, y) = members.iter().fold((0.0, 0.0), |(x, y), &m| {
-        (x + points[m][0], y + points[m][1])
-    });
-    [x / n, y / n]
+    geometry::centroid(members.iter().map(|&m| points[m]))
 }
 
 /// The member farthest from the cluster's centroid, if it lies beyond `radius`.

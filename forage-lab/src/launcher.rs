@@ -145,9 +145,9 @@ pub fn command(program: &Path) -> Command {
 /// Where the children's output goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Output {
-    /// The world-server's stdout (its JSON summary) is piped to this process
-    /// ([`Team::world_mut`]); the robots' stdout is discarded; every child logs to this
-    /// process's stderr with its default filter.
+    /// Every child logs to this process's stderr with its default filter; stdout is
+    /// discarded (a pipe nobody drains while the world runs could fill and stall it): the
+    /// world-server's summary goes to `--summary-file`.
     Inherit,
     /// Every child's stdout and stderr are discarded, and only errors are logged
     /// (`THINKALIKE_LOG=error`): the world-server's summary goes to `--summary-file`.
@@ -203,7 +203,7 @@ impl Team {
             .arg("--namespace")
             .arg(self.namespace.as_str())
             .args(args);
-        self.world = Some(self.spawn(command, Stdio::piped())?);
+        self.world = Some(self.spawn(command, Stdio::null())?);
         Ok(())
     }
 
@@ -226,11 +226,6 @@ impl Team {
         Ok(())
     }
 
-    /// The world-server's process (to take its piped stdout).
-    pub fn world_mut(&mut self) -> Option<&mut Child> {
-        self.world.as_mut()
-    }
-
     /// Robot `id`'s process, if it was started.
     pub fn robot(&self, id: usize) -> Option<&Child> {
         self.robots.get(id)?.as_ref()
@@ -251,6 +246,13 @@ impl Team {
             .ok_or_else(|| {
                 io::Error::new(io::ErrorKind::NotFound, format!("robot {id} not started"))
             })?;
+        if child.try_wait()?.is_some() {
+            // Reaped already: its pid may belong to another process by now.
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("robot {id} has already exited"),
+            ));
+        }
         // SAFETY: plain kill(2) on a child we spawned and have not reaped.
         if unsafe { libc::kill(child.id() as i32, signal) } != 0 {
             return Err(io::Error::last_os_error());

@@ -100,7 +100,7 @@ fn layout(field: &ScenarioSpec, trial: &Trial) -> Layout {
         .iter()
         .map(|[dx, dy]| [from[0] + dx, from[1] + trial.offset + dy])
         .collect();
-    let centre = task::centroid(&pile);
+    let centre = geometry::centroid(pile.iter().copied());
     let angle = trial.approach_deg.to_radians();
     // 0°: behind the pile, against the push direction (+x).
     let start = [

@@ -21,6 +21,17 @@ pub fn distance<F: Float>(a: [F; 2], b: [F; 2]) -> F {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
+/// The mean of `points`, summed in order in their own precision (the origin for none).
+pub fn centroid<F: Float>(points: impl IntoIterator<Item = [F; 2]>) -> [F; 2] {
+    let (x, y, n) = points
+        .into_iter()
+        .fold((F::zero(), F::zero(), 0usize), |(x, y, n), p| {
+            (x + p[0], y + p[1], n + 1)
+        });
+    let n = F::from(n.max(1)).expect("a count is a float");
+    [x / n, y / n]
+}
+
 /// The Box–Muller transform: two independent standard normal numbers from two uniform
 /// numbers, `u1` in (0, 1] (its logarithm is taken) and `u2` in [0, 1).
 pub fn box_muller<F: Float + FloatConst>(u1: F, u2: F) -> [F; 2] {
@@ -56,6 +67,15 @@ mod tests {
             distance([1.5f64, -2.0], [0.25, 7.0]),
             distance([0.25, 7.0], [1.5, -2.0])
         );
+    }
+
+    #[test]
+    fn the_centroid_is_the_mean_and_the_origin_of_nothing() {
+        assert_eq!(
+            centroid([[0.0f32, 0.0], [2.0, 4.0], [4.0, 2.0]]),
+            [2.0, 2.0]
+        );
+        assert_eq!(centroid(Vec::<[f64; 2]>::new()), [0.0, 0.0]);
     }
 
     #[test]

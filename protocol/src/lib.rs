@@ -1,7 +1,8 @@
 //! The contract between thinkalike's processes.
 //!
 //! Everything that crosses a process boundary is defined, bounded and validated here:
-//! service names ([`names`]), capacity limits ([`limits`]), the fixed-layout hot-path
+//! service names ([`names`]), capacity limits ([`limits`]), the bounds every input is
+//! checked against ([`bounds`]), the fixed-layout hot-path
 //! messages ([`messages`]), their validation ([`validate`]), the serde/bincode encoding
 //! of variable-sized data ([`codec`]), the team channel ([`team`]), the shared monotonic
 //! clock ([`clock`]), the plan and state digest ([`digest`]), the transport abstraction
@@ -13,6 +14,7 @@
 //! contract (the brain) depend on it with `default-features = false` and do not build
 //! iceoryx2; the messages then lack only their `ZeroCopySend` impls.
 
+pub mod bounds;
 pub mod clock;
 pub mod codec;
 pub mod digest;

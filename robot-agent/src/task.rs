@@ -168,10 +168,7 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
     if robot.carrying > 0 {
         return (Command::drive(me, [0.0, 0.0]), Progress::Done);
     }
-    let free = objects.iter().all(|&o| {
-        o < sensation.object_count as usize
-            && sensation.objects[o].state == protocol::ObjectState::Free as u8
-    });
+    let free = objects.iter().all(|&o| is_free(sensation, o));
     if !free || objects.is_empty() {
         return (Command::drive(me, [0.0, 0.0]), Progress::Failed);
     }
@@ -185,7 +182,7 @@ fn pick(sensation: &Sensation, me: usize, objects: &[usize]) -> (Command, Progre
     if in_reach {
         return (Command::pick(me, objects), Progress::Working);
     }
-    let target = centroid(&positions);
+    let target = geometry::centroid(positions.iter().copied());
     let contact = info.robot_radius + info.object_radius + 0.02;
     let stop_at = if positions.len() > 1 { 0.0 } else { contact };
     let picking = (target, info.reach);
@@ -362,12 +359,10 @@ pub fn drive_to(sensation: &Sensation, me: usize, target: Vec2, stop_at: f32) ->
     Command::drive(me, right_of_way(sensation, me, desired))
 }
 
-pub fn centroid(points: &[Vec2]) -> Vec2 {
-    let n = points.len().max(1) as f32;
-    let (x, y) = points
-        .iter()
-        .fold((0.0, 0.0), |(x, y), p| (x + p[0], y + p[1]));
-    [x / n, y / n]
+/// Whether `object` exists and lies free (not carried, not deposited).
+pub fn is_free(sensation: &Sensation, object: usize) -> bool {
+    object < sensation.object_count as usize
+        && sensation.objects[object].state == protocol::ObjectState::Free as u8
 }
 
 #[cfg(test)]

@@ -67,9 +67,14 @@ impl Referee {
         &self.world
     }
 
-    /// For what the shells do to the world directly (process ids, time-outs).
-    pub fn world_mut(&mut self) -> &mut World {
-        &mut self.world
+    /// Notes robot `robot`'s process id, as its valid command reported it.
+    pub fn record_pid(&mut self, robot: usize, pid: u32) {
+        self.world.record_pid(robot, pid);
+    }
+
+    /// Ends the episode as timed out (the shell's safety net: an interrupt).
+    pub fn time_out(&mut self) {
+        self.world.time_out();
     }
 
     pub fn tick(&self) -> u64 {

@@ -291,7 +291,7 @@ impl Session<'_> {
                     .map(|valid| (valid.pid, valid.stamp.tick));
                 match verdict {
                     Ok((pid, tick)) => {
-                        self.referee.world_mut().record_pid(robot, pid);
+                        self.referee.record_pid(robot, pid);
                         self.liveness.answered(robot, tick, now);
                     }
                     Err(reason) => warn!(robot, "dropped a command: {reason}"),
@@ -387,7 +387,7 @@ impl Session<'_> {
 
     fn finish(mut self) -> Result<Outcome, IpcError> {
         if self.interrupted && !self.referee.status().is_over() {
-            self.referee.world_mut().time_out();
+            self.referee.time_out();
         }
         // Tell the robots the episode is over; they exit when they see it.
         self.publish_sensation()?;

@@ -5,8 +5,8 @@
 use geometry::distance;
 use protocol::Sensation;
 
-use super::picks::is_free;
 use crate::settling::{AT_REST_S, STILL_WITHIN};
+use crate::task::is_free;
 
 /// A collect of an entity that the plan sweeps other objects onto waits for them: until
 /// the swept objects still free have come to rest, and either one pick would take a full

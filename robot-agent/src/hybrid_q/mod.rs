@@ -28,7 +28,7 @@ mod triggers;
 use std::collections::VecDeque;
 
 use brain::object_memory::ObjectMemory;
-use brain::pipeline::{BrainConfig, TeamPlan};
+use brain::pipeline::BrainConfig;
 use brain::sensation::{sense, View};
 use geometry::distance;
 use protocol::team::TeamGoal;
@@ -44,15 +44,7 @@ pub use planner::{InlinePlanner, Planner, PlannerKind, Table, ThreadPlanner};
 
 use picks::{choose, pick_radius};
 use steps::{expand, share, Step};
-use triggers::sweep_deadline;
-
-struct Adopted {
-    team: TeamPlan,
-    view: View,
-    at_time_s: f64,
-    /// Until then, the objects the plan sweeps may be anywhere on their way.
-    sweeps_due_s: f64,
-}
+use triggers::{sweep_deadline, Adopted};
 
 pub struct HybridQ {
     config: BrainConfig,

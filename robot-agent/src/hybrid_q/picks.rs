@@ -4,18 +4,13 @@
 
 use brain::pipeline::BrainConfig;
 use geometry::distance;
-use protocol::{ObjectState, Sensation};
+use protocol::Sensation;
 
-use crate::task;
+use crate::task::is_free;
 
 /// NP's pick radius in a world of this `reach`: what one pick takes, m.
 pub(super) fn pick_radius(config: &BrainConfig, reach: f32) -> f32 {
     reach * config.pick_radius_factor as f32
-}
-
-pub(super) fn is_free(sensation: &Sensation, object: usize) -> bool {
-    object < sensation.object_count as usize
-        && sensation.objects[object].state == ObjectState::Free as u8
 }
 
 /// Whether objects lying at `p` can go in picks of two (the largest capacity) as the
@@ -71,7 +66,7 @@ pub(super) fn choose(
 /// Whether one pick takes every point: all lie within NP's pick radius of their
 /// centroid, where the pick stops.
 fn one_pick(points: &[[f32; 2]], pick_radius: f32) -> bool {
-    let centre = task::centroid(points);
+    let centre = geometry::centroid(points.iter().copied());
     points.iter().all(|&p| distance(p, centre) <= pick_radius)
 }
 

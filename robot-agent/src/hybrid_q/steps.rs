@@ -8,9 +8,10 @@ use brain::pipeline::TeamPlan;
 use protocol::Sensation;
 
 use super::gathering::Gathering;
-use super::picks::{choose, is_free};
+use super::picks::choose;
 use super::triggers::sweep_deadline;
 use crate::motion::to_f32;
+use crate::task::is_free;
 use crate::task::Task;
 
 /// One entry of the robot's list: a task, or a collect whose objects are chosen when it

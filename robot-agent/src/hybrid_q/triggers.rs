@@ -21,9 +21,18 @@ use protocol::Role;
 
 use super::gathering::{PUSHED_BEYOND, SWEEPER_CLEAR};
 use super::picks::{in_full_picks, pick_radius};
-use super::Adopted;
 use crate::motion::{to_f32, to_f64};
 use crate::settling::Settling;
+
+/// The plan being executed, with what the triggers compare against: the view it was made
+/// on, when it was adopted, and until when its sweeps may still be under way.
+pub(super) struct Adopted {
+    pub(super) team: TeamPlan,
+    pub(super) view: View,
+    pub(super) at_time_s: f64,
+    /// Until then, the objects the plan sweeps may be anywhere on their way.
+    pub(super) sweeps_due_s: f64,
+}
 
 /// When a sweep predicted to end `done_s` after a plan adopted at `start_s` is overdue:
 /// half as long again, plus 5 s. Collects wait for a swept entity until then, and swept

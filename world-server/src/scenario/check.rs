@@ -1,9 +1,35 @@
-//! Checking a scenario spec: every key within its range, named with its path on error.
+//! Checking a scenario spec: every key within its range, and the error that names it.
 
 use protocol::limits::{MAX_OBJECTS, MAX_ROBOTS};
 use protocol::Capability;
 
-use super::{ScenarioError, ScenarioSpec};
+use std::fmt;
+
+use super::spec::ScenarioSpec;
+
+/// A problem in a scenario file: the key and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ScenarioError {
+    pub key: String,
+    pub problem: String,
+}
+
+impl ScenarioError {
+    pub(super) fn new(key: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "scenario key `{}`: {}", self.key, self.problem)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
 
 impl ScenarioSpec {
     pub(super) fn check(&self) -> Result<(), ScenarioError> {

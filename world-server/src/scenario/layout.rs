@@ -4,7 +4,7 @@ use geometry::distance;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{RobotSpec, ScenarioSpec};
+use super::spec::{RobotSpec, ScenarioSpec};
 
 /// The default mix for `n` robots: about two thirds P2, the rest S/P1.
 pub fn default_team(n: usize) -> Vec<RobotSpec> {
