@@ -15,6 +15,17 @@ shift || true
 sizes=("$@")
 [[ ${#sizes[@]} -gt 0 ]] || sizes=(3 8 16)
 
+die() {
+  echo "measure-team.sh: $*" >&2
+  exit 2
+}
+# A whole number within [min, max] (no leading sign; at most 4 digits, so no overflow).
+in_range() { [[ "$2" =~ ^0*([0-9]{1,4})$ ]] && ((10#${BASH_REMATCH[1]} >= $3 && 10#${BASH_REMATCH[1]} <= $4)) ||
+  die "$1: '$2' is outside the allowed range [$3, $4]"; }
+in_range R "$runs" 1 1000
+for n in "${sizes[@]}"; do in_range SIZE "$n" 1 32; done
+case "${POLICY:-hybrid-q}" in hybrid-q | greedy) ;; *) die "POLICY: '${POLICY}' is not hybrid-q or greedy" ;; esac
+
 # The same build as the README's and team.sh's, so that team.sh rebuilds nothing.
 (cd "$here" && cargo build --release --quiet)
 tmp="$(mktemp -d)"
@@ -25,7 +36,8 @@ for n in "${sizes[@]}"; do
   for seed in $(seq 1 "$runs"); do
     start=$(date +%s.%N)
     "$here/launch-scripts/team.sh" "$n" --seed "$seed" --policy "${POLICY:-hybrid-q}" \
-      >"$tmp/$n-$seed.json" 2>/dev/null
+      >"$tmp/$n-$seed.json" 2>"$tmp/$n-$seed.err" ||
+      die "team.sh $n --seed $seed failed (exit $?): $(tail -n 1 "$tmp/$n-$seed.err")"
     end=$(date +%s.%N)
     echo "$start $end" >"$tmp/$n-$seed.time"
   done

@@ -3,20 +3,24 @@
 #
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
+#                              [--switch-goal TICK:GOAL]
 #
 # It builds the workspace (release; `cargo build --release`, as the README does, so that a
-# build made by hand is reused), starts the world-server and N robot-agent processes
-# in their own iceoryx2 namespace, waits, prints the JSON summary and exits 0 only if the
-# episode completed. Without --scenario it uses scenarios/default.toml with the default
-# team for N robots (about two thirds P2, the rest S/P1); with --scenario, the file's
-# robots are used and N must match them. Every child is ended by pid on exit, on Ctrl-C
-# and on failure, and the namespace's shared-memory files are removed.
+# build made by hand is reused), checks every flag and the scenario before it starts any
+# process (`robot-agent --check`, `world-server --check`: bad input exits 2, the error as
+# the last line, nothing started and no shared memory), starts the world-server and N
+# robot-agent processes in their own iceoryx2 namespace, waits, prints the JSON summary
+# and exits 0 only if the episode completed. Without --scenario it uses
+# scenarios/default.toml with the default team for N robots (about two thirds P2, the rest
+# S/P1); with --scenario, the file's robots are used and N must match them. Every child is
+# ended by pid on exit, on Ctrl-C and on failure, and the namespace's shared-memory files
+# are removed.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,17p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -29,8 +33,11 @@ die() {
 case "$1" in -h | --help) usage 0 ;; esac
 team_size="$1"
 shift
-[[ "$team_size" =~ ^[0-9]+$ ]] && ((team_size >= 1 && team_size <= 32)) ||
-  die "N must be a number of robots within 1..32 (got '$team_size')"
+# The protocol's team sizes (protocol::limits::MAX_ROBOTS); world-server checks it again.
+[[ "$team_size" =~ ^[0-9]+$ ]] || die "N: '$team_size' is not a whole number of robots in [1, 32]"
+[[ "$team_size" =~ ^0*([0-9]{1,3})$ ]] && ((10#${BASH_REMATCH[1]} >= 1 && 10#${BASH_REMATCH[1]} <= 32)) ||
+  die "N: $team_size is outside the allowed range [1, 32]"
+team_size=$((10#${BASH_REMATCH[1]}))
 
 seed=""
 scenario=""
@@ -38,6 +45,7 @@ policy="hybrid-q"
 realtime=()
 namespace="team-$$"
 summary_file=""
+switch_goal=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seed) [[ $# -ge 2 ]] || die "--seed needs a value"; seed="$2"; shift 2 ;;
@@ -47,14 +55,18 @@ while [[ $# -gt 0 ]]; do
     --speedup) [[ $# -ge 2 ]] || die "--speedup needs a value"; realtime+=(--speedup "$2"); shift 2 ;;
     --namespace) [[ $# -ge 2 ]] || die "--namespace needs a value"; namespace="$2"; shift 2 ;;
     --summary-file) [[ $# -ge 2 ]] || die "--summary-file needs a path"; summary_file="$2"; shift 2 ;;
+    # The world announces a team goal switch (GOAL: time or energy) ahead of tick TICK.
+    --switch-goal) [[ $# -ge 2 ]] || die "--switch-goal needs TICK:GOAL"; switch_goal=(--switch-goal "$2"); shift 2 ;;
     -h | --help) usage 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
-[[ -z "$seed" || "$seed" =~ ^[0-9]+$ ]] || die "--seed must be a non-negative integer (got '$seed')"
+# What a shell can check before the build; the binaries check every value (ranges too)
+# below, before any process starts.
+[[ -z "$seed" || "$seed" =~ ^[0-9]+$ ]] || die "--seed: '$seed' is not a whole number in [0, 18446744073709551615]"
 [[ -z "$scenario" || -f "$scenario" ]] || die "--scenario: no such file '$scenario'"
 [[ "$namespace" =~ ^[A-Za-z0-9_-]{1,48}$ ]] ||
-  die "--namespace may only hold letters, digits, '-' and '_' (at most 48)"
+  die "--namespace: '$namespace' may only hold letters, digits, '-' and '_' (1 to 48 of them)"
 
 echo "team.sh: building (release)..." >&2
 # Exactly the README's build: the same packages, hence the same features, so that nothing
@@ -62,7 +74,6 @@ echo "team.sh: building (release)..." >&2
 # differently and rebuilds both binaries).
 (cd "$here" && cargo build --release --quiet) || die "build failed"
 bin="${CARGO_TARGET_DIR:-$here/target}/release"
-"$bin/robot-agent" --id 0 --policy "$policy" --check || die "--policy: see the error above"
 
 world_args=(--namespace "$namespace" "${realtime[@]}")
 [[ -n "$seed" ]] && world_args+=(--seed "$seed")
@@ -72,6 +83,28 @@ else
   world_args+=(--scenario "$here/scenarios/default.toml" --team-size "$team_size")
 fi
 [[ -n "$summary_file" ]] && world_args+=(--summary-file "$summary_file")
+world_args+=("${switch_goal[@]}")
+
+# Check before starting anything: the robots' flags (as the highest id gets them), then
+# the scenario and the world's flags, with the very arguments of the run. Each binary
+# prints its one-line error; exiting at once keeps it the last line. Neither creates an
+# iceoryx2 node or shared memory, so there is nothing to clean up yet.
+"$bin/robot-agent" --id "$((team_size - 1))" --namespace "$namespace" --policy "$policy" --check ||
+  exit 2
+"$bin/world-server" "${world_args[@]}" --check || exit 2
+
+# Who is robot K: a per-episode secret per robot, 128 bits from the OS, handed out of band
+# in the environment of one process each (never exported): every secret to the
+# world-server, robot K's to robot K alone. The world accepts robot K's commands only with
+# robot K's secret (see docs/ARCHITECTURE.md, Identity).
+unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
+secrets=()
+for ((id = 0; id < team_size; id++)); do
+  secret="$(od -An -tx1 -N16 /dev/urandom | tr -d ' \n')"
+  [[ "$secret" =~ ^[0-9a-f]{32}$ ]] || die "cannot read 16 random bytes from /dev/urandom"
+  secrets+=("$secret")
+done
+all_secrets="$(IFS=,; echo "${secrets[*]}")"
 
 pids=()
 summary="$(mktemp)"
@@ -105,11 +138,12 @@ interrupted=0
 # On Ctrl-C or SIGTERM: stop the episode, but still print what the world-server reports.
 trap 'interrupted=1' INT TERM
 
-"$bin/world-server" "${world_args[@]}" >"$summary" &
+THINKALIKE_ROBOT_SECRETS="$all_secrets" "$bin/world-server" "${world_args[@]}" >"$summary" &
 world_pid=$!
 pids+=("$world_pid")
 for ((id = 0; id < team_size; id++)); do
-  "$bin/robot-agent" --id "$id" --namespace "$namespace" --policy "$policy" &
+  THINKALIKE_ROBOT_SECRET="${secrets[$id]}" \
+    "$bin/robot-agent" --id "$id" --namespace "$namespace" --policy "$policy" &
   pids+=("$!")
 done
 

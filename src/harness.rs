@@ -90,6 +90,14 @@ impl Team {
             .expect("spawn robot-agent");
     }
 
+    /// The secret the launcher handed (or would hand) robot `id`'s process: a test that
+    /// poses as the real robot `id` stamps it into its commands.
+    pub fn robot_secret(&self, id: usize) -> protocol::messages::RobotSecret {
+        self.processes
+            .robot_secret(id)
+            .expect("a robot id within the protocol's limit")
+    }
+
     pub fn robot_pid(&self, id: usize) -> u32 {
         self.processes.robot(id).expect("robot started").id()
     }

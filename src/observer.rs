@@ -1,13 +1,16 @@
 //! A passive observer of a running team: it subscribes to the sensation like a robot
 //! would, so a test can act at a precise moment of the episode (a tick, a robot
-//! carrying objects) instead of after a wall-clock sleep.
+//! carrying objects) instead of after a wall-clock sleep. It can also misbehave on
+//! purpose: publish commands on a robot's command service, and messages on the team
+//! channel.
 
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use protocol::ipc as services;
+use protocol::ipc::{self as services, TEAM_SLICE_LEN};
+use protocol::team::TeamMessage;
 use protocol::{Namespace, Sensation};
 
 pub struct Observer {
@@ -57,6 +60,25 @@ impl Observer {
             delivered += publisher.send_copy(*command).unwrap().min(1);
             notifier.notify().unwrap();
             std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(linger);
+        delivered
+    }
+
+    /// Publishes `messages` on the team channel (encoded as a robot would), from one
+    /// publisher that stays up for `linger`. Returns how many reached a subscriber.
+    pub fn inject_team(&self, messages: &[TeamMessage], linger: Duration) -> usize {
+        let publisher = services::team_service(&self.node, &self.namespace)
+            .unwrap()
+            .publisher_builder()
+            .initial_max_slice_len(TEAM_SLICE_LEN)
+            .create()
+            .expect("the team channel has room for an observer's publisher");
+        let mut delivered = 0;
+        for message in messages {
+            let bytes = message.encode().expect("a message within the limits");
+            let sample = publisher.loan_slice_uninit(bytes.len()).unwrap();
+            delivered += sample.write_from_slice(&bytes).send().unwrap().min(1);
         }
         std::thread::sleep(linger);
         delivered

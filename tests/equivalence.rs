@@ -55,6 +55,12 @@ fn assert_same_episode(a: &Value, b: &Value) {
         "state_digest",
         "plans",
         "refused_actions",
+        // Both drive one referee: the same messages are admitted, dropped and lost.
+        "invalid_messages",
+        "rejected_commands",
+        "rejected_team_messages",
+        "team_messages_lost",
+        "goal_switches",
     ] {
         assert_eq!(
             a[field], b[field],

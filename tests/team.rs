@@ -4,9 +4,13 @@
 use std::collections::HashSet;
 use std::time::Duration;
 
-use protocol::ObjectState;
-use thinkalike::harness::{deposited_by_robots, plan_sequences, robots, Team};
+use forage_lab::episode::{self, RobotConfig};
+use protocol::messages::RobotSecret;
+use protocol::team::{TeamBody, TeamGoal, TeamMessage, WORLD_SENDER};
+use protocol::{Command, ObjectState, Stamp};
+use thinkalike::harness::{deposited_by_robots, plan_sequences, robots, scenario_path, Team};
 use thinkalike::observer::Observer;
+use world_server::scenario::ScenarioSpec;
 
 fn assert_clean(team: Team) {
     let leftovers = team.shutdown();
@@ -51,6 +55,12 @@ fn a_team_of_three_completes_the_default_scenario_as_separate_processes() {
         "the brain is the default policy"
     );
     assert_eq!(summary["invalid_messages"], 0);
+    // Well-behaved robots stamp the tick they answer and carry their secret.
+    let no_rejections = serde_json::json!({
+        "invalid": 0, "impostor": 0, "dead_robot": 0, "stale_tick": 0, "future_tick": 0
+    });
+    assert_eq!(summary["rejected_commands"], no_rejections, "{summary:#}");
+    assert_eq!(summary["team_messages_lost"], 0);
     let plans = plan_sequences(&summary);
     assert!(plans[0].len() >= 2, "a first plan at least: {plans:?}");
     assert!(
@@ -209,6 +219,10 @@ fn invalid_and_misaddressed_commands_are_dropped_and_counted() {
         summary["invalid_messages"].as_u64().unwrap() >= 2,
         "{summary:#}"
     );
+    assert!(
+        summary["rejected_commands"]["invalid"].as_u64().unwrap() >= 2,
+        "{summary:#}"
+    );
     assert_eq!(
         robots(&summary)[2]["alive"],
         false,
@@ -216,4 +230,178 @@ fn invalid_and_misaddressed_commands_are_dropped_and_counted() {
     );
     assert_every_object_deposited_once(&summary);
     assert_clean(team);
+}
+
+#[test]
+fn an_impostor_sending_valid_commands_for_robot_k_is_rejected_and_the_real_robot_k_joins() {
+    // Robot 2 is not started yet, so the world waits at tick 0 for its answer; an
+    // impostor gets to robot 2's command service first, with commands valid in every
+    // field and stamped with the right tick, but without robot 2's secret.
+    let args = ["--team-size", "3", "--startup-timeout-s", "30"];
+    let mut team = Team::start("impostor-valid", &args, &[0, 1]);
+    let observer = Observer::new(&team.namespace);
+    let now = observer.wait_for(Duration::from_secs(60), |_| true);
+    assert_eq!(now.stamp.tick, 0, "the world waits for robot 2");
+    let mut no_secret = Command::drive(2, [0.1, 0.0]);
+    no_secret.stamp = Stamp {
+        tick: now.stamp.tick,
+        monotonic_ns: 0,
+    };
+    no_secret.pid = std::process::id();
+    let guessed = Command {
+        secret: RobotSecret([0x5a; 16]),
+        ..no_secret
+    };
+    assert_ne!(team.robot_secret(2), guessed.secret);
+    let sent = observer.inject_commands(2, &[no_secret, guessed], Duration::from_millis(300));
+    assert!(sent >= 2, "the world's subscriber received the commands");
+    // The impostor's publisher is gone; now the launcher starts the real robot 2.
+    team.start_robot(2, &[]);
+    let real_pid = team.robot_pid(2);
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    assert_every_object_deposited_once(&summary);
+    assert!(
+        summary["rejected_commands"]["impostor"].as_u64().unwrap() >= 2,
+        "{summary:#}"
+    );
+    assert!(summary["invalid_messages"].as_u64().unwrap() >= 2);
+    let robot_2 = &robots(&summary)[2];
+    assert_eq!(robot_2["alive"], true, "the real robot 2 was accepted");
+    assert_eq!(robot_2["pid"], real_pid, "robot 2 is the launched process");
+    assert_eq!(summary["deaths"], serde_json::json!([]), "{summary:#}");
+    assert_clean(team);
+}
+
+#[test]
+fn a_robot_stamping_u64_max_is_declared_dead_by_the_lockstep_timeout() {
+    // Robot 2 is the observer: robot 2's process as far as the world can tell (it has
+    // robot 2's secret), answering every tick "forever" (tick u64::MAX), which once
+    // meant it was never waited on again.
+    let args = ["--team-size", "3", "--lockstep-timeout-s", "2"];
+    let mut team = Team::start("u64max", &args, &[0, 1]);
+    let observer = Observer::new(&team.namespace);
+    observer.wait_for(Duration::from_secs(60), |_| true);
+    let mut forever = Command::drive(2, [0.2, 0.0]);
+    forever.stamp = Stamp {
+        tick: u64::MAX,
+        monotonic_ns: 0,
+    };
+    forever.secret = team.robot_secret(2);
+    let sent = observer.inject_commands(2, &[forever; 4], Duration::from_millis(200));
+    assert!(sent >= 4);
+    observer.wait_for(Duration::from_secs(60), |s| s.robots[2].alive == 0);
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "the rest complete: {summary:#}");
+    assert_every_object_deposited_once(&summary);
+    assert_eq!(robots(&summary)[2]["alive"], false);
+    let death = &summary["deaths"][0];
+    assert_eq!(death["robot"], 2, "{summary:#}");
+    let reason = death["reason"].as_str().unwrap();
+    assert!(reason.contains("stopped answering"), "{reason}");
+    let rejected = &summary["rejected_commands"];
+    assert!(
+        rejected["future_tick"].as_u64().unwrap() >= 1,
+        "{summary:#}"
+    );
+    assert_eq!(rejected["impostor"], 0, "it carried robot 2's secret");
+    assert!(
+        robots(&summary)[2]["pid"].is_null(),
+        "no command was accepted"
+    );
+    assert_clean(team);
+}
+
+#[test]
+fn the_world_switches_the_whole_team_s_goal_at_the_announced_tick() {
+    let (from_tick, seed) = (110, 5);
+    let path = scenario_path("here.toml");
+    let switch = format!("{from_tick}:energy");
+    let world = [
+        "--scenario",
+        path.to_str().unwrap(),
+        "--seed",
+        "5",
+        "--expect-robots",
+        "3",
+        "--switch-goal",
+        &switch,
+    ];
+    let mut team = Team::start("setgoal", &world, &[0, 1, 2]);
+    // Meanwhile, a goal switch whose tick is long past (posing as the world, as any
+    // process can on the team channel): the world counts it, the robots ignore it.
+    let observer = Observer::new(&team.namespace);
+    let later = observer.wait_for(Duration::from_secs(120), |s| s.stamp.tick >= 30);
+    let past = TeamMessage {
+        sender: WORLD_SENDER,
+        seq: 0,
+        stamp: Stamp {
+            tick: later.stamp.tick,
+            monotonic_ns: 0,
+        },
+        body: TeamBody::SetGoal {
+            goal: TeamGoal::Time,
+            from_tick: 5,
+        },
+    };
+    assert_eq!(observer.inject_team(&[past], Duration::from_millis(200)), 1);
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    let exits = team.wait_all_robots();
+    assert!(
+        exits.iter().all(|s| s.is_some_and(|s| s.success())),
+        "robots exit 0: {exits:?}"
+    );
+    assert_clean(team);
+
+    assert_eq!(
+        summary["rejected_team_messages"]["past_from_tick"], 1,
+        "{summary:#}"
+    );
+    assert_eq!(summary["team_messages_lost"], 0);
+    // here.toml: tick_s = 0.05, as the world reads it (f32).
+    let lead = (world_server::referee::ANNOUNCE_LEAD_S / 0.05f32 as f64).ceil() as u64;
+    assert_eq!(
+        summary["goal_switches"],
+        serde_json::json!([
+            {"goal": "energy", "from_tick": from_tick, "heard_tick": from_tick - lead}
+        ]),
+        "announced ahead, heard in time: {summary:#}"
+    );
+    // Every robot relearned at from_tick and adopted the same new plan after the lag.
+    let adopted = from_tick + RobotConfig::default().options(0).plan_lag_ticks;
+    let plans = plan_sequences(&summary);
+    let at_switch: Vec<Option<&str>> = plans
+        .iter()
+        .map(|p| {
+            p.iter()
+                .find(|d| d.ends_with(&format!("@{adopted}")))
+                .map(String::as_str)
+        })
+        .collect();
+    assert!(
+        at_switch.iter().all(|d| d.is_some() && *d == at_switch[0]),
+        "every robot's new plan at tick {adopted}: {plans:?}"
+    );
+    // The same episode in-process, with and without the switch: the processes made
+    // exactly the switched plans, and without the switch no plan comes at that tick.
+    let spec = ScenarioSpec::from_file(&path).unwrap();
+    let robots_config = RobotConfig::default();
+    let switched = episode::run_switching_goal(
+        spec.build(seed),
+        &robots_config,
+        Some((TeamGoal::Energy, from_tick)),
+    )
+    .unwrap();
+    let switched = serde_json::to_value(&switched.summary).unwrap();
+    assert_eq!(summary["plans"], switched["plans"]);
+    assert_eq!(summary["goal_switches"], switched["goal_switches"]);
+    let unswitched = episode::run(spec.build(seed), &robots_config).unwrap();
+    assert!(
+        unswitched.summary.plans.iter().all(|p| p.tick != adopted),
+        "the switch made the plans at tick {adopted}"
+    );
 }

@@ -17,6 +17,7 @@ use std::time::Instant;
 
 use brain::q_learning::Budget;
 use brain::sensation::NoiseModel;
+use protocol::team::TeamGoal;
 use protocol::transport::{memory, WorldLink};
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
@@ -25,7 +26,7 @@ use robot_agent::noise_flags::NoiseFlags;
 use robot_agent::policy::{Activity, Intent};
 use robot_agent::registry::{self, PolicyOptions};
 use serde::Serialize;
-use world_server::referee::Referee;
+use world_server::referee::{Pace, Referee};
 use world_server::scenario::Scenario;
 use world_server::summary::{PlanRecord, Summary};
 
@@ -115,10 +116,24 @@ pub struct EpisodeReport {
 
 /// Runs one episode in lockstep to its end (completion, time limit, or team lost).
 pub fn run(scenario: Scenario, robots: &RobotConfig) -> Result<EpisodeReport, String> {
+    run_switching_goal(scenario, robots, None)
+}
+
+/// As [`run`], with the world announcing a team goal switch from tick `from_tick` on
+/// (`world-server --switch-goal TICK:GOAL`): `switch` is `(goal, from_tick)`,
+/// `from_tick` at least 2.
+pub fn run_switching_goal(
+    scenario: Scenario,
+    robots: &RobotConfig,
+    switch: Option<(TeamGoal, u64)>,
+) -> Result<EpisodeReport, String> {
     let started = Instant::now();
     let team = scenario.robots.len();
     let tick_s = scenario.physics.tick_s as f64;
-    let mut referee = Referee::new(scenario);
+    let mut referee = Referee::new(scenario, Pace::Lockstep);
+    if let Some((goal, from_tick)) = switch {
+        referee.switch_goal(goal, from_tick);
+    }
     let (mut world_link, mut links) = memory::bus(team);
     let mut agents: Vec<Agent> = (0..team)
         .map(|id| {
@@ -129,6 +144,10 @@ pub fn run(scenario: Scenario, robots: &RobotConfig) -> Result<EpisodeReport, St
         .collect::<Result<_, String>>()?;
     let mut observer = ConductObserver::default();
     while !referee.status().is_over() {
+        if let Some(message) = referee.announcement() {
+            // Before the tick's sensation, as the world-server announces.
+            world_link.send_team(&message).map_err(|e| e.to_string())?;
+        }
         let sensation = referee.sensation();
         world_link
             .publish_sensation(&sensation)
@@ -136,12 +155,13 @@ pub fn run(scenario: Scenario, robots: &RobotConfig) -> Result<EpisodeReport, St
         take_turns(&mut agents, &mut links)?;
         referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
         for (robot, command) in world_link.receive_commands().map_err(|e| e.to_string())? {
-            // A rejected command is counted by the referee; an answer to an older tick
-            // is kept but not applied, as over iceoryx2.
+            // A rejected command (an answer to another tick, say) is counted by the
+            // referee by its reason, as over iceoryx2. In memory no process can pose as
+            // another robot: commands carry no secret and no identity check is made.
             let _ = referee.admit(robot, &command);
         }
         observer.observe(&sensation, &intents(&agents), tick_s);
-        referee.step_lockstep();
+        referee.step();
     }
     // Tell the robots the episode is over, as the server does; they leave.
     world_link

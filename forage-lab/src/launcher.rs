@@ -9,6 +9,10 @@
 //!   spawned it: `PR_SET_PDEATHSIG`), ends them by pid (SIGTERM, then SIGKILL after a
 //!   deadline) and, when dropped, removes the namespace's iceoryx2 files
 //!   ([`protocol::ipc::remove_namespace_files`]).
+//! - A [`Team`] makes every robot id a per-episode secret (128 bits from the OS), hands
+//!   them all to the world-server (`$THINKALIKE_ROBOT_SECRETS`) and robot K's to robot K
+//!   alone (`$THINKALIKE_ROBOT_SECRET`), so that the world accepts robot K's commands only
+//!   from the process started here as robot K (see `protocol::messages::RobotSecret`).
 
 use std::ffi::OsStr;
 use std::io;
@@ -17,7 +21,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
+use protocol::limits::MAX_ROBOTS;
+use protocol::messages::RobotSecret;
 use protocol::Namespace;
+use rand::RngCore;
 
 /// How long a child has to leave after SIGTERM before it is sent SIGKILL.
 pub const TERM_DEADLINE: Duration = Duration::from_secs(2);
@@ -164,6 +171,20 @@ pub struct Team {
     output: Output,
     world: Option<Child>,
     robots: Vec<Option<Child>>,
+    /// One secret per possible robot id (the world takes as many as its arena has robots).
+    secrets: Vec<RobotSecret>,
+}
+
+/// A fresh secret for every possible robot id, from the OS's random source. Security,
+/// not behaviour: never seeded, never the same twice.
+fn fresh_secrets() -> Vec<RobotSecret> {
+    (0..MAX_ROBOTS)
+        .map(|_| {
+            let mut secret = RobotSecret::NONE;
+            rand::rngs::OsRng.fill_bytes(&mut secret.0);
+            secret
+        })
+        .collect()
 }
 
 impl Team {
@@ -174,7 +195,14 @@ impl Team {
             output,
             world: None,
             robots: Vec::new(),
+            secrets: fresh_secrets(),
         }
+    }
+
+    /// The secret handed to robot `id`'s process (a test posing as the real robot K, or
+    /// as an impostor who lacks it, needs to know it).
+    pub fn robot_secret(&self, id: usize) -> Option<RobotSecret> {
+        self.secrets.get(id).copied()
     }
 
     pub fn namespace(&self) -> &Namespace {
@@ -199,10 +227,13 @@ impl Team {
     pub fn start_world<S: AsRef<OsStr>>(&mut self, args: &[S]) -> Result<(), String> {
         assert!(self.world.is_none(), "one world-server per team");
         let mut command = command(&self.binaries.world_server);
+        let secrets: Vec<String> = self.secrets.iter().map(RobotSecret::to_hex).collect();
         command
             .arg("--namespace")
             .arg(self.namespace.as_str())
-            .args(args);
+            .args(args)
+            .env(RobotSecret::WORLD_ENV, secrets.join(","))
+            .env_remove(RobotSecret::ROBOT_ENV);
         self.world = Some(self.spawn(command, Stdio::null())?);
         Ok(())
     }
@@ -221,7 +252,12 @@ impl Team {
                 "--namespace",
                 self.namespace.as_str(),
             ])
-            .args(args);
+            .args(args)
+            .env_remove(RobotSecret::WORLD_ENV);
+        match self.secrets.get(id) {
+            Some(secret) => command.env(RobotSecret::ROBOT_ENV, secret.to_hex()),
+            None => command.env_remove(RobotSecret::ROBOT_ENV),
+        };
         self.robots[id] = Some(self.spawn(command, Stdio::null())?);
         Ok(())
     }

@@ -6,8 +6,13 @@
 //! - `fig5`, `fig6`, `fig7`, `anytime`, `noise`, `sweep`: the experiments, each writing CSV,
 //!   PNG and SVG plots and a Markdown report into `--out`.
 //!
-//! Bad input gets an error naming the flag, line or field, and exit code 2.
+//! Bad input gets one line naming the flag, line or field (a flag's value and allowed
+//! range too: `protocol::bounds`), and exit code 2. Every command checks all its flags
+//! and loads its scenario before it runs a single episode or starts a process; a
+//! malformed command line is one line too (`--help` gives the usage).
 
+use std::fmt::Display;
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -17,8 +22,58 @@ use forage_lab::teams::{default_field, Team};
 use forage_lab::{
     allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule, sweep,
 };
-use robot_agent::noise_flags::NoiseFlags;
+use protocol::bounds::within;
+use protocol::limits::MAX_OBJECTS;
+use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, PROBABILITY, SIGMA_M};
+use robot_agent::registry::POLICY_NAMES;
 use world_server::scenario::ScenarioSpec;
+
+/// `--trials`, `--small-trials`: layouts or problems per cell of an experiment.
+const TRIALS: RangeInclusive<usize> = 1..=10_000;
+/// `--jobs`: worker threads.
+const JOBS: RangeInclusive<usize> = 1..=1024;
+/// `brain-report --seeds`.
+const SEEDS: RangeInclusive<u64> = 1..=100;
+/// How many values a list flag (`--budgets`, `--sigmas`, `--misses`) may hold.
+const LIST_LEN: RangeInclusive<usize> = 1..=32;
+
+/// `value` if it lies in `range`, else the error naming `flag`, the value and the range.
+fn bounded<T: PartialOrd + Display>(
+    flag: &str,
+    value: T,
+    range: RangeInclusive<T>,
+) -> Result<T, String> {
+    within(flag, value, range).map_err(|e| e.to_string())
+}
+
+/// A list flag: 1–32 values, each within `range`.
+fn each<T: PartialOrd + Display + Copy>(
+    flag: &str,
+    values: &[T],
+    range: RangeInclusive<T>,
+) -> Result<(), String> {
+    bounded(
+        &format!("{flag} (number of values)"),
+        values.len(),
+        LIST_LEN,
+    )?;
+    for &value in values {
+        bounded(flag, value, range.clone())?;
+    }
+    Ok(())
+}
+
+/// A policy name robot-agent's `--policy` takes.
+fn policy_name(name: &str) -> Result<(), String> {
+    if POLICY_NAMES.contains(&name) {
+        Ok(())
+    } else {
+        Err(format!(
+            "--policy: unknown policy `{name}`; expected one of: {}",
+            POLICY_NAMES.join(", ")
+        ))
+    }
+}
 
 #[derive(Debug, Parser)]
 #[command(version, about = "thinkalike experiments")]
@@ -50,8 +105,7 @@ struct Experiment {
 impl Experiment {
     fn jobs(&self) -> Result<usize, String> {
         match self.jobs {
-            Some(0) => Err("--jobs: must be at least 1".into()),
-            Some(n) => Ok(n),
+            Some(n) => bounded("--jobs", n, JOBS),
             None => Ok(forage_lab::parallel::default_jobs()),
         }
     }
@@ -65,11 +119,25 @@ impl Experiment {
     }
 
     fn budget(&self) -> Result<u32, String> {
-        if self.budget == 0 {
-            return Err("--budget: must be at least 1 episode".into());
-        }
-        Ok(self.budget)
+        bounded("--budget", self.budget, BUDGET_EPISODES)
     }
+
+    /// Every flag but the scenario, then the scenario: what every experiment checks
+    /// before it runs anything.
+    fn checked(&self) -> Result<CheckedExperiment, String> {
+        Ok(CheckedExperiment {
+            budget: self.budget()?,
+            jobs: self.jobs()?,
+            field: self.field()?,
+        })
+    }
+}
+
+/// An experiment's shared flags, checked.
+struct CheckedExperiment {
+    budget: u32,
+    jobs: usize,
+    field: ScenarioSpec,
 }
 
 /// The flags of the allocation figures (fig6, fig7).
@@ -214,21 +282,27 @@ struct EpisodeArgs {
 }
 
 fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
+    // The flags, then the scenario, before the episode.
+    let team = args
+        .team
+        .as_deref()
+        .map(|label| Team::parse(label).map_err(|e| format!("--team: {e}")))
+        .transpose()?;
+    if let Some(p) = &args.policy {
+        policy_name(p)?;
+    }
+    bounded("--budget", args.budget, BUDGET_EPISODES)?;
+    let noise = args.noise.model()?;
     let mut spec = ScenarioSpec::from_file(&args.scenario)
         .map_err(|e| format!("--scenario {}: {e}", args.scenario.display()))?;
     let mut policy = "hybrid-q".to_owned();
-    if let Some(label) = &args.team {
-        let team = Team::parse(label).map_err(|e| format!("--team: {e}"))?;
+    if let Some(team) = team {
         spec = team.apply(&spec);
         policy = team.policy().to_owned();
     }
     if let Some(p) = &args.policy {
         policy = p.clone();
     }
-    if args.budget == 0 {
-        return Err("--budget: must be at least 1 episode".into());
-    }
-    let noise = args.noise.model()?;
     let robots = RobotConfig {
         policy,
         budget: args.budget,
@@ -241,26 +315,20 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn check_levels(flag: &str, values: &[f64], max: f64) -> Result<(), String> {
-    match values
-        .iter()
-        .find(|v| !(v.is_finite() && **v >= 0.0 && **v <= max))
-    {
-        Some(v) => Err(format!("{flag}: {v} is not within [0, {max}]")),
-        None => Ok(()),
-    }
-}
-
 fn dispatch(command: &Command) -> Result<(), String> {
     match command {
         Command::Schedule { input } => schedule::run(input),
         Command::Cluster { input, seed } => cluster::run(input, *seed),
-        Command::BrainReport { seeds } => brain_report::run(*seeds),
+        Command::BrainReport { seeds } => brain_report::run(bounded("--seeds", *seeds, SEEDS)?),
         Command::Plan {
             scenario,
             seed,
             budget,
-        } => plan::run(scenario, *seed, *budget),
+        } => plan::run(
+            scenario,
+            *seed,
+            bounded("--budget", *budget, BUDGET_EPISODES)?,
+        ),
         Command::Episode(args) => run_episode(args),
         Command::Fig5 {
             trials,
@@ -268,52 +336,56 @@ fn dispatch(command: &Command) -> Result<(), String> {
             max_objects,
             experiment,
         } => {
-            if min_objects > max_objects || *min_objects == 0 {
-                return Err(format!("--min-objects {min_objects} and --max-objects {max_objects}: need 1 ≤ min ≤ max"));
-            }
-            if *max_objects > protocol::limits::MAX_OBJECTS {
-                return Err(format!(
-                    "--max-objects: at most {}",
-                    protocol::limits::MAX_OBJECTS
-                ));
-            }
+            let trials = bounded("--trials", *trials, TRIALS)?;
+            let max = bounded("--max-objects", *max_objects, 1..=MAX_OBJECTS)?;
+            // min ≤ max: the range of --min-objects ends at --max-objects.
+            let min = bounded("--min-objects", *min_objects, 1..=max)?;
+            let checked = experiment.checked()?;
             let fig = fig5::Fig5 {
-                trials: *trials,
+                trials,
                 seed: experiment.seed,
-                objects: (*min_objects, *max_objects),
-                budget: experiment.budget()?,
-                jobs: experiment.jobs()?,
-                field: experiment.field()?,
+                objects: (min, max),
+                budget: checked.budget,
+                jobs: checked.jobs,
+                field: checked.field,
             };
             fig5::run(&fig, &experiment.out)
         }
-        Command::Fig6(t) => allocation::run_fig6(t.trials, t.seed, &t.out),
-        Command::Fig7(t) => allocation::run_fig7(t.trials, t.seed, &t.out),
+        Command::Fig6(t) => {
+            allocation::run_fig6(bounded("--trials", t.trials, TRIALS)?, t.seed, &t.out)
+        }
+        Command::Fig7(t) => {
+            allocation::run_fig7(bounded("--trials", t.trials, TRIALS)?, t.seed, &t.out)
+        }
         Command::Anytime {
             budgets,
             trials,
             small_trials,
             experiment,
         } => {
-            if budgets.is_empty() || budgets.contains(&0) {
-                return Err("--budgets: give one or more budgets of at least 1 episode".into());
-            }
+            each("--budgets", budgets, BUDGET_EPISODES)?;
+            let trials = bounded("--trials", *trials, TRIALS)?;
+            let small_trials = bounded("--small-trials", *small_trials, TRIALS)?;
+            // --budget is not used here (--budgets is), but a flag given is a flag checked.
+            let checked = experiment.checked()?;
             let any = anytime::Anytime {
                 budgets: budgets.clone(),
-                trials: *trials,
-                small_trials: *small_trials,
+                trials,
+                small_trials,
                 seed: experiment.seed,
-                jobs: experiment.jobs()?,
-                field: experiment.field()?,
+                jobs: checked.jobs,
+                field: checked.field,
             };
             anytime::run(&any, &experiment.out)
         }
         Command::Sweep { trials, experiment } => {
+            let trials = bounded("--trials", *trials, TRIALS)?;
+            let checked = experiment.checked()?;
             let study = sweep::SweepStudy {
-                trials: *trials,
+                trials,
                 seed: experiment.seed,
-                jobs: experiment.jobs()?,
-                field: experiment.field()?,
+                jobs: checked.jobs,
+                field: checked.field,
             };
             sweep::run(&study, &experiment.out)
         }
@@ -324,25 +396,56 @@ fn dispatch(command: &Command) -> Result<(), String> {
             processes,
             experiment,
         } => {
-            check_levels("--sigmas", sigmas, 10.0)?;
-            check_levels("--misses", misses, 1.0)?;
+            each("--sigmas", sigmas, SIGMA_M)?;
+            each("--misses", misses, PROBABILITY)?;
+            let trials = bounded("--trials", *trials, TRIALS)?;
+            // The process runs repeat in-process layouts: at most --trials of them.
+            let processes = bounded("--processes", *processes, 0..=trials)?;
+            let checked = experiment.checked()?;
             let study = noise::NoiseStudy {
                 sigmas: sigmas.clone(),
                 misses: misses.clone(),
-                trials: *trials,
+                trials,
                 seed: experiment.seed,
-                budget: experiment.budget()?,
-                jobs: experiment.jobs()?,
-                processes: *processes,
-                field: experiment.field()?,
+                budget: checked.budget,
+                jobs: checked.jobs,
+                processes,
+                field: checked.field,
             };
             noise::run(&study, &experiment.out)
         }
     }
 }
 
+/// The command line, or the exit code: 0 after `--help` or `--version`, 2 with the usage
+/// when no command is given, else 2 after one line naming the problem.
+fn parse_command_line() -> Result<Cli, ExitCode> {
+    match Cli::try_parse() {
+        Ok(cli) => Ok(cli),
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            let _ = e.print();
+            Err(ExitCode::from(if e.use_stderr() { 2 } else { 0 }))
+        }
+        Err(e) => {
+            let text = e.render().to_string();
+            // Its first paragraph: a list of missing arguments runs over several lines.
+            let first = text.trim_start().split("\n\n").next().unwrap_or("");
+            let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
+            let line = line.trim_start_matches("error: ");
+            eprintln!("forage-lab: {line} (see --help)");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse_command_line() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     telemetry::init("warn");
     match dispatch(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,

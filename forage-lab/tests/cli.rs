@@ -201,3 +201,68 @@ fn brain_report_prints_its_tables() {
     assert!(stdout.contains("against the exact reference"));
     assert!(stdout.contains("| 5 | 15 |"));
 }
+
+#[test]
+fn the_brain_tools_refuse_flags_outside_their_range() {
+    for (args, error) in [
+        (
+            vec![
+                "plan",
+                "--scenario",
+                &scenario(),
+                "--seed",
+                "1",
+                "--budget",
+                "0",
+            ],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["brain-report", "--seeds", "0"],
+            "--seeds: 0 is outside the allowed range [1, 100]",
+        ),
+        (
+            vec!["brain-report", "--seeds", "101"],
+            "--seeds: 101 is outside the allowed range [1, 100]",
+        ),
+    ] {
+        let (code, stdout, stderr) = forage_lab(&args);
+        assert_eq!(code, Some(2), "{args:?}");
+        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{args:?}");
+        assert!(stdout.is_empty());
+    }
+}
+
+#[test]
+fn a_malformed_command_line_is_one_line_naming_the_flag() {
+    for (args, error) in [
+        (
+            vec!["fig5", "--trials", "x", "--out", "/tmp/unused"],
+            "invalid value 'x' for '--trials <TRIALS>': invalid digit found in string (see --help)",
+        ),
+        (
+            vec!["fig5"],
+            "the following required arguments were not provided: --out <OUT> (see --help)",
+        ),
+        (
+            vec!["noise", "--sigmas", "0,,1", "--out", "/tmp/unused"],
+            "invalid value '' for '--sigmas <SIGMAS>': cannot parse float from empty string (see --help)",
+        ),
+        (
+            vec!["fig6", "--trials=-1", "--out", "/tmp/unused"],
+            "invalid value '-1' for '--trials <TRIALS>': invalid digit found in string (see --help)",
+        ),
+        (
+            vec!["frobnicate"],
+            "unrecognized subcommand 'frobnicate' (see --help)",
+        ),
+    ] {
+        let (code, stdout, stderr) = forage_lab(&args);
+        assert_eq!(code, Some(2), "{args:?}");
+        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{args:?}");
+        assert!(stdout.is_empty());
+    }
+    let (code, stdout, _) = forage_lab(&["--help"]);
+    assert_eq!(code, Some(0));
+    assert!(stdout.contains("fig5"));
+}

@@ -214,11 +214,26 @@ fn sweep_measures_every_cell_and_reports_landings() {
     assert!(report.contains("time / predicted"), "{report}");
 }
 
+/// Asserts that forage-lab `args` are refused with exit code 2 and exactly `error` as the
+/// one line on stderr, writing nothing on stdout.
+fn refused(args: &[&str], error: &str) {
+    let (code, stdout, stderr) = forage_lab(args);
+    assert_eq!(code, Some(2), "{args:?}: {stderr}");
+    assert_eq!(stderr, format!("forage-lab: {error}\n"), "{args:?}");
+    assert!(stdout.is_empty(), "{args:?}: {stdout}");
+}
+
 #[test]
-fn bad_flags_are_refused_by_name() {
+fn bad_flags_are_refused_naming_flag_value_and_range() {
     let dir = out_dir("bad");
     let out = dir.to_str().unwrap();
-    for (args, flag) in [
+    let here = scenario("here.toml");
+    let many = vec!["0"; 33].join(",");
+    for (args, error) in [
+        (
+            vec!["fig5", "--trials", "0", "--out", out],
+            "--trials: 0 is outside the allowed range [1, 10000]",
+        ),
         (
             vec![
                 "fig5",
@@ -231,29 +246,169 @@ fn bad_flags_are_refused_by_name() {
                 "--out",
                 out,
             ],
-            "--min-objects",
+            "--min-objects: 30 is outside the allowed range [1, 20]",
+        ),
+        (
+            vec!["fig5", "--min-objects", "0", "--out", out],
+            "--min-objects: 0 is outside the allowed range [1, 24]",
+        ),
+        (
+            vec!["fig5", "--max-objects", "257", "--out", out],
+            "--max-objects: 257 is outside the allowed range [1, 256]",
         ),
         (
             vec!["fig5", "--trials", "1", "--budget", "0", "--out", out],
-            "--budget",
+            "--budget: 0 is outside the allowed range [1, 100000]",
         ),
-        (vec!["noise", "--sigmas=-1", "--out", out], "--sigmas"),
-        (vec!["noise", "--misses", "1.5", "--out", out], "--misses"),
-        (vec!["anytime", "--budgets", "0", "--out", out], "--budgets"),
-        (vec!["fig5", "--jobs", "0", "--out", out], "--jobs"),
-        (vec!["sweep", "--trials", "0", "--out", out], "--trials"),
+        (
+            vec!["fig5", "--budget", "100001", "--out", out],
+            "--budget: 100001 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["fig5", "--jobs", "0", "--out", out],
+            "--jobs: 0 is outside the allowed range [1, 1024]",
+        ),
+        (
+            vec!["fig5", "--jobs", "5000", "--out", out],
+            "--jobs: 5000 is outside the allowed range [1, 1024]",
+        ),
+        (
+            vec!["fig6", "--trials", "0", "--out", out],
+            "--trials: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["fig7", "--trials", "10001", "--out", out],
+            "--trials: 10001 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["anytime", "--budgets", "0", "--out", out],
+            "--budgets: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["anytime", "--budgets", "10,200000", "--out", out],
+            "--budgets: 200000 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["anytime", "--trials", "0", "--out", out],
+            "--trials: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["anytime", "--small-trials", "0", "--out", out],
+            "--small-trials: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["anytime", "--budget", "0", "--out", out],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["sweep", "--trials", "0", "--out", out],
+            "--trials: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["sweep", "--jobs", "0", "--out", out],
+            "--jobs: 0 is outside the allowed range [1, 1024]",
+        ),
+        (
+            vec!["noise", "--sigmas=-1", "--out", out],
+            "--sigmas: -1 is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["noise", "--sigmas", "0,11", "--out", out],
+            "--sigmas: 11 is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["noise", "--sigmas", "NaN", "--out", out],
+            "--sigmas: NaN is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["noise", "--sigmas", &many, "--out", out],
+            "--sigmas (number of values): 33 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["noise", "--misses", "1.5", "--out", out],
+            "--misses: 1.5 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["noise", "--trials", "0", "--out", out],
+            "--trials: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["noise", "--trials", "2", "--processes", "3", "--out", out],
+            "--processes: 3 is outside the allowed range [0, 2]",
+        ),
+        (
+            vec!["noise", "--budget", "0", "--processes", "1", "--out", out],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--team", "HeXX"],
+            "--team: unknown team `HeXX`; expected one of: HoSr, HeFr, HeRe, greedy",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--policy", "psychic"],
+            "--policy: unknown policy `psychic`; expected one of: hybrid-q, greedy",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--budget", "0"],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--miss-probability", "2"],
+            "--miss-probability: 2 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--noise-sigma", "1e300"],
+            &format!(
+                "--noise-sigma: {} is outside the allowed range [0, 10]",
+                1e300
+            ),
+        ),
+        // Flags are checked before the scenario is read.
+        (
+            vec![
+                "episode",
+                "--scenario",
+                "/nonexistent.toml",
+                "--noise-sigma",
+                "20",
+            ],
+            "--noise-sigma: 20 is outside the allowed range [0, 10]",
+        ),
     ] {
-        let (code, _, stderr) = forage_lab(&args);
-        assert_eq!(code, Some(2), "{args:?}");
-        assert!(stderr.contains(flag), "{args:?}: {stderr}");
+        refused(&args, error);
     }
-    let (code, _, stderr) = forage_lab(&[
-        "episode",
-        "--scenario",
-        &scenario("here.toml"),
-        "--team",
-        "HeXX",
-    ]);
+    assert!(!dir.exists(), "nothing ran, so --out was never created");
+}
+
+#[test]
+fn experiments_check_their_scenario_before_running_or_starting_anything() {
+    let dir = out_dir("bad-field");
+    let out = dir.to_str().unwrap();
+    let bad = dir.with_extension("toml");
+    let text = std::fs::read_to_string(scenario("default.toml"))
+        .unwrap()
+        .replace("radius = 1.0", "radius = -2.0");
+    std::fs::write(&bad, text).unwrap();
+    let bad = bad.to_str().unwrap();
+    for command in ["fig5", "anytime", "sweep", "noise"] {
+        let mut args = vec![command, "--trials", "1", "--scenario", bad, "--out", out];
+        if command == "noise" {
+            // The process comparison would start real teams: the field is refused first.
+            args.extend(["--processes", "1"]);
+        }
+        let (code, stdout, stderr) = forage_lab(&args);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(stdout.is_empty());
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.starts_with(&format!("forage-lab: --scenario {bad}: "))
+                && stderr.contains("deposit.radius"),
+            "{args:?}: {stderr}"
+        );
+    }
+    let (code, _, stderr) = forage_lab(&["episode", "--scenario", bad]);
+    let _ = std::fs::remove_file(bad);
     assert_eq!(code, Some(2));
-    assert!(stderr.contains("--team"), "{stderr}");
+    assert!(stderr.contains("deposit.radius"), "{stderr}");
+    assert!(!dir.exists(), "nothing ran, so --out was never created");
 }

@@ -9,7 +9,7 @@
 //! | `NS/sensation-ready`       | event                   | world      | wakes the robots           |
 //! | `NS/robot/K/command`       | pub-sub `Command`       | 1 (robot K)| one service per robot      |
 //! | `NS/command-ready`         | event                   | robots     | wakes the world            |
-//! | `NS/team`                  | pub-sub `[u8]` slice    | robots     | bincode `TeamMessage`s     |
+//! | `NS/team`                  | pub-sub `[u8]` slice    | robots, world | bincode `TeamMessage`s  |
 //!
 //! [`namespace_files`] and [`remove_namespace_files`] are the one place that knows where a
 //! namespace's iceoryx2 files are on the host; launchers call them once every process of
@@ -126,7 +126,8 @@ pub fn team_service(
     let name = namespace.team_service();
     node.service_builder(&service_name(&name)?)
         .publish_subscribe::<[u8]>()
-        .max_publishers(MAX_ROBOTS + 1)
+        // Every robot, the world (its goal switches) and an observer.
+        .max_publishers(MAX_ROBOTS + 2)
         .max_subscribers(MAX_ROBOTS + 2)
         .max_nodes(MAX_NODES)
         .history_size(0)

@@ -327,6 +327,10 @@ pub struct Command {
     pub _reserved: u8,
     pub pick: [u16; MAX_PICK],
     pub _reserved2: [u8; 4],
+    /// The per-episode secret the launcher gave robot `robot_id`'s process, which proves
+    /// that this command comes from that process ([`RobotSecret`]); zero in-process and
+    /// when the world was given no secrets.
+    pub secret: RobotSecret,
 }
 
 impl Command {
@@ -374,10 +378,121 @@ impl Command {
     }
 }
 
+/// A per-episode secret of one robot: 128 random bits from the OS that the launcher hands
+/// out of band to the world-server (every robot's, in [`RobotSecret::WORLD_ENV`]) and to
+/// robot K's process (its own, in [`RobotSecret::ROBOT_ENV`]). Robot K stamps it into
+/// every command; the world accepts robot K's commands only with robot K's secret,
+/// compared in constant time ([`RobotSecret::matches`]).
+///
+/// It tells robot K's process from a stray, buggy or impostor process; it is no defence
+/// against a process of the same user, which can read the shared memory (the command
+/// samples) and the environment of the team's processes (`/proc/PID/environ`).
+#[derive(Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[repr(C)]
+pub struct RobotSecret(pub [u8; 16]);
+
+impl RobotSecret {
+    /// No secret: in-process, or a robot started without one.
+    pub const NONE: RobotSecret = RobotSecret([0; 16]);
+    /// The world-server's variable: every robot's secret in hex, comma-separated, robot 0
+    /// first (at least as many as the arena has robots).
+    pub const WORLD_ENV: &'static str = "THINKALIKE_ROBOT_SECRETS";
+    /// A robot-agent's variable: its own secret in hex.
+    pub const ROBOT_ENV: &'static str = "THINKALIKE_ROBOT_SECRET";
+
+    /// A secret from exactly 32 hex digits.
+    pub fn from_hex(hex: &str) -> Result<Self, String> {
+        let hex = hex.trim();
+        if hex.len() != 32 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(format!(
+                "a robot secret is 32 hex digits (got {} characters)",
+                hex.len()
+            ));
+        }
+        let mut bytes = [0u8; 16];
+        for (byte, pair) in bytes.iter_mut().zip(hex.as_bytes().chunks(2)) {
+            let pair = std::str::from_utf8(pair).map_err(|e| e.to_string())?;
+            *byte = u8::from_str_radix(pair, 16).map_err(|e| e.to_string())?;
+        }
+        Ok(Self(bytes))
+    }
+
+    /// Comma-separated secrets, as in [`RobotSecret::WORLD_ENV`].
+    pub fn list_from_hex(list: &str) -> Result<Vec<Self>, String> {
+        list.split(',')
+            .enumerate()
+            .map(|(robot, hex)| Self::from_hex(hex).map_err(|e| format!("robot {robot}: {e}")))
+            .collect()
+    }
+
+    /// The 32 hex digits of the secret.
+    pub fn to_hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// Whether two secrets are equal, in time independent of where they differ.
+    pub fn matches(&self, other: &RobotSecret) -> bool {
+        let difference = self
+            .0
+            .iter()
+            .zip(&other.0)
+            .fold(0u8, |acc, (a, b)| acc | (a ^ b));
+        // Keep the compiler from turning the fold into an early-exit comparison.
+        std::hint::black_box(difference) == 0
+    }
+}
+
+/// Never prints the secret itself (commands are logged with `{:?}`).
+impl std::fmt::Debug for RobotSecret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if *self == Self::NONE {
+            f.write_str("RobotSecret(none)")
+        } else {
+            f.write_str("RobotSecret(..)")
+        }
+    }
+}
+
 /// A [`Sensation`]'s size, bytes: what the world writes into shared memory every tick
 /// (at [`MAX_ROBOTS`] robots and [`MAX_OBJECTS`] objects, whatever the arena holds).
 pub const SENSATION_BYTES: usize = 4192;
 /// A [`Command`]'s size, bytes.
-pub const COMMAND_BYTES: usize = 48;
+pub const COMMAND_BYTES: usize = 64;
 const _: () = assert!(std::mem::size_of::<Sensation>() == SENSATION_BYTES);
 const _: () = assert!(std::mem::size_of::<Command>() == COMMAND_BYTES);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn secrets_round_trip_through_hex_and_compare_whole() {
+        let secret = RobotSecret([
+            0x00, 0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x88, 0x99, 0xaa, 0xbb, 0xcc, 0xdd,
+            0xee, 0xff,
+        ]);
+        let hex = secret.to_hex();
+        assert_eq!(hex, "00112233445566778899aabbccddeeff");
+        assert_eq!(RobotSecret::from_hex(&hex), Ok(secret));
+        assert_eq!(RobotSecret::from_hex(&hex.to_uppercase()), Ok(secret));
+        assert!(secret.matches(&secret));
+        for byte in 0..16 {
+            let mut other = secret;
+            other.0[byte] ^= 0x01;
+            assert!(!secret.matches(&other), "differs in byte {byte}");
+        }
+        assert!(!secret.matches(&RobotSecret::NONE));
+        for bad in ["", "0011", &format!("{hex}00"), &hex.replace('a', "g")] {
+            assert!(RobotSecret::from_hex(bad).is_err(), "{bad:?}");
+        }
+        let list = format!("{hex},{}", RobotSecret::NONE.to_hex());
+        assert_eq!(
+            RobotSecret::list_from_hex(&list),
+            Ok(vec![secret, RobotSecret::NONE])
+        );
+        let bad_list = RobotSecret::list_from_hex(&format!("{hex},xyz")).unwrap_err();
+        assert!(bad_list.starts_with("robot 1:"), "{bad_list}");
+        assert_eq!(format!("{secret:?}"), "RobotSecret(..)", "never printed");
+    }
+}

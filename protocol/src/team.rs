@@ -5,6 +5,12 @@
 //! of the plan they computed, so that disagreements between brains can be seen. Messages
 //! travel bincode-encoded on a `[u8]` slice service, bounded by
 //! [`MAX_TEAM_MESSAGE_BYTES`](crate::limits::MAX_TEAM_MESSAGE_BYTES).
+//!
+//! The world-server speaks on the channel too, as [`WORLD_SENDER`]: it announces goal
+//! switches ([`TeamBody::SetGoal`]), and only it may. Every sender numbers its messages
+//! (`seq`, from 0), so that a receiver sees the messages it lost when the channel
+//! overwrote its oldest (the channel's buffers overflow safely, dropping the oldest).
+//! The channel is not authenticated: any process of the namespace can publish on it.
 
 use serde::{Deserialize, Serialize};
 
@@ -13,9 +19,16 @@ use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
 use crate::messages::Stamp;
 use crate::validate::Rejection;
 
+/// The sender id of the world-server on the team channel (robots are 0..MAX_ROBOTS).
+pub const WORLD_SENDER: u32 = u32::MAX;
+
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TeamMessage {
+    /// A robot id, or [`WORLD_SENDER`].
     pub sender: u32,
+    /// The sender's count of the messages it sent before this one: a gap in a sender's
+    /// sequence is messages lost on the way.
+    pub seq: u64,
     pub stamp: Stamp,
     pub body: TeamBody,
 }
@@ -27,7 +40,8 @@ pub enum TeamBody {
     /// The digest of the plan the sender computed at `stamp.tick`.
     PlanDigest { digest: u64 },
     /// Every robot switches its team objective at `from_tick` (the paper's DP → RS path).
-    /// Senders choose `from_tick` far enough ahead that every robot hears it in time.
+    /// Only the world sends it ([`WORLD_SENDER`]), ahead of `from_tick` so that every
+    /// robot hears it in time; one heard when `from_tick` is already past is dropped.
     SetGoal { goal: TeamGoal, from_tick: u64 },
 }
 
@@ -38,6 +52,22 @@ pub enum TeamGoal {
     Time,
     /// The least total distance driven (energy).
     Energy,
+}
+
+impl TeamGoal {
+    /// The name used on command lines and in summaries.
+    pub fn label(self) -> &'static str {
+        match self {
+            TeamGoal::Time => "time",
+            TeamGoal::Energy => "energy",
+        }
+    }
+
+    pub fn from_label(label: &str) -> Option<Self> {
+        [TeamGoal::Time, TeamGoal::Energy]
+            .into_iter()
+            .find(|g| g.label() == label)
+    }
 }
 
 impl TeamMessage {
@@ -52,10 +82,22 @@ impl TeamMessage {
                 field: "team message".into(),
                 problem: e.to_string(),
             })?;
-        if message.sender as usize >= MAX_ROBOTS {
+        let from_world = message.sender == WORLD_SENDER;
+        if message.sender as usize >= MAX_ROBOTS && !from_world {
             return Err(Rejection {
                 field: "sender".into(),
                 problem: format!("{} is out of range", message.sender),
+            });
+        }
+        let world_body = matches!(message.body, TeamBody::SetGoal { .. });
+        if from_world != world_body {
+            return Err(Rejection {
+                field: "sender".into(),
+                problem: if from_world {
+                    "the world sends only goal switches".into()
+                } else {
+                    format!("robot {} may not switch the team goal", message.sender)
+                },
             });
         }
         if let TeamBody::Hello { policy } = &message.body {
@@ -78,6 +120,7 @@ mod tests {
     fn messages_round_trip_and_bad_senders_are_rejected() {
         let message = TeamMessage {
             sender: 2,
+            seq: 7,
             stamp: Stamp {
                 tick: 10,
                 monotonic_ns: 5,
@@ -98,5 +141,39 @@ mod tests {
             TeamMessage::decode(&[0xff; 3]).unwrap_err().field,
             "team message"
         );
+    }
+
+    #[test]
+    fn only_the_world_switches_the_goal_and_it_says_nothing_else() {
+        let goal = TeamBody::SetGoal {
+            goal: TeamGoal::Energy,
+            from_tick: 40,
+        };
+        let message = |sender, body| TeamMessage {
+            sender,
+            seq: 0,
+            stamp: Stamp::default(),
+            body,
+        };
+        let from_world = message(WORLD_SENDER, goal.clone());
+        assert_eq!(
+            TeamMessage::decode(&from_world.encode().unwrap()).unwrap(),
+            from_world
+        );
+        let from_robot = message(1, goal);
+        let rejection = TeamMessage::decode(&from_robot.encode().unwrap()).unwrap_err();
+        assert!(rejection.problem.contains("may not switch"), "{rejection}");
+        let world_digest = message(WORLD_SENDER, TeamBody::PlanDigest { digest: 1 });
+        let rejection = TeamMessage::decode(&world_digest.encode().unwrap()).unwrap_err();
+        assert!(
+            rejection.problem.contains("only goal switches"),
+            "{rejection}"
+        );
+        assert_eq!(TeamGoal::from_label("energy"), Some(TeamGoal::Energy));
+        assert_eq!(
+            TeamGoal::from_label(TeamGoal::Time.label()),
+            Some(TeamGoal::Time)
+        );
+        assert_eq!(TeamGoal::from_label("speed"), None);
     }
 }

@@ -47,8 +47,13 @@ pub trait WorldLink {
     /// from, which validation checks.
     fn receive_commands(&mut self) -> Result<Vec<(usize, Command)>, Self::Error>;
 
-    /// The team messages received since the last call, as [`RobotLink::team_messages`].
+    /// The team messages received since the last call, as [`RobotLink::team_messages`]
+    /// (the world's own announcements included).
     fn team_messages(&mut self) -> Result<Vec<Result<TeamMessage, String>>, Self::Error>;
+
+    /// Announces a message of the world ([`crate::team::WORLD_SENDER`]) to the team; the
+    /// link stamps the send time.
+    fn send_team(&mut self, message: &TeamMessage) -> Result<(), Self::Error>;
 }
 
 /// An in-memory transport for in-process episodes: one shared bus, a [`WorldLink`] for
@@ -140,6 +145,21 @@ pub mod memory {
         fn team_messages(&mut self) -> Result<Vec<Result<TeamMessage, String>>, Never> {
             Ok(decode_from(&lock(&self.bus).team, &mut self.team_read))
         }
+
+        fn send_team(&mut self, message: &TeamMessage) -> Result<(), Never> {
+            publish_team(&self.bus, message);
+            Ok(())
+        }
+    }
+
+    /// Encodes and appends a team message, stamped with the send time. A message too
+    /// large for the wire is dropped here, as iceoryx2 would refuse it.
+    fn publish_team(bus: &Mutex<Bus>, message: &TeamMessage) {
+        let mut message = message.clone();
+        message.stamp.monotonic_ns = clock::monotonic_ns();
+        if let Ok(bytes) = message.encode() {
+            lock(bus).team.push(bytes);
+        }
     }
 
     impl RobotLink for MemoryRobot {
@@ -165,12 +185,7 @@ pub mod memory {
         }
 
         fn send_team(&mut self, message: &TeamMessage) -> Result<(), Never> {
-            let mut message = message.clone();
-            message.stamp.monotonic_ns = clock::monotonic_ns();
-            // A message too large for the wire is dropped here as iceoryx2 would refuse it.
-            if let Ok(bytes) = message.encode() {
-                lock(&self.bus).team.push(bytes);
-            }
+            publish_team(&self.bus, message);
             Ok(())
         }
     }
@@ -205,6 +220,7 @@ mod tests {
             .unwrap();
         let message = TeamMessage {
             sender: 0,
+            seq: 0,
             stamp: Stamp::default(),
             body: TeamBody::PlanDigest { digest: 7 },
         };

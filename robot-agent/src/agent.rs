@@ -1,7 +1,8 @@
 //! One robot's turn, over any transport: the loop body the robot-agent process and the
 //! in-process experiments share.
 //!
-//! A turn reads the team channel (a goal switch is handed to the policy), takes the
+//! A turn reads the team channel (a goal switch is handed to the policy, unless its
+//! `from_tick` is already past: a tick this robot answered), takes the
 //! newest sensation, validates it, and — once per tick — asks the policy for a command,
 //! sends it, and announces the plan digest whenever it changes. The first answer is
 //! preceded by a hello naming the policy. Waiting, clocks and timeouts belong to the
@@ -66,6 +67,8 @@ pub struct Agent {
     answered: Option<u64>,
     last_digest: Option<u64>,
     rejected: u64,
+    /// Team messages sent so far: the next one's sequence number.
+    sent: u64,
 }
 
 impl Agent {
@@ -76,6 +79,7 @@ impl Agent {
             answered: None,
             last_digest: None,
             rejected: 0,
+            sent: 0,
         }
     }
 
@@ -113,6 +117,20 @@ impl Agent {
     fn read_team<L: RobotLink>(&mut self, link: &mut L) -> Result<(), TurnError<L::Error>> {
         for message in link.team_messages().map_err(TurnError::Link)? {
             match message {
+                Ok(TeamMessage {
+                    body: TeamBody::SetGoal { goal, from_tick },
+                    ..
+                }) if self.answered.is_some_and(|answered| from_tick <= answered) => {
+                    // Too late: this robot already acted on tick `from_tick`, and would
+                    // switch at another tick than the rest of the team.
+                    warn!(
+                        robot = self.id,
+                        from_tick,
+                        answered = self.answered,
+                        ?goal,
+                        "ignored a goal switch whose from_tick is already past"
+                    );
+                }
                 Ok(TeamMessage {
                     body: TeamBody::SetGoal { goal, from_tick },
                     ..
@@ -187,13 +205,16 @@ impl Agent {
     }
 
     fn say<L: RobotLink>(
-        &self,
+        &mut self,
         link: &mut L,
         tick: u64,
         body: TeamBody,
     ) -> Result<(), TurnError<L::Error>> {
+        let seq = self.sent;
+        self.sent += 1;
         let message = TeamMessage {
             sender: self.id as u32,
+            seq,
             stamp: Stamp {
                 tick,
                 monotonic_ns: 0,
@@ -201,5 +222,87 @@ impl Agent {
             body,
         };
         link.send_team(&message).map_err(TurnError::Link)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::sensation;
+    use crate::policy::Decision;
+    use protocol::team::{TeamGoal, WORLD_SENDER};
+    use protocol::transport::{memory, WorldLink};
+    use protocol::{Capability, Command};
+    use std::sync::{Arc, Mutex};
+
+    /// Records the goal switches it is handed; its plan digest is the sensation's tick.
+    struct Recorder(Arc<Mutex<Vec<(TeamGoal, u64)>>>);
+
+    impl Policy for Recorder {
+        fn name(&self) -> &'static str {
+            "recorder"
+        }
+
+        fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
+            Decision {
+                command: Command::drive(me, [0.0, 0.0]),
+                plan_digest: sensation.stamp.tick,
+            }
+        }
+
+        fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {
+            self.0.lock().unwrap().push((goal, from_tick));
+        }
+    }
+
+    fn set_goal(from_tick: u64, seq: u64) -> TeamMessage {
+        TeamMessage {
+            sender: WORLD_SENDER,
+            seq,
+            stamp: Stamp::default(),
+            body: TeamBody::SetGoal {
+                goal: TeamGoal::Energy,
+                from_tick,
+            },
+        }
+    }
+
+    #[test]
+    fn a_goal_switch_is_obeyed_unless_its_tick_was_already_answered() {
+        let (mut world, mut links) = memory::bus(1);
+        let heard = Arc::new(Mutex::new(Vec::new()));
+        let mut agent = Agent::new(0, Box::new(Recorder(heard.clone())));
+        let mut s = sensation(&[([1.0, 1.0], Capability::P2)], &[[2.0, 2.0]]);
+        for tick in 0..5 {
+            s.stamp.tick = tick;
+            world.publish_sensation(&s).unwrap();
+            assert_eq!(agent.turn(&mut links[0]).unwrap(), Turn::Answered { tick });
+        }
+        // Tick 4 answered: a switch from tick 4 comes too late, one from tick 5 in time.
+        world.send_team(&set_goal(4, 0)).unwrap();
+        world.send_team(&set_goal(5, 1)).unwrap();
+        assert_eq!(agent.turn(&mut links[0]).unwrap(), Turn::Quiet);
+        assert_eq!(*heard.lock().unwrap(), vec![(TeamGoal::Energy, 5)]);
+    }
+
+    #[test]
+    fn team_messages_are_numbered_from_zero() {
+        let (mut world, mut links) = memory::bus(1);
+        let mut agent = Agent::new(0, Box::new(Recorder(Arc::default())));
+        let mut s = sensation(&[([1.0, 1.0], Capability::P2)], &[[2.0, 2.0]]);
+        for tick in 0..3 {
+            s.stamp.tick = tick;
+            world.publish_sensation(&s).unwrap();
+            agent.turn(&mut links[0]).unwrap();
+        }
+        let said: Vec<(u64, bool)> = world
+            .team_messages()
+            .unwrap()
+            .into_iter()
+            .map(|m| m.unwrap())
+            .map(|m| (m.seq, matches!(m.body, TeamBody::Hello { .. })))
+            .collect();
+        // A hello, then a digest per tick (the digest is the tick, so it changes).
+        assert_eq!(said, vec![(0, true), (1, false), (2, false), (3, false)]);
     }
 }

@@ -4,7 +4,9 @@
 //! the world's sensation event wakes it, validates the newest sensation, asks its policy
 //! for a command, and publishes the command on its own command service. It exits 0 when
 //! the episode is over, 2 on bad input, 3 when the world-server goes silent, 4 when the
-//! world declared it dead (it stopped answering in time).
+//! world declared it dead (it stopped answering in time). Bad input is one line on stderr
+//! naming the flag, the value and the allowed range (a malformed command line too);
+//! `--check` checks every flag as a run would and exits, joining no team.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -17,13 +19,15 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
+use protocol::bounds::within;
 use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
 use protocol::limits::MAX_ROBOTS;
+use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::transport::RobotLink;
 use protocol::{clock, Command, Namespace, Sensation};
 use robot_agent::agent::{Agent, Leave, Turn, TurnError};
-use robot_agent::noise_flags::NoiseFlags;
+use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, BUDGET_MS};
 use robot_agent::policy::Policy;
 use robot_agent::registry::{self, PolicyOptions};
 use tracing::{debug, info, warn};
@@ -75,12 +79,12 @@ impl Cli {
             "energy" => protocol::team::TeamGoal::Energy,
             other => return Err(format!("--goal: `{other}` is not \"time\" or \"energy\"")),
         };
-        if self.budget == 0 {
-            return Err("--budget: must be at least 1 episode".into());
-        }
+        let bounded = |e: protocol::bounds::OutOfRange| e.to_string();
+        within("--budget", self.budget, BUDGET_EPISODES).map_err(bounded)?;
         brain.learning.budget = match self.budget_ms {
-            Some(0) => return Err("--budget-ms: must be at least 1 ms".into()),
-            Some(ms) => Budget::WallClock(Duration::from_millis(ms)),
+            Some(ms) => Budget::WallClock(Duration::from_millis(
+                within("--budget-ms", ms, BUDGET_MS).map_err(bounded)?,
+            )),
             None => Budget::Episodes(self.budget),
         };
         brain.learning.seed = self.brain_seed;
@@ -88,6 +92,9 @@ impl Cli {
         Ok(options)
     }
 }
+
+/// `--world-timeout-s`, s: from a blink to an hour.
+const WORLD_TIMEOUT_S: std::ops::RangeInclusive<f64> = 0.01..=3600.0;
 
 /// How long the WaitSet sleeps before the robot looks around anyway.
 const WAKE_CHECK: Duration = Duration::from_millis(100);
@@ -100,21 +107,20 @@ enum Exit {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse_command_line() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     init_tracing(cli.id);
     let namespace = match Namespace::resolve(cli.namespace.as_deref()) {
         Ok(ns) => ns,
         Err(e) => return bad_input(&format!("--namespace: {e}")),
     };
-    if cli.id >= MAX_ROBOTS {
-        return bad_input(&format!(
-            "--id: {} is out of range (at most {})",
-            cli.id,
-            MAX_ROBOTS - 1
-        ));
+    if let Err(e) = within("--id", cli.id, 0..=MAX_ROBOTS - 1) {
+        return bad_input(&e.to_string());
     }
-    if !(cli.world_timeout_s.is_finite() && cli.world_timeout_s > 0.0) {
-        return bad_input("--world-timeout-s: must be a positive number of seconds");
+    if let Err(e) = within("--world-timeout-s", cli.world_timeout_s, WORLD_TIMEOUT_S) {
+        return bad_input(&e.to_string());
     }
     let options = match cli.policy_options() {
         Ok(options) => options,
@@ -124,10 +130,14 @@ fn main() -> ExitCode {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
     };
+    let secret = match robot_secret() {
+        Ok(secret) => secret,
+        Err(message) => return bad_input(&message),
+    };
     if cli.check {
         return ExitCode::SUCCESS;
     }
-    match run(&cli, &namespace, policy) {
+    match run(&cli, &namespace, policy, secret) {
         Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
         Ok(Exit::WorldSilent) => ExitCode::from(3),
         Ok(Exit::DeclaredDead) => ExitCode::from(4),
@@ -138,9 +148,42 @@ fn main() -> ExitCode {
     }
 }
 
+/// The secret the launcher gave this robot (`$THINKALIKE_ROBOT_SECRET`), stamped into
+/// every command so that the world knows this process is robot `--id`; none when it was
+/// started by hand (a world given secrets then refuses its commands).
+fn robot_secret() -> Result<RobotSecret, String> {
+    match std::env::var(RobotSecret::ROBOT_ENV) {
+        Ok(hex) => {
+            RobotSecret::from_hex(&hex).map_err(|e| format!("${}: {e}", RobotSecret::ROBOT_ENV))
+        }
+        Err(std::env::VarError::NotPresent) => Ok(RobotSecret::NONE),
+        Err(e) => Err(format!("${}: {e}", RobotSecret::ROBOT_ENV)),
+    }
+}
+
 fn bad_input(message: &str) -> ExitCode {
     eprintln!("robot-agent: {message}");
     ExitCode::from(2)
+}
+
+/// The command line, or the exit code: 0 after `--help` or `--version`, else 2 after one
+/// line naming the problem (clap's first line, without its usage and tips).
+fn parse_command_line() -> Result<Cli, ExitCode> {
+    match Cli::try_parse() {
+        Ok(cli) => Ok(cli),
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            Err(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            let text = e.render().to_string();
+            // Its first paragraph: a list of missing arguments runs over several lines.
+            let first = text.trim_start().split("\n\n").next().unwrap_or("");
+            let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
+            let line = line.trim_start_matches("error: ");
+            Err(bad_input(&format!("{line} (see --help)")))
+        }
+    }
 }
 
 fn init_tracing(id: usize) {
@@ -155,6 +198,8 @@ struct IpcRobotLink {
     command_ready: Notifier<ipc::Service>,
     team: Publisher<ipc::Service, [u8], ()>,
     team_inbox: Subscriber<ipc::Service, [u8], ()>,
+    /// Stamped into every command.
+    secret: RobotSecret,
 }
 
 impl RobotLink for IpcRobotLink {
@@ -187,6 +232,7 @@ impl RobotLink for IpcRobotLink {
     fn send_command(&mut self, mut command: Command) -> Result<(), IpcError> {
         command.stamp.monotonic_ns = clock::monotonic_ns();
         command.pid = std::process::id();
+        command.secret = self.secret;
         self.commands
             .send_copy(command)
             .map_err(|e| ipc_error("send command")(&e))?;
@@ -218,8 +264,10 @@ fn open_link(
     node: &Node<ipc::Service>,
     namespace: &Namespace,
     id: usize,
+    secret: RobotSecret,
 ) -> Result<IpcRobotLink, IpcError> {
     Ok(IpcRobotLink {
+        secret,
         sensations: services::sensation_service(node, namespace)?
             .subscriber_builder()
             .create()
@@ -248,10 +296,15 @@ fn open_link(
     })
 }
 
-fn run(cli: &Cli, namespace: &Namespace, policy: Box<dyn Policy>) -> Result<Exit, IpcError> {
+fn run(
+    cli: &Cli,
+    namespace: &Namespace,
+    policy: Box<dyn Policy>,
+    secret: RobotSecret,
+) -> Result<Exit, IpcError> {
     let id = cli.id;
     let node = services::node(namespace, &namespace.robot_node(id))?;
-    let mut link = open_link(&node, namespace, id)?;
+    let mut link = open_link(&node, namespace, id, secret)?;
     let wake = services::sensation_event(&node, namespace)?
         .listener_builder()
         .create()

@@ -1,12 +1,28 @@
 //! The perception-noise flags every shell that starts robots shares (robot-agent and
 //! `forage-lab episode`): one declaration, one check, the same names everywhere, and the
-//! way back from a noise model to the flags (for shells that start robot-agents).
+//! way back from a noise model to the flags (for shells that start robot-agents). The
+//! ranges of the brain's other flags, which the same shells (and forage-lab's
+//! experiments) take, are here too, so that every shell allows the same values.
+
+use std::ops::RangeInclusive;
 
 use brain::sensation::NoiseModel;
+use protocol::bounds::within;
 
 const SIGMA: &str = "noise-sigma";
 const MISS: &str = "miss-probability";
 const ROLE_MISREAD: &str = "role-misread-probability";
+
+/// `--noise-sigma`, m: beyond a few metres noise drowns every arena the scenarios allow.
+pub const SIGMA_M: RangeInclusive<f64> = 0.0..=10.0;
+/// `--miss-probability`, `--role-misread-probability`.
+pub const PROBABILITY: RangeInclusive<f64> = 0.0..=1.0;
+/// `--budget`: learning episodes per plan (T_b). 400 take 24 ms on the default scenario
+/// (release, docs/BRAIN.md), so 100 000 take seconds per plan; the experiments use up to
+/// 1 600.
+pub const BUDGET_EPISODES: RangeInclusive<u32> = 1..=100_000;
+/// `--budget-ms`: a wall-clock learning budget per plan, ms (at most a minute).
+pub const BUDGET_MS: RangeInclusive<u64> = 1..=60_000;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct NoiseFlags {
@@ -22,22 +38,16 @@ pub struct NoiseFlags {
 }
 
 impl NoiseFlags {
-    /// The checked noise model; an error names the flag and the problem.
+    /// The checked noise model; an error names the flag, the value and the allowed range.
     pub fn model(&self) -> Result<NoiseModel, String> {
-        let sigma = self.noise_sigma;
-        if !(sigma.is_finite() && sigma >= 0.0) {
-            return Err(format!("--{SIGMA}: {sigma} is not a distance >= 0"));
-        }
-        for (flag, p) in [
-            (MISS, self.miss_probability),
-            (ROLE_MISREAD, self.role_misread_probability),
-        ] {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(format!("--{flag}: {p} is not a probability in [0, 1]"));
-            }
-        }
+        let bounded = |flag: &str, value: f64, range: RangeInclusive<f64>| {
+            within(&format!("--{flag}"), value, range).map_err(|e| e.to_string())
+        };
+        bounded(SIGMA, self.noise_sigma, SIGMA_M)?;
+        bounded(MISS, self.miss_probability, PROBABILITY)?;
+        bounded(ROLE_MISREAD, self.role_misread_probability, PROBABILITY)?;
         Ok(NoiseModel {
-            position_sigma: sigma,
+            position_sigma: self.noise_sigma,
             miss_probability: self.miss_probability,
             role_misread_probability: self.role_misread_probability,
         })
@@ -76,10 +86,22 @@ mod tests {
         };
         let args = std::iter::once("robot".to_owned()).chain(NoiseFlags::args(&model));
         assert_eq!(Cli::parse_from(args).noise.model(), Ok(model));
-        for (flag, value) in [(SIGMA, "-1"), (MISS, "1.5"), (ROLE_MISREAD, "NaN")] {
+        for (flag, value, allowed) in [
+            (SIGMA, "-1", "[0, 10]"),
+            (SIGMA, "1e300", "[0, 10]"),
+            (SIGMA, "inf", "[0, 10]"),
+            (MISS, "1.5", "[0, 1]"),
+            (ROLE_MISREAD, "NaN", "[0, 1]"),
+        ] {
             let cli = Cli::parse_from(["robot", &format!("--{flag}={value}")]);
             let error = cli.noise.model().unwrap_err();
-            assert!(error.starts_with(&format!("--{flag}:")), "{error}");
+            let shown = value.parse::<f64>().unwrap().to_string();
+            assert_eq!(
+                error,
+                format!("--{flag}: {shown} is outside the allowed range {allowed}")
+            );
         }
+        let edge = Cli::parse_from(["robot", "--noise-sigma=10", "--miss-probability=1"]);
+        assert!(edge.noise.model().is_ok(), "the ranges are closed");
     }
 }

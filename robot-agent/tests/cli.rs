@@ -1,4 +1,5 @@
-//! The robot-agent's command line: bad input gets a clear error and exit code 2.
+//! The robot-agent's command line: bad input gets one clear line, naming the flag, the
+//! value and the allowed range, and exit code 2, before any IPC (no shared memory left).
 
 use std::process::Command;
 
@@ -74,6 +75,148 @@ fn bad_brain_flags_are_refused_naming_the_flag() {
         assert_eq!(code, Some(2), "{stderr}");
         assert!(stderr.contains(flag), "{flag}: {stderr}");
     }
+}
+
+/// Asserts that `args` (with `--check`, and without) are refused with exit code 2 and
+/// exactly `error` as the one line on stderr, leaving no file in shared memory.
+fn refused(args: &[&str], error: &str) {
+    let ns = format!("cli-range-{}", std::process::id());
+    for check in [true, false] {
+        let mut all = vec!["--namespace", &ns];
+        all.extend(args);
+        if check {
+            all.push("--check");
+        }
+        let output = Command::new(env!("CARGO_BIN_EXE_robot-agent"))
+            .env("THINKALIKE_LOG", "error")
+            .args(&all)
+            .output()
+            .expect("run robot-agent");
+        let namespace = protocol::Namespace::new(&ns).unwrap();
+        let left = protocol::ipc::namespace_files(&namespace);
+        protocol::ipc::remove_namespace_files(&namespace).unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{all:?}: {stderr}");
+        assert_eq!(stderr, format!("robot-agent: {error}\n"), "{all:?}");
+        assert!(output.stdout.is_empty(), "{all:?}");
+        assert!(left.is_empty(), "{all:?} left {left:?}");
+    }
+}
+
+#[test]
+fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
+    for (args, error) in [
+        (
+            vec!["--id", "32"],
+            "--id: 32 is outside the allowed range [0, 31]",
+        ),
+        (
+            vec!["--id", "0", "--noise-sigma", "1e300"],
+            &format!("--noise-sigma: {} is outside the allowed range [0, 10]", 1e300),
+        ),
+        (
+            vec!["--id", "0", "--noise-sigma=-0.5"],
+            "--noise-sigma: -0.5 is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["--id", "0", "--noise-sigma", "NaN"],
+            "--noise-sigma: NaN is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["--id", "0", "--miss-probability", "1.5"],
+            "--miss-probability: 1.5 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["--id", "0", "--role-misread-probability", "inf"],
+            "--role-misread-probability: inf is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["--id", "0", "--budget", "0"],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["--id", "0", "--budget", "4000000000"],
+            "--budget: 4000000000 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["--id", "0", "--budget-ms", "0"],
+            "--budget-ms: 0 is outside the allowed range [1, 60000]",
+        ),
+        (
+            vec!["--id", "0", "--budget-ms", "3600000"],
+            "--budget-ms: 3600000 is outside the allowed range [1, 60000]",
+        ),
+        (
+            vec!["--id", "0", "--world-timeout-s", "0"],
+            "--world-timeout-s: 0 is outside the allowed range [0.01, 3600]",
+        ),
+        (
+            vec!["--id", "0", "--world-timeout-s", "1e30"],
+            &format!("--world-timeout-s: {} is outside the allowed range [0.01, 3600]", 1e30),
+        ),
+        (
+            vec!["--id", "0", "--goal", "speed"],
+            "--goal: `speed` is not \"time\" or \"energy\"",
+        ),
+        // Malformed values: clap's first line, naming the flag and the value.
+        (
+            vec!["--id", "-1"],
+            "unexpected argument '-1' found (see --help)",
+        ),
+        (
+            vec!["--id", "zero"],
+            "invalid value 'zero' for '--id <ID>': invalid digit found in string (see --help)",
+        ),
+        (
+            vec!["--id", "0", "--budget", "5", "--budget-ms", "5"],
+            "the argument '--budget <BUDGET>' cannot be used with '--budget-ms <BUDGET_MS>' (see --help)",
+        ),
+        (
+            vec!["--id", "0", "--brain-seed", "18446744073709551616"],
+            "invalid value '18446744073709551616' for '--brain-seed <BRAIN_SEED>': number too large to fit in target type (see --help)",
+        ),
+    ] {
+        refused(&args, error);
+    }
+}
+
+#[test]
+fn the_edges_of_every_range_are_accepted() {
+    let ns = format!("cli-edges-{}", std::process::id());
+    let (code, stderr) = robot_agent(&[
+        "--namespace",
+        &ns,
+        "--id",
+        "31",
+        "--noise-sigma",
+        "10",
+        "--miss-probability",
+        "1",
+        "--role-misread-probability",
+        "0",
+        "--budget",
+        "100000",
+        "--world-timeout-s",
+        "3600",
+        "--goal",
+        "energy",
+        "--check",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stderr) = robot_agent(&[
+        "--namespace",
+        &ns,
+        "--id",
+        "0",
+        "--budget-ms",
+        "60000",
+        "--check",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let namespace = protocol::Namespace::new(&ns).unwrap();
+    let left = protocol::ipc::namespace_files(&namespace);
+    protocol::ipc::remove_namespace_files(&namespace).unwrap();
+    assert!(left.is_empty(), "--check joins no team: {left:?}");
 }
 
 #[test]

@@ -1,13 +1,25 @@
 //! The world-server command line, and the episode setup it resolves to.
 
-use std::path::PathBuf;
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use clap::Parser;
+use protocol::bounds::within;
+use protocol::limits::MAX_ROBOTS;
 use protocol::Namespace;
 use world_server::scenario::{Scenario, ScenarioSpec};
 
 /// The default scenario, built in so that the binary runs from anywhere.
 const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+
+/// `--speedup`: how many times faster than real time a realtime run goes (0.01: a
+/// hundred times slower).
+pub const SPEEDUP: RangeInclusive<f64> = 0.01..=1000.0;
+/// `--lockstep-timeout-s` and `--startup-timeout-s`, s.
+pub const TIMEOUT_S: RangeInclusive<f32> = 0.01..=3600.0;
+/// `--team-size` and `--expect-robots`: the protocol's team sizes.
+pub const TEAM_SIZE: RangeInclusive<usize> = 1..=MAX_ROBOTS;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -45,14 +57,24 @@ pub struct Cli {
     /// Also write the JSON summary to this file.
     #[arg(long)]
     summary_file: Option<PathBuf>,
+    /// Switch the team's goal (`time` or `energy`) from tick TICK on (at least 2): the
+    /// world announces it on the team channel ahead of TICK.
+    #[arg(long, value_name = "TICK:GOAL", value_parser = parse_goal_switch,
+          conflicts_with = "remove_namespace_files")]
+    switch_goal: Option<GoalSwitch>,
     /// Run no episode: remove the namespace's iceoryx2 files (shared memory, service and
     /// node files) and exit 0. Only once every process of the namespace has ended (for
     /// launch scripts).
     #[arg(long, conflicts_with_all = [
         "scenario", "seed", "team_size", "realtime", "speedup", "lockstep_timeout_s",
-        "startup_timeout_s", "expect_robots", "summary_file",
+        "startup_timeout_s", "expect_robots", "summary_file", "check",
     ])]
     remove_namespace_files: bool,
+    /// Run no episode: check the scenario and every flag exactly as a run would, and exit
+    /// 0 if they are valid (2, with the error, if not). Creates no iceoryx2 node and no
+    /// shared memory (for launch scripts, before they start any robot).
+    #[arg(long)]
+    check: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,6 +99,32 @@ pub struct Setup {
     pub scenario: Scenario,
     pub clock: Clock,
     pub summary_file: Option<PathBuf>,
+    /// `--switch-goal`: the goal switch the world announces.
+    pub switch_goal: Option<GoalSwitch>,
+}
+
+/// A team goal switch from tick `from_tick` on (`--switch-goal TICK:GOAL`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GoalSwitch {
+    pub goal: protocol::team::TeamGoal,
+    pub from_tick: u64,
+}
+
+/// `TICK:GOAL`, TICK at least 2 (the world announces a switch at tick 1 at the earliest,
+/// once every robot is up, and always before its tick), GOAL `time` or `energy`.
+fn parse_goal_switch(value: &str) -> Result<GoalSwitch, String> {
+    let (tick, goal) = value
+        .split_once(':')
+        .ok_or_else(|| format!("`{value}` is not TICK:GOAL (say, 200:energy)"))?;
+    let from_tick: u64 = tick
+        .parse()
+        .map_err(|_| format!("TICK `{tick}` is not a tick number within 2..={}", u64::MAX))?;
+    if from_tick < 2 {
+        return Err(format!("TICK {from_tick} is not within 2..={}", u64::MAX));
+    }
+    let goal = protocol::team::TeamGoal::from_label(goal)
+        .ok_or_else(|| format!("GOAL `{goal}` is not \"time\" or \"energy\""))?;
+    Ok(GoalSwitch { goal, from_tick })
 }
 
 impl Cli {
@@ -85,13 +133,41 @@ impl Cli {
         self.remove_namespace_files
     }
 
+    /// Whether only to check the scenario and the flags (`--check`).
+    pub fn checks_only(&self) -> bool {
+        self.check
+    }
+
     /// The namespace: --namespace, else $THINKALIKE_NAMESPACE, else the default.
     pub fn namespace(&self) -> Result<Namespace, String> {
         Namespace::resolve(self.namespace.as_deref()).map_err(|e| format!("--namespace: {e}"))
     }
 
+    /// The checked setup of a run. Every check a run makes before it starts is here (and
+    /// nothing here touches iceoryx2), so `--check` is exactly this.
     pub fn setup(&self) -> Result<Setup, String> {
         let namespace = self.namespace()?;
+        // Flags first, so that a bad flag is reported whatever the scenario.
+        let speedup = within("--speedup", self.speedup, SPEEDUP).map_err(|e| e.to_string())?;
+        if let Some(n) = self.team_size {
+            within("--team-size", n, TEAM_SIZE).map_err(|e| e.to_string())?;
+        }
+        if let Some(n) = self.expect_robots {
+            within("--expect-robots", n, TEAM_SIZE).map_err(|e| e.to_string())?;
+        }
+        let lockstep_timeout_s = self
+            .lockstep_timeout_s
+            .map(|t| within("--lockstep-timeout-s", t, TIMEOUT_S))
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        let startup_timeout_s = self
+            .startup_timeout_s
+            .map(|t| within("--startup-timeout-s", t, TIMEOUT_S))
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        if let Some(path) = &self.summary_file {
+            check_summary_file(path)?;
+        }
         let mut spec = match &self.scenario {
             Some(path) => {
                 ScenarioSpec::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?
@@ -104,22 +180,23 @@ impl Cli {
                 .with_default_team(n)
                 .map_err(|e| format!("--team-size {n}: {e}"))?;
         }
-        if let Some(t) = self.lockstep_timeout_s {
-            spec.timing.lockstep_timeout_s = positive("--lockstep-timeout-s", t)?;
+        if let Some(t) = lockstep_timeout_s {
+            spec.timing.lockstep_timeout_s = t;
         }
-        if let Some(t) = self.startup_timeout_s {
-            spec.timing.startup_timeout_s = positive("--startup-timeout-s", t)?;
+        if let Some(t) = startup_timeout_s {
+            spec.timing.startup_timeout_s = t;
         }
         let clock = if self.realtime {
-            if !(self.speedup.is_finite() && self.speedup > 0.0 && self.speedup <= 1000.0) {
+            // The clock's tick period: within a Duration for every tick_s the scenario
+            // allows, or refused here rather than overflowing in the run.
+            let period = spec.physics.tick_s as f64 / speedup;
+            if Duration::try_from_secs_f64(period).is_err() {
                 return Err(format!(
-                    "--speedup: {} is not within (0, 1000]",
-                    self.speedup
+                    "--speedup {speedup}: physics.tick_s {} / speedup = {period} s is not a tick period the clock can keep",
+                    spec.physics.tick_s
                 ));
             }
-            Clock::Realtime {
-                speedup: self.speedup,
-            }
+            Clock::Realtime { speedup }
         } else {
             Clock::Lockstep
         };
@@ -137,18 +214,39 @@ impl Cli {
             scenario: spec.build(seed),
             clock,
             summary_file: self.summary_file.clone(),
+            switch_goal: self.switch_goal,
         })
     }
 }
 
-fn positive(flag: &str, value: f32) -> Result<f32, String> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(format!(
-            "{flag}: must be a positive number of seconds (got {value})"
-        ))
+/// Whether the summary can be written to `path` at the end of the episode, checked before
+/// it starts: `path` names a file (not a directory) in a directory where this process can
+/// create files (the summary is written to a temporary file there, then renamed). The
+/// probe file is removed at once.
+fn check_summary_file(path: &Path) -> Result<(), String> {
+    let flag = format!("--summary-file {}", path.display());
+    let Some(name) = path.file_name() else {
+        return Err(format!("{flag}: names no file"));
+    };
+    if path.is_dir() {
+        return Err(format!("{flag}: is a directory"));
     }
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let probe = dir.join(format!(
+        ".{}.{}.check",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| format!("{flag}: cannot create a file in {}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 #[cfg(test)]
@@ -182,5 +280,45 @@ mod tests {
         assert!(!Cli::try_parse_from(["world-server"])
             .unwrap()
             .removes_namespace_files());
+    }
+}
+
+#[cfg(test)]
+mod switch_goal_tests {
+    use clap::Parser;
+    use protocol::team::TeamGoal;
+
+    use super::{Cli, GoalSwitch};
+
+    #[test]
+    fn a_goal_switch_is_tick_colon_goal_from_tick_2() {
+        let cli = Cli::try_parse_from(["world-server", "--switch-goal", "200:energy"]).unwrap();
+        let expected = GoalSwitch {
+            goal: TeamGoal::Energy,
+            from_tick: 200,
+        };
+        assert_eq!(cli.switch_goal, Some(expected));
+        assert_eq!(cli.setup().unwrap().switch_goal, Some(expected));
+        for bad in [
+            "200",
+            "200:speed",
+            "x:time",
+            "1:time",
+            "18446744073709551616:time",
+            ":energy",
+        ] {
+            let error = Cli::try_parse_from(["world-server", "--switch-goal", bad]).unwrap_err();
+            assert!(
+                error.to_string().contains("--switch-goal"),
+                "{bad}: {error}"
+            );
+        }
+        assert!(Cli::try_parse_from([
+            "world-server",
+            "--remove-namespace-files",
+            "--switch-goal",
+            "9:time"
+        ])
+        .is_err());
     }
 }

@@ -5,7 +5,29 @@
 //! summary as JSON on stdout. Logs go to stderr.
 //!
 //! Exit codes: 0 completed, 1 the episode failed (time limit, or no robot left),
-//! 2 bad input or an IPC failure, 130 interrupted.
+//! 2 bad input (a flag, the scenario), an IPC failure, or a summary that could not be
+//! written, 130 interrupted. Every failure is one line on stderr, `world-server: …`,
+//! naming the flag or key, the value and what is allowed (a malformed command line too:
+//! `--help` gives the usage).
+//!
+//! `--check` runs no episode: it checks the scenario and every flag exactly as a run
+//! would (`cli::Cli::setup`, which touches no iceoryx2), prints one line on stderr and
+//! exits 0, or 2 with the error. It creates no iceoryx2 node and no shared memory.
+//!
+//! The summary: with `--summary-file F` it is first written to F atomically (to a
+//! temporary file in F's directory, then renamed onto F: a reader finds the whole summary
+//! or none), then printed on stdout. Whether F's directory takes files is checked before
+//! the episode starts. If F still cannot be written at the end, the exit code is 2
+//! whatever the episode's outcome, stderr says why in one line, and the summary on stdout
+//! says so too: its `status` is `"summary_file_failed"`, `episode_status` holds the
+//! episode's own status (`"completed"`, `"timed_out"`, …; `completed` is unchanged) and
+//! `summary_file_error` the reason. If stdout cannot be written, the exit code is 2 too.
+//!
+//! Shared memory: the world's iceoryx2 node is dropped when `server::run` returns, on
+//! every path; if no other node of the namespace is left then (the world ended last, or
+//! failed to start with nobody else there), the namespace's files go too
+//! (`protocol::ipc::remove_namespace_files`), so that a world-server run by hand leaves
+//! nothing in /dev/shm. Otherwise the launcher removes them once every process is gone.
 //!
 //! `--remove-namespace-files` runs no episode: it removes the namespace's iceoryx2 files
 //! (`protocol::ipc::remove_namespace_files`) and exits 0, or 2 if one could not go.
@@ -13,62 +35,185 @@
 mod cli;
 mod server;
 
+use std::io::{self, Write};
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Parser;
+use iceoryx2::node::Node;
+use iceoryx2::prelude::{ipc, CallbackProgression};
+use protocol::Namespace;
+use serde::Serialize;
+use world_server::summary::Summary;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match parse_command_line() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     telemetry::init("info,iceoryx2=warn");
     if cli.removes_namespace_files() {
         return remove_namespace_files(&cli);
     }
     let setup = match cli.setup() {
         Ok(setup) => setup,
-        Err(message) => {
-            eprintln!("world-server: {message}");
-            return ExitCode::from(2);
-        }
+        Err(message) => return fail(&message),
     };
-    match server::run(&setup) {
-        Ok(outcome) => {
-            let json = outcome.summary.to_json();
-            println!("{json}");
-            if let Some(path) = &setup.summary_file {
-                if let Err(e) = std::fs::write(path, format!("{json}\n")) {
-                    eprintln!(
-                        "world-server: cannot write summary to {}: {e}",
-                        path.display()
-                    );
-                    return ExitCode::from(2);
-                }
-            }
-            ExitCode::from(outcome.exit_code())
-        }
-        Err(error) => {
-            eprintln!("world-server: {error}");
-            ExitCode::from(2)
-        }
+    if cli.checks_only() {
+        let scenario = &setup.scenario;
+        eprintln!(
+            "world-server: check passed: scenario `{}`, seed {}, {} robots, {} objects, {}",
+            scenario.name,
+            scenario.seed,
+            scenario.robots.len(),
+            scenario.objects.len(),
+            setup.clock.label()
+        );
+        return ExitCode::SUCCESS;
     }
+    let result = server::run(&setup);
+    // The world's node is gone by now, whatever happened.
+    remove_files_if_last(&setup.namespace);
+    match result {
+        Ok(outcome) => report(&setup, &outcome),
+        Err(error) => fail(&error.to_string()),
+    }
+}
+
+/// The command line, or the exit code: 0 after `--help` or `--version`, else 2 after one
+/// line naming the problem.
+fn parse_command_line() -> Result<cli::Cli, ExitCode> {
+    match cli::Cli::try_parse() {
+        Ok(cli) => Ok(cli),
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            Err(ExitCode::SUCCESS)
+        }
+        Err(e) => Err(fail(&format!("{} (see --help)", first_line(&e)))),
+    }
+}
+
+/// A clap error on one line (its first paragraph), without its `error: ` label.
+fn first_line(error: &clap::Error) -> String {
+    let text = error.render().to_string();
+    // Its first paragraph: a list of missing arguments runs over several lines.
+    let first = text.trim_start().split("\n\n").next().unwrap_or("");
+    let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
+    line.trim_start_matches("error: ").to_owned()
+}
+
+fn fail(message: &str) -> ExitCode {
+    eprintln!("world-server: {message}");
+    ExitCode::from(2)
+}
+
+/// Removes the namespace's iceoryx2 files if no node of it is left (the world's own was
+/// dropped): nobody else uses them. A node that is listed in any state (alive, dead, not
+/// readable) keeps them; so does a failure to list. A process that starts in the
+/// namespace at this very moment could lose its files: launchers start the world first
+/// and end it last.
+fn remove_files_if_last(namespace: &Namespace) {
+    let Ok(config) = protocol::ipc::config(namespace) else {
+        return;
+    };
+    let mut others = 0usize;
+    let listed = Node::<ipc::Service>::list(&config, |_| {
+        others += 1;
+        CallbackProgression::Stop
+    });
+    if listed.is_err() || others > 0 {
+        return;
+    }
+    match protocol::ipc::remove_namespace_files(namespace) {
+        Ok(removed) => {
+            tracing::debug!(%namespace, removed, "last of the namespace: removed its files")
+        }
+        Err(e) => tracing::warn!(%namespace, "removing the namespace's files: {e}"),
+    }
+}
+
+/// The summary as `--summary-file` could not get it: the episode's summary, marked.
+#[derive(Serialize)]
+struct UnwrittenSummary<'a> {
+    #[serde(flatten)]
+    summary: &'a Summary,
+    episode_status: &'a str,
+    summary_file_error: &'a str,
+}
+
+/// Writes the summary (to the file, then stdout) and returns the exit code.
+fn report(setup: &cli::Setup, outcome: &server::Outcome) -> ExitCode {
+    let json = outcome.summary.to_json();
+    let mut failure = None;
+    let printed = match &setup.summary_file {
+        Some(path) => match write_atomically(path, &format!("{json}\n")) {
+            Ok(()) => json,
+            Err(e) => {
+                let error = format!(
+                    "--summary-file {}: cannot write the summary: {e}",
+                    path.display()
+                );
+                let mut marked = outcome.summary.clone();
+                marked.status = "summary_file_failed".into();
+                let unwritten = UnwrittenSummary {
+                    summary: &marked,
+                    episode_status: &outcome.summary.status,
+                    summary_file_error: &error,
+                };
+                failure = Some(error.clone());
+                serde_json::to_string_pretty(&unwritten).unwrap_or(json)
+            }
+        },
+        None => json,
+    };
+    let mut stdout = io::stdout().lock();
+    if let Err(e) = writeln!(stdout, "{printed}").and_then(|()| stdout.flush()) {
+        return fail(&format!("cannot print the summary on stdout: {e}"));
+    }
+    match failure {
+        Some(error) => fail(&error),
+        None => ExitCode::from(outcome.exit_code()),
+    }
+}
+
+/// Writes `text` to `path` atomically: to a temporary file in the same directory, synced,
+/// then renamed onto `path`. The temporary file does not outlive a failure.
+fn write_atomically(path: &Path, text: &str) -> io::Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "names no file"))?;
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let temp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let written = std::fs::File::create(&temp)
+        .and_then(|mut file| {
+            file.write_all(text.as_bytes())?;
+            file.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&temp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    written
 }
 
 /// `--remove-namespace-files`: what a launch script runs once its team has ended.
 fn remove_namespace_files(cli: &cli::Cli) -> ExitCode {
     let namespace = match cli.namespace() {
         Ok(namespace) => namespace,
-        Err(message) => {
-            eprintln!("world-server: {message}");
-            return ExitCode::from(2);
-        }
+        Err(message) => return fail(&message),
     };
     match protocol::ipc::remove_namespace_files(&namespace) {
         Ok(removed) => {
             tracing::debug!(%namespace, removed, "removed the namespace's iceoryx2 files");
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("world-server: namespace {namespace}: {e}");
-            ExitCode::from(2)
-        }
+        Err(e) => fail(&format!("namespace {namespace}: {e}")),
     }
 }

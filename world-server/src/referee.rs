@@ -1,70 +1,188 @@
 //! The referee of an episode: what both lockstep loops share, with no IO and no clock.
 //!
 //! A [`Referee`] owns the [`World`], the [`TeamRecord`], the newest valid command of each
-//! robot not yet applied, and the count of dropped messages. A shell hands it what
-//! arrives (commands, team messages) and tells it when to step; the referee validates,
-//! keeps, filters and applies, and at the end writes the [`Summary`]. The world-server's
-//! iceoryx2 loop (`server.rs`) and the in-process episodes (`forage_lab::episode`) both
-//! drive one, so the two cannot disagree on what is admitted, applied or counted; they
-//! differ only in how they wait and what they listen to.
+//! robot not yet applied, and the counts of dropped commands by reason. A shell hands it
+//! what arrives (commands, team messages) and tells it when to step; the referee
+//! validates, keeps, filters and applies, and at the end writes the [`Summary`]. The
+//! world-server's iceoryx2 loop (`server.rs`) and the in-process episodes
+//! (`forage_lab::episode`) both drive one, so the two cannot disagree on what is admitted,
+//! applied or counted; they differ only in how they wait and what they listen to.
 //!
-//! Commands are admitted as they arrive and filtered when the world steps: in lockstep
-//! only a command stamped with the current tick is applied (an answer to an older tick is
-//! dropped without being counted), in realtime every pending command is.
+//! A command is admitted, in this order, if its robot is in the arena and alive, it
+//! passes validation, the shell's identity check accepts it (over iceoryx2: robot K's
+//! secret, see `liveness`), and its stamp is a tick the world accepts ([`Pace`]): in
+//! lockstep exactly the current tick (the tick it answers), in realtime the current tick
+//! or one at most [`REALTIME_STAMP_BOUND_S`] of simulated time behind, never ahead. Every
+//! other command is dropped and counted by reason ([`CommandRejections`]). An admitted
+//! command becomes its robot's pending command (the newest wins) and applies at the next
+//! step.
+//!
+//! A goal switch scheduled with [`Referee::switch_goal`] is handed to the shell to
+//! announce on the team channel ([`Referee::announcement`]) at its announcement tick,
+//! [`ANNOUNCE_LEAD_S`] of simulated time before its `from_tick` (tick 1 at the earliest:
+//! by then every live robot has answered tick 0, so it is up and listening).
 
 use std::fmt;
 
-use protocol::team::TeamMessage;
+use protocol::team::{TeamBody, TeamGoal, TeamMessage, WORLD_SENDER};
 use protocol::validate::{validate_command, Rejection, ValidCommand};
-use protocol::{Command, EpisodeStatus, Sensation};
+use protocol::{Command, EpisodeStatus, Sensation, Stamp};
 
 use crate::scenario::Scenario;
-use crate::summary::Summary;
+use crate::summary::{CommandRejections, Summary};
 use crate::team_record::TeamRecord;
 use crate::world::{RefusedAction, World};
+
+/// In realtime, how far behind the world's tick a command's stamp may be, in seconds of
+/// simulated time: an answer to a sensation older than that is stale (the robot's last
+/// velocity is held meanwhile). A well-behaved robot answers within a tick or two.
+pub const REALTIME_STAMP_BOUND_S: f64 = 2.0;
+
+/// How long before its `from_tick` a goal switch is announced, s of simulated time.
+pub const ANNOUNCE_LEAD_S: f64 = 1.0;
+
+/// How the world steps, and so which stamps it accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pace {
+    /// Each tick waits for every live robot's answer to it: a command must carry the
+    /// current tick.
+    Lockstep,
+    /// Ticks follow the wall clock; a command may answer a slightly older sensation.
+    Realtime,
+}
 
 /// Why a command was dropped; every rejection counts as an invalid message.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Rejected {
     /// It failed validation (or names a robot that is not in the arena).
     Invalid(Rejection),
-    /// It was valid, but the shell's own check refused it (say, the publisher bound to
-    /// the robot).
-    Refused(String),
+    /// Its robot was already declared dead.
+    DeadRobot,
+    /// It was valid, but the shell's identity check refused it: not from the robot's
+    /// process.
+    Impostor(String),
+    /// Its stamp is older than the world accepts (`oldest`).
+    StaleTick { tick: u64, oldest: u64 },
+    /// Its stamp is ahead of the world's tick.
+    FutureTick { tick: u64, current: u64 },
+}
+
+impl Rejected {
+    /// The reason's key in the summary's `rejected_commands`.
+    pub fn reason(&self) -> &'static str {
+        match self {
+            Rejected::Invalid(_) => "invalid",
+            Rejected::DeadRobot => "dead_robot",
+            Rejected::Impostor(_) => "impostor",
+            Rejected::StaleTick { .. } => "stale_tick",
+            Rejected::FutureTick { .. } => "future_tick",
+        }
+    }
+
+    /// Whether the command passed the identity check (it is from the robot's process,
+    /// only its stamp is wrong): the robot has started, though it did not answer.
+    pub fn from_the_robot(&self) -> bool {
+        matches!(
+            self,
+            Rejected::StaleTick { .. } | Rejected::FutureTick { .. }
+        )
+    }
 }
 
 impl fmt::Display for Rejected {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Rejected::Invalid(rejection) => fmt::Display::fmt(rejection, f),
-            Rejected::Refused(reason) => f.write_str(reason),
+            Rejected::DeadRobot => f.write_str("the robot was already declared dead"),
+            Rejected::Impostor(reason) => write!(f, "impostor: {reason}"),
+            Rejected::StaleTick { tick, oldest } => {
+                write!(f, "stale tick {tick} (the oldest accepted is {oldest})")
+            }
+            Rejected::FutureTick { tick, current } => {
+                write!(f, "tick {tick} is ahead of the world's tick {current}")
+            }
         }
     }
 }
 
-/// One episode's world, its team record, its pending commands and its invalid count.
+/// One episode's world, its team record, its pending commands and its rejection counts.
 pub struct Referee {
     world: World,
+    pace: Pace,
+    /// How many ticks behind the current one a stamp may be.
+    stamp_bound_ticks: u64,
     team_record: TeamRecord,
-    /// The newest valid command of each robot not yet applied.
+    /// The newest admitted command of each robot not yet applied.
     pending: Vec<Option<ValidCommand>>,
-    /// Commands dropped (team messages dropped are counted by the team record).
-    invalid_commands: u64,
+    /// Commands dropped, by reason (team messages dropped are counted by the team record).
+    rejected: CommandRejections,
+    /// A goal switch to announce: the goal, its `from_tick`, the announcement tick.
+    goal_switch: Option<(TeamGoal, u64, u64)>,
+    /// Team messages the world announced: the next one's sequence number.
+    announced: u64,
 }
 
 impl Referee {
-    pub fn new(scenario: Scenario) -> Self {
+    pub fn new(scenario: Scenario, pace: Pace) -> Self {
         let world = World::new(scenario);
+        let stamp_bound_ticks = match pace {
+            Pace::Lockstep => 0,
+            Pace::Realtime => {
+                let tick_s = world.scenario().physics.tick_s as f64;
+                ((REALTIME_STAMP_BOUND_S / tick_s).ceil() as u64).max(1)
+            }
+        };
         Self {
             pending: vec![None; world.robot_count()],
             world,
+            pace,
+            stamp_bound_ticks,
             team_record: TeamRecord::default(),
-            invalid_commands: 0,
+            rejected: CommandRejections::default(),
+            goal_switch: None,
+            announced: 0,
         }
+    }
+
+    /// Schedules a team goal switch from tick `from_tick` on (at least 2: announced at
+    /// tick 1 at the earliest, and always before `from_tick`); see [`Self::announcement`].
+    pub fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {
+        let tick_s = self.world.scenario().physics.tick_s as f64;
+        let lead = (ANNOUNCE_LEAD_S / tick_s).ceil() as u64;
+        let at = from_tick.saturating_sub(lead).max(1);
+        self.goal_switch = Some((goal, from_tick, at));
+    }
+
+    /// The world's team message due at the current tick, once: the scheduled goal
+    /// switch, once its announcement tick has come. The shell publishes it before the
+    /// tick's sensation (and stamps the send time), so that every robot hears it before
+    /// it answers the tick; the world hears it back like any team message.
+    pub fn announcement(&mut self) -> Option<TeamMessage> {
+        let tick = self.world.tick();
+        let (goal, from_tick, at) = self.goal_switch?;
+        if tick < at {
+            return None;
+        }
+        self.goal_switch = None;
+        let seq = self.announced;
+        self.announced += 1;
+        Some(TeamMessage {
+            sender: WORLD_SENDER,
+            seq,
+            stamp: Stamp {
+                tick,
+                monotonic_ns: 0,
+            },
+            body: TeamBody::SetGoal { goal, from_tick },
+        })
     }
 
     pub fn world(&self) -> &World {
         &self.world
+    }
+
+    pub fn pace(&self) -> Pace {
+        self.pace
     }
 
     /// Notes robot `robot`'s process id, as its valid command reported it.
@@ -90,15 +208,16 @@ impl Referee {
         self.world.sensation()
     }
 
-    /// Admits a command that arrived on robot `robot`'s channel: validated against the
-    /// robot and the arena's objects, it becomes the robot's pending command (replacing
-    /// an older one). A rejected command is counted as an invalid message.
+    /// Admits a command that arrived on robot `robot`'s channel (see the module's
+    /// order of checks): it becomes the robot's pending command (replacing an older
+    /// one). A rejected command is counted by its reason.
     pub fn admit(&mut self, robot: usize, command: &Command) -> Result<&ValidCommand, Rejected> {
         self.admit_if(robot, command, |_| Ok::<(), String>(()))
     }
 
-    /// As [`admit`](Self::admit), with the shell's own check of a valid command (run
-    /// only once the command passed validation); a refusal is counted too.
+    /// As [`admit`](Self::admit), with the shell's identity check of a valid command (run
+    /// only once the command passed validation, before its stamp is looked at); a
+    /// refusal is counted as an impostor's.
     pub fn admit_if<E: fmt::Display>(
         &mut self,
         robot: usize,
@@ -108,7 +227,14 @@ impl Referee {
         match self.verdict(robot, command, check) {
             Ok(valid) => Ok(self.pending[robot].insert(valid)),
             Err(rejected) => {
-                self.invalid_commands += 1;
+                let count = match rejected {
+                    Rejected::Invalid(_) => &mut self.rejected.invalid,
+                    Rejected::DeadRobot => &mut self.rejected.dead_robot,
+                    Rejected::Impostor(_) => &mut self.rejected.impostor,
+                    Rejected::StaleTick { .. } => &mut self.rejected.stale_tick,
+                    Rejected::FutureTick { .. } => &mut self.rejected.future_tick,
+                };
+                *count += 1;
                 Err(rejected)
             }
         }
@@ -129,16 +255,29 @@ impl Referee {
                 ),
             }));
         }
+        if !self.world.is_alive(robot) {
+            return Err(Rejected::DeadRobot);
+        }
         let objects = self.world.scenario().objects.len();
         let valid = validate_command(command, robot, objects).map_err(Rejected::Invalid)?;
-        check(&valid).map_err(|e| Rejected::Refused(e.to_string()))?;
+        check(&valid).map_err(|e| Rejected::Impostor(e.to_string()))?;
+        let (tick, current) = (valid.stamp.tick, self.world.tick());
+        let oldest = current.saturating_sub(self.stamp_bound_ticks);
+        if tick > current {
+            return Err(Rejected::FutureTick { tick, current });
+        }
+        if tick < oldest {
+            return Err(Rejected::StaleTick { tick, oldest });
+        }
         Ok(valid)
     }
 
-    /// Records a batch of team messages (or the reasons they could not be decoded);
-    /// returns the reasons of those dropped, which count as invalid messages.
+    /// Records a batch of team messages (or the reasons they could not be decoded),
+    /// heard at the current tick; returns the reasons of those dropped, which count as
+    /// invalid messages.
     pub fn record_team(&mut self, messages: Vec<Result<TeamMessage, String>>) -> Vec<String> {
-        self.team_record.record_all(messages)
+        let tick = self.world.tick();
+        self.team_record.record_all(messages, tick)
     }
 
     /// Declares a robot dead (see [`World::declare_dead`]) and forgets its pending
@@ -151,36 +290,33 @@ impl Referee {
         declared
     }
 
-    /// Steps the world in lockstep: of the pending commands, only those stamped with the
-    /// current tick apply. Every pending command is used up. Returns the refused actions.
-    pub fn step_lockstep(&mut self) -> Vec<RefusedAction> {
-        let tick = self.world.tick();
-        let commands: Vec<Option<ValidCommand>> = self
-            .take_pending()
-            .into_iter()
-            .map(|c| c.filter(|c| c.stamp.tick == tick))
-            .collect();
+    /// Steps the world: every pending command applies (in lockstep each carries the
+    /// current tick, as admitted) and is used up. Returns the refused actions.
+    pub fn step(&mut self) -> Vec<RefusedAction> {
+        let commands = std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
+        debug_assert!(
+            self.pace == Pace::Realtime
+                || commands
+                    .iter()
+                    .flatten()
+                    .all(|c| c.stamp.tick == self.world.tick())
+        );
         self.world.step(&commands)
     }
 
-    /// Steps the world in realtime: every pending command applies, whatever its tick.
-    pub fn step_realtime(&mut self) -> Vec<RefusedAction> {
-        let commands = self.take_pending();
-        self.world.step(&commands)
-    }
-
-    fn take_pending(&mut self) -> Vec<Option<ValidCommand>> {
-        std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()])
+    /// Commands dropped so far, by reason.
+    pub fn rejected_commands(&self) -> &CommandRejections {
+        &self.rejected
     }
 
     /// Messages dropped so far: commands and team messages.
     pub fn invalid_messages(&self) -> u64 {
-        self.invalid_commands + self.team_record.invalid()
+        self.rejected.total() + self.team_record.invalid()
     }
 
     /// The episode's summary: the world's, with the announced policies, every plan digest
-    /// (ordered by tick and robot) and every dropped message. `wall_time_s` and `clock`
-    /// come from the shell.
+    /// (ordered by tick and robot), the goal switches, every dropped message by reason
+    /// and the team messages lost. `wall_time_s` and `clock` come from the shell.
     pub fn finish(self, wall_time_s: f64, clock: &str) -> Summary {
         let mut summary = self.world.summary(
             wall_time_s,
@@ -188,6 +324,10 @@ impl Referee {
             &self.team_record.policy_label(),
             self.invalid_messages(),
         );
+        summary.rejected_commands = self.rejected;
+        summary.rejected_team_messages = self.team_record.rejections().clone();
+        summary.team_messages_lost = self.team_record.lost();
+        summary.goal_switches = self.team_record.goal_switches().to_vec();
         summary.plans = self.team_record.into_plans();
         summary
     }
@@ -197,7 +337,7 @@ impl Referee {
 mod tests {
     use super::*;
     use crate::scenario::ScenarioSpec;
-    use protocol::team::TeamBody;
+    use protocol::team::{TeamBody, TeamGoal, WORLD_SENDER};
     use protocol::Stamp;
 
     /// Two robots on an open field, three objects; robot 0 stands by object 0.
@@ -208,6 +348,10 @@ mod tests {
                     [[robots]]\ncapability = \"P1\"\nstart = [1.5, 4.5]\n\
                     [timing]\ntime_limit_s = 30.0\n";
         ScenarioSpec::from_toml(text).unwrap().build(1)
+    }
+
+    fn lockstep() -> Referee {
+        Referee::new(scenario(), Pace::Lockstep)
     }
 
     fn stamped(mut command: Command, tick: u64) -> Command {
@@ -232,23 +376,28 @@ mod tests {
         world.state_digest()
     }
 
-    fn plan(sender: u32, tick: u64, digest: u64) -> Result<TeamMessage, String> {
+    fn team(sender: u32, seq: u64, tick: u64, body: TeamBody) -> Result<TeamMessage, String> {
         Ok(TeamMessage {
             sender,
+            seq,
             stamp: Stamp {
                 tick,
                 monotonic_ns: 0,
             },
-            body: TeamBody::PlanDigest { digest },
+            body,
         })
     }
 
+    fn plan(sender: u32, seq: u64, tick: u64, digest: u64) -> Result<TeamMessage, String> {
+        team(sender, seq, tick, TeamBody::PlanDigest { digest })
+    }
+
     #[test]
-    fn lockstep_applies_a_command_for_the_current_tick_and_not_one_for_an_older_tick() {
+    fn lockstep_applies_a_command_for_the_current_tick_and_rejects_other_ticks() {
         let drive = |robot| Command::drive(robot, [0.5, 0.0]);
-        let mut referee = Referee::new(scenario());
+        let mut referee = lockstep();
         referee.admit(0, &stamped(drive(0), 0)).unwrap();
-        referee.step_lockstep();
+        referee.step();
         let current = stamped(drive(0), 0);
         assert_eq!(
             referee.world().state_digest(),
@@ -256,46 +405,103 @@ mod tests {
         );
         assert_ne!(referee.world().state_digest(), reference(0, &[]));
 
-        // Tick 1 now: robot 1's answer to tick 0 arrives late, robot 0 answers tick 1.
-        let mut referee = Referee::new(scenario());
-        referee.step_lockstep();
+        // Tick 1 now: robot 1's answer to tick 0 arrives late, robot 0 answers tick 1,
+        // and a command stamped ahead (u64::MAX: "answered forever") is refused.
+        let mut referee = lockstep();
+        referee.step();
         let late = stamped(drive(1), 0);
         let on_time = stamped(Command::drive(0, [0.0, 0.4]), 1);
-        referee.admit(1, &late).unwrap();
+        assert_eq!(
+            referee.admit(1, &late).unwrap_err(),
+            Rejected::StaleTick { tick: 0, oldest: 1 }
+        );
+        for tick in [2, u64::MAX] {
+            let ahead = referee.admit(1, &stamped(drive(1), tick)).unwrap_err();
+            assert_eq!(ahead, Rejected::FutureTick { tick, current: 1 });
+            assert!(ahead.from_the_robot(), "its stamp is wrong, not its sender");
+        }
         referee.admit(0, &on_time).unwrap();
-        referee.step_lockstep();
+        referee.step();
         assert_eq!(
             referee.world().state_digest(),
             reference(1, &[valid(&on_time), None])
         );
+        let counts = referee.rejected_commands();
+        assert_eq!((counts.stale_tick, counts.future_tick), (1, 2));
+        assert_eq!(referee.invalid_messages(), 3);
+    }
+
+    #[test]
+    fn realtime_applies_commands_up_to_the_bound_behind_and_none_ahead() {
+        let mut referee = Referee::new(scenario(), Pace::Realtime);
+        let tick_s = referee.world().scenario().physics.tick_s as f64;
+        let bound = (REALTIME_STAMP_BOUND_S / tick_s).ceil() as u64;
+        assert!(bound >= 1);
+        for _ in 0..bound + 5 {
+            referee.step();
+        }
+        let now = referee.tick();
+        let late = stamped(Command::drive(1, [0.0, -0.5]), now - bound);
+        referee.admit(1, &late).unwrap();
+        let too_late = stamped(Command::drive(0, [0.0, -0.5]), now - bound - 1);
         assert_eq!(
-            referee.invalid_messages(),
-            0,
-            "a late answer is not invalid"
+            referee.admit(0, &too_late).unwrap_err(),
+            Rejected::StaleTick {
+                tick: now - bound - 1,
+                oldest: now - bound
+            }
+        );
+        let ahead = stamped(Command::drive(0, [0.0, -0.5]), now + 1);
+        assert!(matches!(
+            referee.admit(0, &ahead),
+            Err(Rejected::FutureTick { .. })
+        ));
+        referee.step();
+        assert_eq!(
+            referee.world().state_digest(),
+            reference(bound as usize + 5, &[None, valid(&late)])
         );
     }
 
     #[test]
-    fn realtime_applies_every_pending_command_whatever_its_tick() {
-        let mut referee = Referee::new(scenario());
-        referee.step_realtime();
-        let late = stamped(Command::drive(1, [0.0, -0.5]), 0);
-        referee.admit(1, &late).unwrap();
-        referee.step_realtime();
-        assert_eq!(
-            referee.world().state_digest(),
-            reference(1, &[None, valid(&late)])
-        );
+    fn a_goal_switch_is_announced_once_ahead_of_its_tick() {
+        let mut referee = lockstep();
+        let lead = (ANNOUNCE_LEAD_S / 0.05).ceil() as u64;
+        referee.switch_goal(TeamGoal::Energy, lead + 10);
+        let mut heard = Vec::new();
+        while referee.tick() < lead + 12 {
+            if let Some(message) = referee.announcement() {
+                heard.push((referee.tick(), message));
+            }
+            referee.step();
+        }
+        assert_eq!(heard.len(), 1, "{heard:?}");
+        let (tick, message) = &heard[0];
+        assert_eq!(*tick, 10);
+        assert_eq!((message.sender, message.seq), (WORLD_SENDER, 0));
+        let body = TeamBody::SetGoal {
+            goal: TeamGoal::Energy,
+            from_tick: lead + 10,
+        };
+        assert_eq!(message.body, body);
+        // A switch too close to the start is announced at tick 1.
+        let mut referee = lockstep();
+        referee.switch_goal(TeamGoal::Time, 2);
+        assert!(referee.announcement().is_none(), "not at tick 0");
+        referee.step();
+        let message = referee.announcement().expect("at tick 1");
+        assert_eq!(message.seq, 0, "a new referee numbers from 0");
+        assert!(referee.announcement().is_none(), "once");
     }
 
     #[test]
     fn the_newest_valid_command_wins_and_each_applies_once() {
-        let mut referee = Referee::new(scenario());
+        let mut referee = lockstep();
         let first = stamped(Command::pick(0, &[0]), 0);
         let newest = stamped(Command::drive(0, [-0.3, 0.2]), 0);
-        let mut control = Referee::new(scenario());
+        let mut control = lockstep();
         control.admit(0, &first).unwrap();
-        control.step_lockstep();
+        control.step();
         assert_eq!(
             control.world().object_census(),
             (2, 1, 0),
@@ -304,7 +510,7 @@ mod tests {
 
         referee.admit(0, &first).unwrap();
         referee.admit(0, &newest).unwrap();
-        referee.step_lockstep();
+        referee.step();
         assert_eq!(referee.world().object_census(), (3, 0, 0), "no pick");
         assert_eq!(
             referee.world().state_digest(),
@@ -314,10 +520,10 @@ mod tests {
     }
 
     #[test]
-    fn invalid_and_refused_commands_are_counted_and_never_applied() {
-        let mut referee = Referee::new(scenario());
+    fn rejected_commands_are_counted_by_reason_and_never_applied() {
+        let mut referee = lockstep();
         // Object 7 does not exist; robot 1's command on robot 0's channel; a robot beyond
-        // the arena; a valid command the shell's check refuses.
+        // the arena; a valid command the shell's identity check refuses.
         let bad_pick = stamped(Command::pick(0, &[7]), 0);
         assert!(matches!(
             referee.admit(0, &bad_pick),
@@ -330,65 +536,103 @@ mod tests {
         let mut checked = false;
         let refused = referee.admit_if(1, &stamped(Command::drive(1, [0.5, 0.0]), 0), |_| {
             checked = true;
-            Err("not the bound publisher")
+            Err("not robot 1's secret")
         });
-        assert_eq!(
-            refused.unwrap_err(),
-            Rejected::Refused("not the bound publisher".into())
-        );
+        let refused = refused.unwrap_err();
+        assert_eq!(refused, Rejected::Impostor("not robot 1's secret".into()));
+        assert!(!refused.from_the_robot());
         assert!(checked);
-        // The shell's check only sees valid commands.
+        // The identity check only sees valid commands, and comes before the stamp: an
+        // impostor's stale command is an impostor's.
         let never = referee.admit_if(0, &bad_pick, |_| -> Result<(), String> {
             panic!("checked an invalid command")
         });
         assert!(never.is_err());
-        assert_eq!(referee.invalid_messages(), 5);
-        referee.step_lockstep();
+        let stale_impostor = referee.admit_if(0, &stamped(Command::drive(0, [0.0; 2]), 9), |_| {
+            Err("no secret")
+        });
+        assert_eq!(stale_impostor.unwrap_err().reason(), "impostor");
+        assert_eq!(referee.invalid_messages(), 6);
+        referee.step();
         assert_eq!(referee.world().state_digest(), reference(0, &[]));
-        assert_eq!(referee.finish(0.0, "test").invalid_messages, 5);
+        let summary = referee.finish(0.0, "test");
+        assert_eq!(summary.invalid_messages, 6);
+        assert_eq!(
+            summary.rejected_commands,
+            CommandRejections {
+                invalid: 4,
+                impostor: 2,
+                ..CommandRejections::default()
+            }
+        );
     }
 
     #[test]
-    fn a_dead_robots_pending_command_is_forgotten() {
-        let mut referee = Referee::new(scenario());
+    fn a_dead_robots_pending_command_is_forgotten_and_its_next_ones_refused() {
+        let mut referee = lockstep();
         referee
             .admit(0, &stamped(Command::pick(0, &[0]), 0))
             .unwrap();
         assert!(referee.declare_dead(0, "test"));
         assert!(!referee.declare_dead(0, "twice"));
         assert!(referee.pending[0].is_none());
-        referee.step_lockstep();
+        let after = referee.admit(0, &stamped(Command::pick(0, &[0]), 0));
+        assert_eq!(after.unwrap_err(), Rejected::DeadRobot);
+        referee.step();
         assert_eq!(referee.world().object_census(), (3, 0, 0));
+        assert_eq!(referee.rejected_commands().dead_robot, 1);
     }
 
     #[test]
-    fn finish_folds_in_policies_plans_and_every_dropped_message() {
-        let mut referee = Referee::new(scenario());
+    fn finish_folds_in_policies_plans_goals_and_every_dropped_or_lost_message() {
+        let mut referee = lockstep();
         let hello = |sender| {
-            Ok(TeamMessage {
+            team(
                 sender,
-                stamp: Stamp::default(),
-                body: TeamBody::Hello {
+                0,
+                0,
+                TeamBody::Hello {
                     policy: "greedy".into(),
                 },
-            })
+            )
+        };
+        let goal = |seq, from_tick| {
+            let goal = TeamGoal::Energy;
+            team(WORLD_SENDER, seq, 0, TeamBody::SetGoal { goal, from_tick })
         };
         let dropped = referee.record_team(vec![
             hello(1),
             hello(0),
-            plan(1, 4, 0xab),
-            plan(0, 4, 0xab),
+            plan(1, 1, 4, 0xab),
+            plan(0, 1, 4, 0xab),
             Err("garbled".into()),
+            goal(0, 0), // heard at tick 0: too late
+            goal(1, 50),
         ]);
-        assert_eq!(dropped, ["garbled"]);
-        referee.record_team(vec![plan(0, 1, 0xcd)]);
+        assert_eq!(dropped.len(), 2, "{dropped:?}");
+        assert_eq!(dropped[0], "garbled");
+        // Robot 0's messages 2 and 3 were lost on the way.
+        referee.record_team(vec![plan(0, 4, 1, 0xcd)]);
         let _ = referee.admit(0, &stamped(Command::pick(0, &[9]), 0));
         referee
             .admit(0, &stamped(Command::pick(0, &[0]), 0))
             .unwrap();
-        referee.step_lockstep();
+        referee.step();
         let summary = referee.finish(1.5, "in-process");
-        assert_eq!(summary.invalid_messages, 2, "one command, one team message");
+        assert_eq!(
+            summary.invalid_messages, 3,
+            "one command, two team messages"
+        );
+        assert_eq!(summary.rejected_commands.invalid, 1);
+        assert_eq!(summary.rejected_team_messages.invalid, 1);
+        assert_eq!(summary.rejected_team_messages.past_from_tick, 1);
+        assert_eq!(summary.team_messages_lost, 2);
+        let switches: Vec<(&str, u64, u64)> = summary
+            .goal_switches
+            .iter()
+            .map(|g| (g.goal.as_str(), g.from_tick, g.heard_tick))
+            .collect();
+        assert_eq!(switches, [("energy", 50, 0)]);
         assert_eq!(summary.policy, "greedy");
         assert_eq!(summary.clock, "in-process");
         assert_eq!(summary.wall_time_s, 1.5);

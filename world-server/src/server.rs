@@ -2,11 +2,21 @@
 //!
 //! Each tick it publishes the sensation and wakes the robots through an event; it then
 //! waits (on a WaitSet, woken by the robots' command event) for the live robots'
-//! commands. Every received command goes to the [`Referee`], which validates it, and the
-//! shell checks it against the publisher bound to its robot before the referee keeps it;
-//! the referee steps the world and writes the summary. Deaths are detected two ways:
-//! iceoryx2's dead-node detection (a killed process), and the liveness timeouts (a robot
-//! that never starts, or stops answering).
+//! commands. Every received command goes to the [`Referee`], which validates it and checks
+//! its stamp; the shell checks that it is robot K's (see Identity below) before the
+//! referee keeps it; the referee steps the world and writes the summary. Deaths are
+//! detected two ways: iceoryx2's dead-node detection (a killed process), and the liveness
+//! timeouts (a robot that never starts, or stops answering: only accepted commands are
+//! answers).
+//!
+//! Identity: the launcher hands the world every robot's per-episode secret in
+//! `$THINKALIKE_ROBOT_SECRETS` (and robot K its own); robot K's commands are accepted
+//! only with robot K's secret. A world-server given no secrets (run by hand) says so and
+//! falls back to binding robot K to the publisher of its first valid command.
+//!
+//! With `--switch-goal TICK:GOAL` the world announces the goal switch on the team channel
+//! (as `protocol::team::WORLD_SENDER`) when the referee says it is due
+//! (`Referee::announcement`).
 
 use std::time::{Duration, Instant};
 
@@ -17,12 +27,13 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression};
-use protocol::ipc::{self as services, ipc_error, IpcError};
+use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
+use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
-use world_server::referee::Referee;
+use world_server::referee::{Pace, Referee};
 use world_server::summary::Summary;
 use world_server::world::RefusedAction;
 
@@ -72,9 +83,11 @@ struct Ports {
     commands: Vec<Subscriber<ipc::Service, Command, ()>>,
     command_ready: Listener<ipc::Service>,
     team: Subscriber<ipc::Service, [u8], ()>,
+    /// The world's own voice on the team channel, if it has something to announce.
+    team_out: Option<Publisher<ipc::Service, [u8], ()>>,
 }
 
-fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
+fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<Ports, IpcError> {
     let node = services::node(namespace, &namespace.world_node())?;
     let sensation = services::sensation_service(&node, namespace)?
         .publisher_builder()
@@ -104,6 +117,16 @@ fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
         .subscriber_builder()
         .create()
         .map_err(|e| ipc_error("subscribe to the team channel")(&e))?;
+    let team_out = if announces {
+        let publisher = services::team_service(&node, namespace)?
+            .publisher_builder()
+            .initial_max_slice_len(TEAM_SLICE_LEN)
+            .create()
+            .map_err(|e| ipc_error("create the world's team publisher")(&e))?;
+        Some(publisher)
+    } else {
+        None
+    };
     Ok(Ports {
         node,
         sensation,
@@ -111,7 +134,30 @@ fn open_ports(namespace: &Namespace, robots: usize) -> Result<Ports, IpcError> {
         commands,
         command_ready,
         team,
+        team_out,
     })
+}
+
+/// The robots' secrets from `$THINKALIKE_ROBOT_SECRETS`, or `None` if it is not set.
+fn robot_secrets(robots: usize) -> Result<Option<Vec<RobotSecret>>, IpcError> {
+    let var = RobotSecret::WORLD_ENV;
+    let bad = |detail: String| IpcError {
+        what: format!("${var}"),
+        detail,
+    };
+    let list = match std::env::var(var) {
+        Ok(list) => list,
+        Err(std::env::VarError::NotPresent) => return Ok(None),
+        Err(e) => return Err(bad(e.to_string())),
+    };
+    let secrets = RobotSecret::list_from_hex(&list).map_err(bad)?;
+    if secrets.len() < robots {
+        return Err(bad(format!(
+            "{} secrets for {robots} robots (one per robot, robot 0 first)",
+            secrets.len()
+        )));
+    }
+    Ok(Some(secrets))
 }
 
 /// The referee and everything the shell tracks around it.
@@ -127,16 +173,35 @@ struct Session<'a> {
 
 pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     let robots = setup.scenario.robots.len();
-    let ports = open_ports(&setup.namespace, robots)?;
+    // Before any shared memory exists: a bad variable leaves nothing behind.
+    let secrets = robot_secrets(robots)?;
+    let ports = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
     let timing = &setup.scenario.timing;
+    let mut liveness = Liveness::new(
+        robots,
+        timing.startup_timeout_s as f64,
+        timing.lockstep_timeout_s as f64,
+    );
+    match secrets {
+        Some(secrets) => liveness.require_secrets(secrets),
+        None => warn!(
+            "no robot secrets given (${} is not set): robot K is whichever process \
+             publishes robot K's first valid command",
+            RobotSecret::WORLD_ENV
+        ),
+    }
+    let pace = match setup.clock {
+        Clock::Lockstep => Pace::Lockstep,
+        Clock::Realtime { .. } => Pace::Realtime,
+    };
+    let mut referee = Referee::new(setup.scenario.clone(), pace);
+    if let Some(switch) = setup.switch_goal {
+        referee.switch_goal(switch.goal, switch.from_tick);
+    }
     let mut session = Session {
         ports,
-        referee: Referee::new(setup.scenario.clone()),
-        liveness: Liveness::new(
-            robots,
-            timing.startup_timeout_s as f64,
-            timing.lockstep_timeout_s as f64,
-        ),
+        referee,
+        liveness,
         started: Instant::now(),
         last_recheck: Instant::now(),
         interrupted: false,
@@ -145,7 +210,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     info!(
         namespace = %setup.namespace, scenario = %setup.scenario.name, seed = setup.scenario.seed,
         robots, objects = setup.scenario.objects.len(), clock = setup.clock.label(),
-        "world-server up"
+        secrets = session.liveness.uses_secrets(), "world-server up"
     );
     match setup.clock {
         Clock::Lockstep => session.run_lockstep()?,
@@ -162,6 +227,7 @@ impl Session<'_> {
     fn run_lockstep(&mut self) -> Result<(), IpcError> {
         while !self.referee.status().is_over() && !self.interrupted {
             self.check_termination();
+            self.announce_goal_if_due()?;
             self.publish_sensation()?;
             let tick = self.referee.tick();
             let since = if tick == 0 { 0.0 } else { self.now_s() };
@@ -172,7 +238,7 @@ impl Session<'_> {
             if self.referee.status().is_over() {
                 break; // the last robot died while we waited
             }
-            let refused = self.referee.step_lockstep();
+            let refused = self.referee.step();
             self.log_refused(&refused);
         }
         Ok(())
@@ -194,8 +260,9 @@ impl Session<'_> {
             }
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
-            let refused = self.referee.step_realtime();
+            let refused = self.referee.step();
             self.log_refused(&refused);
+            self.announce_goal_if_due()?;
             self.publish_sensation()?;
         }
         Ok(())
@@ -225,6 +292,34 @@ impl Session<'_> {
             .send()
             .map_err(|e| ipc_error("send sensation")(&e))?;
         self.wake_robots()
+    }
+
+    /// Publishes the world's team message due now (a goal switch), if any, before the
+    /// tick's sensation goes out.
+    fn announce_goal_if_due(&mut self) -> Result<(), IpcError> {
+        let Some(mut message) = self.referee.announcement() else {
+            return Ok(());
+        };
+        // Opened whenever a switch is scheduled.
+        let Some(publisher) = self.ports.team_out.as_ref() else {
+            return Ok(());
+        };
+        message.stamp.monotonic_ns = clock::monotonic_ns();
+        let bytes = message
+            .encode()
+            .map_err(|e| ipc_error("encode the goal switch")(&e))?;
+        let sample = publisher
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| ipc_error("loan team sample")(&e))?;
+        sample
+            .write_from_slice(&bytes)
+            .send()
+            .map_err(|e| ipc_error("send the goal switch")(&e))?;
+        info!(
+            tick = self.referee.tick(),
+            "announced on the team channel: {:?}", message.body
+        );
+        Ok(())
     }
 
     fn wake_robots(&mut self) -> Result<(), IpcError> {
@@ -287,14 +382,27 @@ impl Session<'_> {
                 let liveness = &mut self.liveness;
                 let verdict = self
                     .referee
-                    .admit_if(robot, &command, |_| liveness.admit(robot, &origin))
+                    .admit_if(robot, &command, |_| {
+                        liveness.admit(robot, &origin, &command.secret)
+                    })
                     .map(|valid| (valid.pid, valid.stamp.tick));
                 match verdict {
                     Ok((pid, tick)) => {
                         self.referee.record_pid(robot, pid);
                         self.liveness.answered(robot, tick, now);
                     }
-                    Err(reason) => warn!(robot, "dropped a command: {reason}"),
+                    Err(rejected) => {
+                        if rejected.from_the_robot() {
+                            // Its process, but no answer: it still times out.
+                            self.liveness.heard_from(robot);
+                        }
+                        warn!(
+                            robot,
+                            tick = self.referee.tick(),
+                            reason = rejected.reason(),
+                            "dropped a command: {rejected}"
+                        );
+                    }
                 }
             }
         }

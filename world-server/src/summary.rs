@@ -32,6 +32,56 @@ pub struct DeathRecord {
     pub reason: String,
 }
 
+/// Commands the world dropped, by reason (see `world_server::referee::Rejected`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CommandRejections {
+    /// Failed validation (a field out of range, a robot not in the arena, …).
+    pub invalid: u64,
+    /// Not from robot K's process: the wrong secret, or (with no secrets) not the
+    /// publisher bound to robot K.
+    pub impostor: u64,
+    /// For a robot already declared dead.
+    pub dead_robot: u64,
+    /// Stamped with a tick older than the world accepts: in lockstep any tick before the
+    /// current one, in realtime one more than `referee::REALTIME_STAMP_BOUND_S` behind.
+    pub stale_tick: u64,
+    /// Stamped with a tick the world has not reached yet.
+    pub future_tick: u64,
+}
+
+impl CommandRejections {
+    pub fn total(&self) -> u64 {
+        self.invalid + self.impostor + self.dead_robot + self.stale_tick + self.future_tick
+    }
+}
+
+/// Team messages the world dropped, by reason.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TeamRejections {
+    /// Could not be decoded, or failed validation (a bad sender, a robot switching goals).
+    pub invalid: u64,
+    /// A goal switch heard when its `from_tick` was already past.
+    pub past_from_tick: u64,
+}
+
+impl TeamRejections {
+    pub fn total(&self) -> u64 {
+        self.invalid + self.past_from_tick
+    }
+}
+
+/// A goal switch the world heard announced on the team channel in time.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GoalSwitchRecord {
+    /// "time" or "energy".
+    pub goal: String,
+    pub from_tick: u64,
+    /// The world's tick when it heard the announcement.
+    pub heard_tick: u64,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
@@ -51,8 +101,23 @@ pub struct Summary {
     pub deaths: Vec<DeathRecord>,
     /// Actions the rules refused (out of reach, not free, busy, …).
     pub refused_actions: u64,
-    /// Received messages dropped by validation or identity checks.
+    /// Received messages dropped, every reason together: the sum of
+    /// `rejected_commands` and `rejected_team_messages`.
     pub invalid_messages: u64,
+    /// Commands dropped, by reason.
+    #[serde(default)]
+    pub rejected_commands: CommandRejections,
+    /// Team messages dropped, by reason.
+    #[serde(default)]
+    pub rejected_team_messages: TeamRejections,
+    /// Team messages the world never received: gaps in a sender's sequence numbers (the
+    /// channel overwrites its oldest message when a buffer is full). Messages lost after
+    /// a sender's last received one cannot be seen.
+    #[serde(default)]
+    pub team_messages_lost: u64,
+    /// The goal switches announced in time, in the order heard.
+    #[serde(default)]
+    pub goal_switches: Vec<GoalSwitchRecord>,
     /// A digest of every final position, bit for bit: equal digests, equal end states.
     pub state_digest: String,
     /// Every plan digest the robots announced (think-alike robots announce equal ones).
@@ -63,5 +128,25 @@ pub struct Summary {
 impl Summary {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a summary always serializes")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_summary_without_the_newer_fields_still_reads() {
+        let old = r#"{"scenario": "s", "completed": true, "status": "completed",
+            "objects_total": 1, "objects_deposited": 1, "sim_time_s": 1.0, "ticks": 20,
+            "wall_time_s": 0.5, "seed": 1, "clock": "lockstep", "policy": "greedy",
+            "robots": [], "deaths": [], "refused_actions": 0, "invalid_messages": 0,
+            "state_digest": "00"}"#;
+        let summary: Summary = serde_json::from_str(old).unwrap();
+        assert_eq!(summary.rejected_commands, CommandRejections::default());
+        assert_eq!(summary.team_messages_lost, 0);
+        assert!(summary.goal_switches.is_empty() && summary.plans.is_empty());
+        let partial: CommandRejections = serde_json::from_str(r#"{"impostor": 2}"#).unwrap();
+        assert_eq!(partial.total(), 2);
     }
 }

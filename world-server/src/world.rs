@@ -413,6 +413,11 @@ impl World {
             deaths: self.deaths.clone(),
             refused_actions: self.refused_actions,
             invalid_messages,
+            // The referee fills in what it counted of the messages.
+            rejected_commands: Default::default(),
+            rejected_team_messages: Default::default(),
+            team_messages_lost: 0,
+            goal_switches: Vec::new(),
             state_digest: format!("{:016x}", self.state_digest()),
             plans: Vec::new(),
         }

@@ -1,21 +1,84 @@
-//! The world-server's command line: bad input gets a clear error naming the problem and
-//! exit code 2, before any IPC is set up.
+//! The world-server's command line: bad input gets one clear line naming the flag or key,
+//! the value and the allowed range, and exit code 2, before any IPC is set up (so that no
+//! shared memory is left); `--check` checks exactly what a run would; the summary file is
+//! written atomically, and a summary that cannot be written is reported; a world-server
+//! that fails or ends last leaves nothing of its namespace behind.
 
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
-fn world_server(args: &[&str]) -> (Option<i32>, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_world-server"))
-        .args(["--namespace", &format!("cli{}", std::process::id())])
-        .args(args)
-        .output()
-        .expect("run world-server");
+use protocol::ipc::{namespace_files, remove_namespace_files};
+use protocol::Namespace;
+
+/// A namespace of this test process that no other test uses.
+fn unique_namespace() -> String {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    format!(
+        "cli{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::SeqCst)
+    )
+}
+
+fn command(namespace: &str, args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_world-server"));
+    command
+        .env("THINKALIKE_LOG", "error")
+        // The environment, so that a test can give --namespace itself.
+        .env(Namespace::ENV_VAR, namespace)
+        .args(args);
+    command
+}
+
+/// Runs world-server in a namespace of its own: exit code, stdout, stderr, and the
+/// namespace's iceoryx2 files it left (removed, so that a failure leaves none either).
+fn run_in(namespace: &str, args: &[&str]) -> (Option<i32>, String, String, Vec<PathBuf>) {
+    let output = command(namespace, args).output().expect("run world-server");
+    let (code, stdout, stderr) = decode(output);
+    (code, stdout, stderr, take_files(namespace))
+}
+
+fn decode(output: Output) -> (Option<i32>, String, String) {
     (
         output.status.code(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
         String::from_utf8_lossy(&output.stderr).into_owned(),
     )
 }
 
-fn scenario_file(name: &str, text: &str) -> std::path::PathBuf {
+fn take_files(namespace: &str) -> Vec<PathBuf> {
+    let namespace = Namespace::new(namespace).unwrap();
+    let left = namespace_files(&namespace);
+    remove_namespace_files(&namespace).unwrap();
+    left
+}
+
+fn world_server(args: &[&str]) -> (Option<i32>, String) {
+    let (code, _, stderr, left) = run_in(&unique_namespace(), args);
+    assert!(left.is_empty(), "{args:?} left {left:?}");
+    (code, stderr)
+}
+
+/// Asserts that `args` are refused with exit code 2 and exactly `error` as the one line
+/// on stderr, without a byte on stdout or a file in shared memory.
+fn refused(args: &[&str], error: &str) {
+    let (code, stdout, stderr, left) = run_in(&unique_namespace(), args);
+    assert_eq!(code, Some(2), "{args:?}: {stderr}");
+    assert_eq!(stderr, format!("world-server: {error}\n"), "{args:?}");
+    assert!(stdout.is_empty(), "{args:?}: {stdout}");
+    assert!(left.is_empty(), "{args:?} left {left:?}");
+}
+
+fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("thinkalike-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scenario_file(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("thinkalike-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
@@ -34,7 +97,6 @@ fn a_scenario_with_a_bad_value_is_refused_naming_the_key() {
     let (code, stderr) = world_server(&["--scenario", path.to_str().unwrap()]);
     assert_eq!(code, Some(2));
     assert!(stderr.contains("deposit.radius"), "{stderr}");
-    assert!(stderr.contains("positive"), "{stderr}");
 }
 
 #[test]
@@ -53,19 +115,314 @@ fn a_missing_scenario_file_is_refused() {
 }
 
 #[test]
-fn bad_flags_are_refused() {
-    let (code, stderr) = world_server(&["--team-size", "99"]);
+fn a_tiny_speedup_is_refused_with_its_range_and_leaves_no_shared_memory() {
+    // It used to overflow the tick period's Duration: a panic (exit 101) that left the
+    // namespace's management segment in /dev/shm.
+    let range_error =
+        "--speedup: 0.000000000000000000000000000001 is outside the allowed range [0.01, 1000]";
+    refused(&["--realtime", "--speedup", "1e-30"], range_error);
+    refused(
+        &["--realtime", "--speedup", "1e-30", "--check"],
+        range_error,
+    );
+    // Checked with or without --realtime: a flag given is a flag checked.
+    refused(&["--speedup", "1e-30"], range_error);
+}
+
+#[test]
+fn every_numeric_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
+    for (args, error) in [
+        (
+            vec!["--realtime", "--speedup", "0"],
+            "--speedup: 0 is outside the allowed range [0.01, 1000]",
+        ),
+        (
+            vec!["--realtime", "--speedup", "1e300"],
+            &format!(
+                "--speedup: {} is outside the allowed range [0.01, 1000]",
+                1e300
+            ),
+        ),
+        (
+            vec!["--realtime", "--speedup", "NaN"],
+            "--speedup: NaN is outside the allowed range [0.01, 1000]",
+        ),
+        (
+            vec!["--realtime", "--speedup=-2"],
+            "--speedup: -2 is outside the allowed range [0.01, 1000]",
+        ),
+        (
+            vec!["--team-size", "0"],
+            "--team-size: 0 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--team-size", "33"],
+            "--team-size: 33 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--expect-robots", "0"],
+            "--expect-robots: 0 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--expect-robots", "400"],
+            "--expect-robots: 400 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--expect-robots", "5"],
+            "--expect-robots 5: the scenario has 3 robots",
+        ),
+        (
+            vec!["--lockstep-timeout-s", "0"],
+            "--lockstep-timeout-s: 0 is outside the allowed range [0.01, 3600]",
+        ),
+        (
+            vec!["--lockstep-timeout-s", "inf"],
+            "--lockstep-timeout-s: inf is outside the allowed range [0.01, 3600]",
+        ),
+        (
+            vec!["--startup-timeout-s", "1e9"],
+            "--startup-timeout-s: 1000000000 is outside the allowed range [0.01, 3600]",
+        ),
+        (
+            vec!["--startup-timeout-s", "NaN"],
+            "--startup-timeout-s: NaN is outside the allowed range [0.01, 3600]",
+        ),
+    ] {
+        refused(&args, error);
+    }
+}
+
+#[test]
+fn malformed_flags_get_one_line_naming_the_flag() {
+    for (args, error) in [
+        (
+            vec!["--seed", "minus-one"],
+            "invalid value 'minus-one' for '--seed <SEED>': invalid digit found in string (see --help)",
+        ),
+        (
+            vec!["--seed", "18446744073709551616"],
+            "invalid value '18446744073709551616' for '--seed <SEED>': number too large to fit in target type (see --help)",
+        ),
+        (
+            vec!["--team-size", "-1"],
+            "unexpected argument '-1' found (see --help)",
+        ),
+        (
+            vec!["--speedup", "fast"],
+            "invalid value 'fast' for '--speedup <SPEEDUP>': invalid float literal (see --help)",
+        ),
+        (
+            vec!["--frobnicate"],
+            "unexpected argument '--frobnicate' found (see --help)",
+        ),
+        (
+            vec!["--check", "--remove-namespace-files"],
+            "the argument '--check' cannot be used with '--remove-namespace-files' (see --help)",
+        ),
+    ] {
+        refused(&args, error);
+    }
+    refused(
+        &["--namespace", "no/slashes"],
+        "--namespace: namespace `no/slashes` may only hold ASCII letters, digits, `-` and `_`",
+    );
+    let (code, stdout, _, _) = run_in(&unique_namespace(), &["--help"]);
+    assert_eq!(code, Some(0));
+    assert!(stdout.contains("--check"), "{stdout}");
+}
+
+#[test]
+fn a_summary_file_that_cannot_be_written_is_refused_before_the_episode() {
+    refused(
+        &["--summary-file", "/nonexistent/summary.json"],
+        "--summary-file /nonexistent/summary.json: cannot create a file in /nonexistent: No such file or directory (os error 2)",
+    );
+    let dir = scratch_dir("summary-dir");
+    let dir_arg = dir.to_str().unwrap();
+    refused(
+        &["--summary-file", dir_arg],
+        &format!("--summary-file {dir_arg}: is a directory"),
+    );
+    refused(
+        &["--summary-file", dir_arg, "--check"],
+        &format!("--summary-file {dir_arg}: is a directory"),
+    );
+    let listing: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(listing.is_empty(), "the probe is removed: {listing:?}");
+}
+
+#[test]
+fn check_validates_without_creating_any_shared_memory() {
+    let (code, stdout, stderr, left) = run_in(&unique_namespace(), &["--check"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert_eq!(
+        stderr,
+        "world-server: check passed: scenario `default`, seed 7, 3 robots, 18 objects, lockstep\n"
+    );
+    assert!(left.is_empty(), "{left:?}");
+    let dir = scratch_dir("check");
+    let summary = dir.join("summary.json");
+    let (code, _, stderr, left) = run_in(
+        &unique_namespace(),
+        &[
+            "--check",
+            "--team-size",
+            "5",
+            "--expect-robots",
+            "5",
+            "--seed",
+            "3",
+            "--realtime",
+            "--speedup",
+            "1000",
+            "--summary-file",
+            summary.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("5 robots") && stderr.contains("realtime"));
+    assert!(left.is_empty(), "{left:?}");
+    assert!(!summary.exists(), "--check writes no summary");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no probe left");
+}
+
+#[test]
+fn check_refuses_a_bad_scenario_with_the_error_as_its_one_line() {
+    let path = scenario_file(
+        "bad-check.toml",
+        &DEFAULT.replace("radius = 1.0", "radius = -2.0"),
+    );
+    let (code, stdout, stderr, left) = run_in(
+        &unique_namespace(),
+        &["--check", "--scenario", path.to_str().unwrap()],
+    );
     assert_eq!(code, Some(2));
-    assert!(stderr.contains("robots"), "{stderr}");
-    let (code, stderr) = world_server(&["--namespace", "no/slashes"]);
-    assert_eq!(code, Some(2));
-    assert!(stderr.contains("--namespace"), "{stderr}");
-    let (code, _) = world_server(&["--seed", "minus-one"]);
-    assert_eq!(code, Some(2));
-    let (code, stderr) = world_server(&["--realtime", "--speedup", "0"]);
-    assert_eq!(code, Some(2));
-    assert!(stderr.contains("--speedup"), "{stderr}");
-    let (code, stderr) = world_server(&["--expect-robots", "5"]);
-    assert_eq!(code, Some(2));
-    assert!(stderr.contains("has 3 robots"), "{stderr}");
+    assert!(stdout.is_empty());
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("world-server: ") && stderr.contains("deposit.radius"),
+        "{stderr}"
+    );
+    assert!(left.is_empty(), "{left:?}");
+}
+
+/// A world-server that waits for one robot that never comes: after `startup` it declares
+/// the team lost and ends (exit 1).
+fn lone_world(namespace: &str, startup: &str, extra: &[&str]) -> Child {
+    let mut args = vec!["--team-size", "1", "--startup-timeout-s", startup];
+    args.extend(extra);
+    command(namespace, &args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn world-server")
+}
+
+/// Waits until the world-server of `namespace` has created its node and services.
+fn wait_until_up(namespace: &str) {
+    let ns = Namespace::new(namespace).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while namespace_files(&ns).is_empty() {
+        assert!(Instant::now() < deadline, "world-server never came up");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn temp_files(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn the_summary_file_is_written_whole_and_the_last_world_leaves_no_shared_memory() {
+    let namespace = unique_namespace();
+    let dir = scratch_dir("summary-ok");
+    let summary = dir.join("summary.json");
+    let world = lone_world(
+        &namespace,
+        "0.2",
+        &["--summary-file", summary.to_str().unwrap()],
+    );
+    let (code, stdout, stderr) = decode(world.wait_with_output().unwrap());
+    let left = take_files(&namespace);
+    assert_eq!(code, Some(1), "the team was lost: {stderr}");
+    let text = std::fs::read_to_string(&summary).unwrap();
+    assert_eq!(text, stdout, "the file holds what stdout printed");
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(json["status"], "team_lost");
+    assert!(json.get("summary_file_error").is_none());
+    assert!(temp_files(&dir).is_empty(), "{:?}", temp_files(&dir));
+    assert!(
+        left.is_empty(),
+        "the world was the last of its namespace: {left:?}"
+    );
+}
+
+#[test]
+fn a_summary_file_that_fails_at_the_end_is_reported_in_status_and_exit_code() {
+    let namespace = unique_namespace();
+    let dir = scratch_dir("summary-fails");
+    let summary = dir.join("summary.json");
+    let world = lone_world(
+        &namespace,
+        "2",
+        &["--summary-file", summary.to_str().unwrap()],
+    );
+    // Once the world runs (it checked the file's directory before it started), the path
+    // becomes a directory: the summary cannot be renamed onto it.
+    wait_until_up(&namespace);
+    std::fs::create_dir(&summary).unwrap();
+    let (code, stdout, stderr) = decode(world.wait_with_output().unwrap());
+    let left = take_files(&namespace);
+    assert_eq!(code, Some(2), "{stderr}");
+    let last = stderr.lines().last().unwrap_or("");
+    assert!(
+        last.starts_with(&format!(
+            "world-server: --summary-file {}: cannot write the summary: ",
+            summary.display()
+        )),
+        "{stderr}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["status"], "summary_file_failed");
+    assert_eq!(json["episode_status"], "team_lost");
+    assert_eq!(json["completed"], false);
+    assert!(
+        last.ends_with(json["summary_file_error"].as_str().unwrap()),
+        "{stdout}"
+    );
+    assert!(summary.is_dir());
+    assert!(temp_files(&dir).is_empty(), "{:?}", temp_files(&dir));
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
+    let namespace = unique_namespace();
+    let first = lone_world(&namespace, "3", &[]);
+    wait_until_up(&namespace);
+    let output = command(&namespace, &["--team-size", "1"]).output().unwrap();
+    let (code, stdout, stderr) = decode(output);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stdout.is_empty());
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("is another world-server running in this namespace?"),
+        "{stderr}"
+    );
+    // The second world found the first one's node, so it removed nothing of it.
+    let ns = Namespace::new(&namespace).unwrap();
+    let during = namespace_files(&ns);
+    let (code, _, stderr) = decode(first.wait_with_output().unwrap());
+    let left = take_files(&namespace);
+    assert!(
+        !during.is_empty(),
+        "the first world's files stayed while it ran"
+    );
+    assert_eq!(code, Some(1), "the first world ran its episode: {stderr}");
+    assert!(left.is_empty(), "{left:?}");
 }

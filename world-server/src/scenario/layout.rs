@@ -57,7 +57,8 @@ pub(super) fn clustered_layout(spec: &ScenarioSpec, count: usize, seed: u64) -> 
         .objects
         .clusters
         .unwrap_or(((count as f64 / per_cluster) as usize).max(1));
-    let mut centres = Vec::with_capacity(clusters);
+    // At most 10 000 draws below, whatever `clusters` says.
+    let mut centres = Vec::with_capacity(clusters.min(10_000));
     for _ in 0..10_000 {
         if centres.len() == clusters {
             break;

@@ -44,9 +44,13 @@ impl ScenarioSpec {
         Self::from_toml(&text)
     }
 
+    /// Parses and checks a scenario file's text. Any string gets a spec or an error
+    /// naming the full key path (with its line and column where the file writes it),
+    /// never a panic; and every spec it accepts builds for every seed.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
-        let spec: Self = toml::from_str(text).map_err(toml_error)?;
-        spec.check()?;
+        let spec: Self = serde_path_to_error::deserialize(toml::Deserializer::new(text))
+            .map_err(|e| toml_error(text, e).located_in(text))?;
+        spec.check().map_err(|e| e.located_in(text))?;
         Ok(spec)
     }
 
@@ -96,13 +100,17 @@ impl ScenarioSpec {
 
 mod check;
 mod layout;
+mod source;
 mod spec;
 
-pub use check::ScenarioError;
+pub use check::{ScenarioError, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
 pub use layout::default_team;
+pub use source::LineColumn;
 pub use spec::{
     ArenaSpec, DepositSpec, ObjectsSpec, PhysicsSpec, RobotSpec, ScenarioSpec, TimingSpec,
 };
 
+#[cfg(test)]
+mod fuzz;
 #[cfg(test)]
 mod tests;

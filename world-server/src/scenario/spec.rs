@@ -1,7 +1,7 @@
 //! The shape of a scenario file: one type per TOML table, with the defaults of the keys
 //! a file may leave out.
 
-use serde::{Deserialize, Serialize};
+use serde::{de, Deserialize, Deserializer, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -13,6 +13,7 @@ pub struct ArenaSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DepositSpec {
+    #[serde(deserialize_with = "point")]
     pub center: [f32; 2],
     pub radius: f32,
 }
@@ -42,6 +43,7 @@ pub struct ObjectsSpec {
     /// 0.7); the rest lie uniformly at random. 0 scatters every object.
     pub clustered_fraction: Option<f64>,
     /// Explicit layout, instead of `count`.
+    #[serde(default, deserialize_with = "optional_points")]
     pub positions: Option<Vec<[f32; 2]>>,
     /// Object disc radius, m.
     #[serde(default = "default_object_radius")]
@@ -58,6 +60,7 @@ pub struct RobotSpec {
     /// "P2", "S/P1", "P1" or "S".
     pub capability: String,
     /// Start position; by default robots start packed inside the deposit zone.
+    #[serde(default, deserialize_with = "optional_point")]
     pub start: Option<[f32; 2]>,
 }
 
@@ -155,4 +158,57 @@ pub struct ScenarioSpec {
 
 fn default_name() -> String {
     "unnamed".into()
+}
+
+/// A position, `[x, y]`: exactly two numbers (serde's own `[f32; 2]` would take the first
+/// two of a longer array and drop the rest).
+struct Point([f32; 2]);
+
+impl<'de> Deserialize<'de> for Point {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Numbers;
+        impl<'de> de::Visitor<'de> for Numbers {
+            type Value = Point;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a position [x, y]")
+            }
+
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Point, A::Error> {
+                let x = seq
+                    .next_element()?
+                    .ok_or_else(|| de::Error::invalid_length(0, &self))?;
+                let y = seq
+                    .next_element()?
+                    .ok_or_else(|| de::Error::invalid_length(1, &self))?;
+                let mut len = 2;
+                while seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    len += 1;
+                }
+                if len == 2 {
+                    Ok(Point([x, y]))
+                } else {
+                    Err(de::Error::invalid_length(len, &self))
+                }
+            }
+        }
+        deserializer.deserialize_seq(Numbers)
+    }
+}
+
+fn point<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 2], D::Error> {
+    Point::deserialize(deserializer).map(|p| p.0)
+}
+
+fn optional_point<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<[f32; 2]>, D::Error> {
+    Ok(Option::<Point>::deserialize(deserializer)?.map(|p| p.0))
+}
+
+fn optional_points<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<Vec<[f32; 2]>>, D::Error> {
+    Ok(Option::<Vec<Point>>::deserialize(deserializer)?
+        .map(|points| points.into_iter().map(|p| p.0).collect()))
 }
