@@ -109,6 +109,29 @@ impl Team {
             .unwrap_or_else(|e| panic!("kill({pid}, {signal}): {e}"));
     }
 
+    /// Sends `signal` to the world-server by pid.
+    pub fn signal_world(&mut self, signal: i32) {
+        self.processes
+            .signal_world(signal)
+            .unwrap_or_else(|e| panic!("signal {signal} to the world-server: {e}"));
+    }
+
+    /// Whether the world-server is stopped (SIGSTOP has taken effect): its state in
+    /// `/proc/PID/stat` is `T`.
+    pub fn world_is_stopped(&self) -> bool {
+        let Some(pid) = self.processes.world_pid() else {
+            return false;
+        };
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .ok()
+            .and_then(|stat| {
+                // pid (comm) STATE …: the state follows the last ')'.
+                let after = stat.rsplit_once(')')?.1;
+                after.split_whitespace().next().map(|s| s == "T")
+            })
+            .unwrap_or(false)
+    }
+
     /// Waits for the world-server to end and returns its exit status and JSON summary.
     pub fn wait_summary(&mut self) -> (ExitStatus, Value) {
         assert!(self.world_exit.is_none(), "world running");

@@ -68,6 +68,18 @@ impl Observer {
     /// Publishes `messages` on the team channel (encoded as a robot would), from one
     /// publisher that stays up for `linger`. Returns how many reached a subscriber.
     pub fn inject_team(&self, messages: &[TeamMessage], linger: Duration) -> usize {
+        self.inject_team_and(messages, || {}, linger)
+    }
+
+    /// As [`inject_team`](Self::inject_team), running `meanwhile` once every message is
+    /// sent, while the publisher is still up (a subscriber can read a sample only while
+    /// its publisher lives).
+    pub fn inject_team_and(
+        &self,
+        messages: &[TeamMessage],
+        meanwhile: impl FnOnce(),
+        linger: Duration,
+    ) -> usize {
         let publisher = services::team_service(&self.node, &self.namespace)
             .unwrap()
             .publisher_builder()
@@ -80,6 +92,7 @@ impl Observer {
             let sample = publisher.loan_slice_uninit(bytes.len()).unwrap();
             delivered += sample.write_from_slice(&bytes).send().unwrap().min(1);
         }
+        meanwhile();
         std::thread::sleep(linger);
         delivered
     }

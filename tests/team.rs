@@ -405,3 +405,59 @@ fn the_world_switches_the_whole_team_s_goal_at_the_announced_tick() {
         "the switch made the plans at tick {adopted}"
     );
 }
+
+#[test]
+fn team_messages_lost_to_a_full_channel_are_counted() {
+    let world = ["--team-size", "3", "--seed", "2"];
+    let mut team = Team::start_with("overflow", &world, &[0, 1, 2], &["--policy", "greedy"]);
+    let observer = Observer::new(&team.namespace);
+    let now = observer.wait_for(Duration::from_secs(120), |s| s.stamp.tick >= 20);
+    // With the world stopped nothing drains its team subscriber: a burst larger than its
+    // buffer overwrites the oldest messages, as a slow world would see them overwritten.
+    team.signal_world(libc::SIGSTOP);
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !team.world_is_stopped() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the world did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (sender, burst) = (31u32, 300u64);
+    let messages: Vec<TeamMessage> = (0..burst)
+        .map(|seq| TeamMessage {
+            sender,
+            seq,
+            stamp: now.stamp,
+            body: TeamBody::PlanDigest { digest: seq },
+        })
+        .collect();
+    let resume = || team.signal_world(libc::SIGCONT);
+    let sent = observer.inject_team_and(&messages, resume, Duration::from_millis(500));
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    assert_clean(team);
+    assert_eq!(sent as u64, burst, "every message reached a subscriber");
+    let received = summary["plans"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["robot"] == sender)
+        .count() as u64;
+    let buffer = (protocol::limits::MAX_ROBOTS * 2) as u64;
+    let lost = summary["team_messages_lost"].as_u64().unwrap();
+    assert!(
+        received <= buffer,
+        "{received} kept of a buffer of {buffer}"
+    );
+    assert!(
+        lost >= burst - buffer,
+        "{lost} counted lost of {burst} sent, {received} received: {}",
+        summary["rejected_team_messages"]
+    );
+    assert!(
+        received + lost >= burst,
+        "{received} received + {lost} lost"
+    );
+}

@@ -149,6 +149,25 @@ pub fn command(program: &Path) -> Command {
     command
 }
 
+/// Sends `signal` to `child` by pid, unless it was reaped already (its pid may belong to
+/// another process by now); reaps it after SIGKILL.
+fn signal_child(child: &mut Child, name: &str, signal: i32) -> io::Result<()> {
+    if child.try_wait()?.is_some() {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            format!("{name} has already exited"),
+        ));
+    }
+    // SAFETY: plain kill(2) on a child we spawned and have not reaped.
+    if unsafe { libc::kill(child.id() as i32, signal) } != 0 {
+        return Err(io::Error::last_os_error());
+    }
+    if signal == libc::SIGKILL {
+        child.wait()?;
+    }
+    Ok(())
+}
+
 /// Where the children's output goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Output {
@@ -282,21 +301,20 @@ impl Team {
             .ok_or_else(|| {
                 io::Error::new(io::ErrorKind::NotFound, format!("robot {id} not started"))
             })?;
-        if child.try_wait()?.is_some() {
-            // Reaped already: its pid may belong to another process by now.
-            return Err(io::Error::new(
-                io::ErrorKind::NotFound,
-                format!("robot {id} has already exited"),
-            ));
-        }
-        // SAFETY: plain kill(2) on a child we spawned and have not reaped.
-        if unsafe { libc::kill(child.id() as i32, signal) } != 0 {
-            return Err(io::Error::last_os_error());
-        }
-        if signal == libc::SIGKILL {
-            child.wait()?;
-        }
-        Ok(())
+        signal_child(child, &format!("robot {id}"), signal)
+    }
+
+    /// The world-server's process id, while it is started.
+    pub fn world_pid(&self) -> Option<u32> {
+        self.world.as_ref().map(Child::id)
+    }
+
+    /// Sends `signal` to the world-server by pid (reaping it after SIGKILL).
+    pub fn signal_world(&mut self, signal: i32) -> io::Result<()> {
+        let child = self.world.as_mut().ok_or_else(|| {
+            io::Error::new(io::ErrorKind::NotFound, "the world-server is not started")
+        })?;
+        signal_child(child, "the world-server", signal)
     }
 
     /// Waits up to `timeout` for the world-server to exit; `None` if it is still running.

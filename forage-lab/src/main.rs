@@ -430,12 +430,7 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
             Err(ExitCode::from(if e.use_stderr() { 2 } else { 0 }))
         }
         Err(e) => {
-            let text = e.render().to_string();
-            // Its first paragraph: a list of missing arguments runs over several lines.
-            let first = text.trim_start().split("\n\n").next().unwrap_or("");
-            let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
-            let line = line.trim_start_matches("error: ");
-            eprintln!("forage-lab: {line} (see --help)");
+            eprintln!("forage-lab: {}", telemetry::one_line(&e));
             Err(ExitCode::from(2))
         }
     }

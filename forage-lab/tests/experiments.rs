@@ -358,10 +358,7 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
         ),
         (
             vec!["episode", "--scenario", &here, "--noise-sigma", "1e300"],
-            &format!(
-                "--noise-sigma: {} is outside the allowed range [0, 10]",
-                1e300
-            ),
+            "--noise-sigma: 1e300 is outside the allowed range [0, 10]",
         ),
         // Flags are checked before the scenario is read.
         (

@@ -40,9 +40,25 @@ where
     } else {
         Err(OutOfRange {
             field: field.to_owned(),
-            value: value.to_string(),
+            value: readable(value.to_string()),
             allowed: format!("[{}, {}]", range.start(), range.end()),
         })
+    }
+}
+
+/// A number as written, or in exponent form when that is far shorter (1e300 has 301
+/// digits written out).
+fn readable(written: String) -> String {
+    match written.parse::<f64>() {
+        Ok(number) if written.len() > 16 && number.is_finite() => {
+            let short = format!("{number:e}");
+            if short.len() < written.len() {
+                short
+            } else {
+                written
+            }
+        }
+        _ => written,
     }
 }
 
@@ -57,11 +73,13 @@ mod tests {
         let error = within("--speedup", 1e-30, 0.01..=1000.0).unwrap_err();
         assert_eq!(
             error.to_string(),
-            "--speedup: 0.000000000000000000000000000001 is outside the allowed range [0.01, 1000]"
+            "--speedup: 1e-30 is outside the allowed range [0.01, 1000]"
         );
         let error = within("arena.height", f32::NAN, 0.5..=1000.0).unwrap_err();
         assert_eq!(error.value, "NaN");
         assert_eq!(error.allowed, "[0.5, 1000]");
         assert!(within("n", 6u32, 1..=5).is_err());
+        assert_eq!(within("s", 1e300, 0.0..=10.0).unwrap_err().value, "1e300");
+        assert_eq!(within("n", 12345u64, 0..=5).unwrap_err().value, "12345");
     }
 }

@@ -22,7 +22,9 @@ use std::path::{Path, PathBuf};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
-use iceoryx2::prelude::{ipc, FileName, NodeBuilder, NodeName, SemanticString, ServiceName};
+use iceoryx2::prelude::{
+    ipc, CallbackProgression, FileName, NodeBuilder, NodeName, SemanticString, ServiceName,
+};
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
@@ -236,6 +238,27 @@ pub fn remove_namespace_files(namespace: &Namespace) -> io::Result<usize> {
         Some(e) => Err(e),
         None => Ok(removed),
     }
+}
+
+/// Removes the namespace's iceoryx2 files ([`remove_namespace_files`]) if no node of it is
+/// left, and says how many (`None`: a node is still listed, in any state, or listing
+/// failed, so the files stay). A process calls it after dropping its own node, so that
+/// the last one of a namespace to end leaves nothing behind. A process that starts in the
+/// namespace at that very moment could lose its files: launchers start the world first and
+/// end it last.
+pub fn remove_namespace_files_if_unused(namespace: &Namespace) -> io::Result<Option<usize>> {
+    let Ok(config) = config(namespace) else {
+        return Ok(None);
+    };
+    let mut listed = 0usize;
+    let listing = Node::<ipc::Service>::list(&config, |_| {
+        listed += 1;
+        CallbackProgression::Stop
+    });
+    if listing.is_err() || listed > 0 {
+        return Ok(None);
+    }
+    remove_namespace_files(namespace).map(Some)
 }
 
 #[cfg(test)]

@@ -137,7 +137,12 @@ fn main() -> ExitCode {
     if cli.check {
         return ExitCode::SUCCESS;
     }
-    match run(&cli, &namespace, policy, secret) {
+    let outcome = run(&cli, &namespace, policy, secret);
+    // Its node is gone: if it was the namespace's last, nothing of the namespace stays.
+    if let Err(e) = protocol::ipc::remove_namespace_files_if_unused(&namespace) {
+        warn!(robot = cli.id, "removing the namespace's files: {e}");
+    }
+    match outcome {
         Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
         Ok(Exit::WorldSilent) => ExitCode::from(3),
         Ok(Exit::DeclaredDead) => ExitCode::from(4),
@@ -175,14 +180,7 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::SUCCESS)
         }
-        Err(e) => {
-            let text = e.render().to_string();
-            // Its first paragraph: a list of missing arguments runs over several lines.
-            let first = text.trim_start().split("\n\n").next().unwrap_or("");
-            let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
-            let line = line.trim_start_matches("error: ");
-            Err(bad_input(&format!("{line} (see --help)")))
-        }
+        Err(e) => Err(bad_input(&telemetry::one_line(&e))),
     }
 }
 

@@ -112,7 +112,7 @@ fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
         ),
         (
             vec!["--id", "0", "--noise-sigma", "1e300"],
-            &format!("--noise-sigma: {} is outside the allowed range [0, 10]", 1e300),
+            "--noise-sigma: 1e300 is outside the allowed range [0, 10]",
         ),
         (
             vec!["--id", "0", "--noise-sigma=-0.5"],
@@ -152,7 +152,7 @@ fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
         ),
         (
             vec!["--id", "0", "--world-timeout-s", "1e30"],
-            &format!("--world-timeout-s: {} is outside the allowed range [0.01, 3600]", 1e30),
+            "--world-timeout-s: 1e30 is outside the allowed range [0.01, 3600]",
         ),
         (
             vec!["--id", "0", "--goal", "speed"],

@@ -1,5 +1,7 @@
-//! The one tracing set-up of every thinkalike binary (world-server, robot-agent,
-//! forage-lab): the filter comes from `THINKALIKE_LOG` (an `EnvFilter` directive such as
+//! How every thinkalike binary (world-server, robot-agent, forage-lab) reports: its one
+//! tracing set-up, and its command-line errors as one line ([`one_line`]).
+//!
+//! The tracing set-up: the filter comes from `THINKALIKE_LOG` (an `EnvFilter` directive such as
 //! `debug` or `info,iceoryx2=warn`), else from the binary's own default, and events are
 //! written to stderr, so that stdout stays free for the binaries' output (the
 //! world-server's JSON summary).
@@ -21,4 +23,44 @@ pub fn init(default_filter: &str) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .init();
+}
+
+/// A command-line error as one line: clap's first paragraph (a list of missing arguments
+/// runs over several lines), without its `error: ` label, with a pointer to `--help`.
+pub fn one_line(error: &clap::Error) -> String {
+    let text = error.render().to_string();
+    let first = text.trim_start().split("\n\n").next().unwrap_or("");
+    let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
+    format!("{} (see --help)", line.trim_start_matches("error: "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[arg(long)]
+        count: u32,
+        #[arg(long)]
+        name: String,
+    }
+
+    #[test]
+    fn a_clap_error_is_one_line_without_its_label() {
+        let error = Cli::try_parse_from(["x", "--count", "many", "--name", "a"]).unwrap_err();
+        let line = one_line(&error);
+        assert!(!line.contains('\n'), "{line}");
+        assert!(
+            line.starts_with("invalid value 'many' for '--count <COUNT>'"),
+            "{line}"
+        );
+        assert!(line.ends_with("(see --help)"), "{line}");
+        let missing = one_line(&Cli::try_parse_from(["x"]).unwrap_err());
+        assert!(
+            !missing.contains('\n') && missing.contains("--count"),
+            "{missing}"
+        );
+    }
 }

@@ -7,8 +7,9 @@ use std::time::Duration;
 use clap::Parser;
 use protocol::bounds::within;
 use protocol::limits::MAX_ROBOTS;
+use protocol::messages::RobotSecret;
 use protocol::Namespace;
-use world_server::scenario::{Scenario, ScenarioSpec};
+use world_server::scenario::{Scenario, ScenarioSpec, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
 
 /// The default scenario, built in so that the binary runs from anywhere.
 const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
@@ -16,8 +17,6 @@ const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 /// `--speedup`: how many times faster than real time a realtime run goes (0.01: a
 /// hundred times slower).
 pub const SPEEDUP: RangeInclusive<f64> = 0.01..=1000.0;
-/// `--lockstep-timeout-s` and `--startup-timeout-s`, s.
-pub const TIMEOUT_S: RangeInclusive<f32> = 0.01..=3600.0;
 /// `--team-size` and `--expect-robots`: the protocol's team sizes.
 pub const TEAM_SIZE: RangeInclusive<usize> = 1..=MAX_ROBOTS;
 
@@ -101,6 +100,9 @@ pub struct Setup {
     pub summary_file: Option<PathBuf>,
     /// `--switch-goal`: the goal switch the world announces.
     pub switch_goal: Option<GoalSwitch>,
+    /// One secret per robot from `$THINKALIKE_ROBOT_SECRETS` (robot K's commands must
+    /// carry the K-th), or `None` when it is not set.
+    pub secrets: Option<Vec<RobotSecret>>,
 }
 
 /// A team goal switch from tick `from_tick` on (`--switch-goal TICK:GOAL`).
@@ -157,12 +159,12 @@ impl Cli {
         }
         let lockstep_timeout_s = self
             .lockstep_timeout_s
-            .map(|t| within("--lockstep-timeout-s", t, TIMEOUT_S))
+            .map(|t| within("--lockstep-timeout-s", t, LOCKSTEP_TIMEOUT_S))
             .transpose()
             .map_err(|e| e.to_string())?;
         let startup_timeout_s = self
             .startup_timeout_s
-            .map(|t| within("--startup-timeout-s", t, TIMEOUT_S))
+            .map(|t| within("--startup-timeout-s", t, STARTUP_TIMEOUT_S))
             .transpose()
             .map_err(|e| e.to_string())?;
         if let Some(path) = &self.summary_file {
@@ -209,7 +211,9 @@ impl Cli {
             }
         }
         let seed = self.seed.unwrap_or(spec.seed);
+        let secrets = robot_secrets(spec.robots.len())?;
         Ok(Setup {
+            secrets,
             namespace,
             scenario: spec.build(seed),
             clock,
@@ -217,6 +221,25 @@ impl Cli {
             switch_goal: self.switch_goal,
         })
     }
+}
+
+/// The robots' secrets from `$THINKALIKE_ROBOT_SECRETS`, or `None` if it is not set.
+fn robot_secrets(robots: usize) -> Result<Option<Vec<RobotSecret>>, String> {
+    let var = RobotSecret::WORLD_ENV;
+    let bad = |detail: String| format!("${var}: {detail}");
+    let list = match std::env::var(var) {
+        Ok(list) => list,
+        Err(std::env::VarError::NotPresent) => return Ok(None),
+        Err(e) => return Err(bad(e.to_string())),
+    };
+    let secrets = RobotSecret::list_from_hex(&list).map_err(bad)?;
+    if secrets.len() < robots {
+        return Err(bad(format!(
+            "{} secrets for {robots} robots (one per robot, robot 0 first)",
+            secrets.len()
+        )));
+    }
+    Ok(Some(secrets))
 }
 
 /// Whether the summary can be written to `path` at the end of the episode, checked before

@@ -40,8 +40,6 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Parser;
-use iceoryx2::node::Node;
-use iceoryx2::prelude::{ipc, CallbackProgression};
 use protocol::Namespace;
 use serde::Serialize;
 use world_server::summary::Summary;
@@ -89,17 +87,8 @@ fn parse_command_line() -> Result<cli::Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::SUCCESS)
         }
-        Err(e) => Err(fail(&format!("{} (see --help)", first_line(&e)))),
+        Err(e) => Err(fail(&telemetry::one_line(&e))),
     }
-}
-
-/// A clap error on one line (its first paragraph), without its `error: ` label.
-fn first_line(error: &clap::Error) -> String {
-    let text = error.render().to_string();
-    // Its first paragraph: a list of missing arguments runs over several lines.
-    let first = text.trim_start().split("\n\n").next().unwrap_or("");
-    let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
-    line.trim_start_matches("error: ").to_owned()
 }
 
 fn fail(message: &str) -> ExitCode {
@@ -108,26 +97,13 @@ fn fail(message: &str) -> ExitCode {
 }
 
 /// Removes the namespace's iceoryx2 files if no node of it is left (the world's own was
-/// dropped): nobody else uses them. A node that is listed in any state (alive, dead, not
-/// readable) keeps them; so does a failure to list. A process that starts in the
-/// namespace at this very moment could lose its files: launchers start the world first
-/// and end it last.
+/// dropped): see [`protocol::ipc::remove_namespace_files_if_unused`].
 fn remove_files_if_last(namespace: &Namespace) {
-    let Ok(config) = protocol::ipc::config(namespace) else {
-        return;
-    };
-    let mut others = 0usize;
-    let listed = Node::<ipc::Service>::list(&config, |_| {
-        others += 1;
-        CallbackProgression::Stop
-    });
-    if listed.is_err() || others > 0 {
-        return;
-    }
-    match protocol::ipc::remove_namespace_files(namespace) {
-        Ok(removed) => {
+    match protocol::ipc::remove_namespace_files_if_unused(namespace) {
+        Ok(Some(removed)) => {
             tracing::debug!(%namespace, removed, "last of the namespace: removed its files")
         }
+        Ok(None) => {}
         Err(e) => tracing::warn!(%namespace, "removing the namespace's files: {e}"),
     }
 }

@@ -138,28 +138,6 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
     })
 }
 
-/// The robots' secrets from `$THINKALIKE_ROBOT_SECRETS`, or `None` if it is not set.
-fn robot_secrets(robots: usize) -> Result<Option<Vec<RobotSecret>>, IpcError> {
-    let var = RobotSecret::WORLD_ENV;
-    let bad = |detail: String| IpcError {
-        what: format!("${var}"),
-        detail,
-    };
-    let list = match std::env::var(var) {
-        Ok(list) => list,
-        Err(std::env::VarError::NotPresent) => return Ok(None),
-        Err(e) => return Err(bad(e.to_string())),
-    };
-    let secrets = RobotSecret::list_from_hex(&list).map_err(bad)?;
-    if secrets.len() < robots {
-        return Err(bad(format!(
-            "{} secrets for {robots} robots (one per robot, robot 0 first)",
-            secrets.len()
-        )));
-    }
-    Ok(Some(secrets))
-}
-
 /// The referee and everything the shell tracks around it.
 struct Session<'a> {
     setup: &'a Setup,
@@ -173,8 +151,7 @@ struct Session<'a> {
 
 pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     let robots = setup.scenario.robots.len();
-    // Before any shared memory exists: a bad variable leaves nothing behind.
-    let secrets = robot_secrets(robots)?;
+    let secrets = setup.secrets.clone();
     let ports = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
     let timing = &setup.scenario.timing;
     let mut liveness = Liveness::new(

@@ -118,8 +118,7 @@ fn a_missing_scenario_file_is_refused() {
 fn a_tiny_speedup_is_refused_with_its_range_and_leaves_no_shared_memory() {
     // It used to overflow the tick period's Duration: a panic (exit 101) that left the
     // namespace's management segment in /dev/shm.
-    let range_error =
-        "--speedup: 0.000000000000000000000000000001 is outside the allowed range [0.01, 1000]";
+    let range_error = "--speedup: 1e-30 is outside the allowed range [0.01, 1000]";
     refused(&["--realtime", "--speedup", "1e-30"], range_error);
     refused(
         &["--realtime", "--speedup", "1e-30", "--check"],
@@ -138,10 +137,7 @@ fn every_numeric_flag_is_refused_outside_its_range_naming_flag_value_and_range()
         ),
         (
             vec!["--realtime", "--speedup", "1e300"],
-            &format!(
-                "--speedup: {} is outside the allowed range [0.01, 1000]",
-                1e300
-            ),
+            "--speedup: 1e300 is outside the allowed range [0.01, 1000]",
         ),
         (
             vec!["--realtime", "--speedup", "NaN"],
@@ -181,11 +177,11 @@ fn every_numeric_flag_is_refused_outside_its_range_naming_flag_value_and_range()
         ),
         (
             vec!["--startup-timeout-s", "1e9"],
-            "--startup-timeout-s: 1000000000 is outside the allowed range [0.01, 3600]",
+            "--startup-timeout-s: 1000000000 is outside the allowed range [0.1, 3600]",
         ),
         (
             vec!["--startup-timeout-s", "NaN"],
-            "--startup-timeout-s: NaN is outside the allowed range [0.01, 3600]",
+            "--startup-timeout-s: NaN is outside the allowed range [0.1, 3600]",
         ),
     ] {
         refused(&args, error);
