@@ -86,16 +86,15 @@ mod tests {
         };
         let args = std::iter::once("robot".to_owned()).chain(NoiseFlags::args(&model));
         assert_eq!(Cli::parse_from(args).noise.model(), Ok(model));
-        for (flag, value, allowed) in [
-            (SIGMA, "-1", "[0, 10]"),
-            (SIGMA, "1e300", "[0, 10]"),
-            (SIGMA, "inf", "[0, 10]"),
-            (MISS, "1.5", "[0, 1]"),
-            (ROLE_MISREAD, "NaN", "[0, 1]"),
+        for (flag, value, shown, allowed) in [
+            (SIGMA, "-1", "-1", "[0, 10]"),
+            (SIGMA, "1e300", "1e300", "[0, 10]"),
+            (SIGMA, "inf", "inf", "[0, 10]"),
+            (MISS, "1.5", "1.5", "[0, 1]"),
+            (ROLE_MISREAD, "NaN", "NaN", "[0, 1]"),
         ] {
             let cli = Cli::parse_from(["robot", &format!("--{flag}={value}")]);
             let error = cli.noise.model().unwrap_err();
-            let shown = value.parse::<f64>().unwrap().to_string();
             assert_eq!(
                 error,
                 format!("--{flag}: {shown} is outside the allowed range {allowed}")
