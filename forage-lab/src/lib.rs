@@ -36,5 +36,26 @@ pub mod teams;
 
 /// Reads a whole input file, naming it in the error.
 pub fn read_input(path: &std::path::Path) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    // One byte past the limit tells a too large input (or an endless device) apart.
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(format!(
+            "{} is larger than {MAX_INPUT_BYTES} bytes, the most an input may be",
+            path.display()
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "{} is not UTF-8 text (at byte {})",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })
 }
+
+/// The largest input file read, bytes.
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;

@@ -6,6 +6,7 @@
 //! [`Scenario`] with concrete object and robot positions. The same spec and seed always
 //! give the same scenario.
 
+use std::io::Read;
 use std::path::Path;
 
 use protocol::Capability;
@@ -36,10 +37,37 @@ pub struct Scenario {
     pub timing: TimingSpec,
 }
 
+/// The largest scenario file read, bytes: far above any real one (default.toml is 4 KiB).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 impl ScenarioSpec {
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let cannot = |e: std::io::Error| {
             ScenarioError::new("(file)", format!("cannot read {}: {e}", path.display()))
+        };
+        // Read at most one byte past the limit: a device such as /dev/zero never ends.
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|file| file.take(MAX_SCENARIO_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(cannot)?;
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::new(
+                "(file)",
+                format!(
+                    "{} is larger than {MAX_SCENARIO_BYTES} bytes, the most a scenario may be",
+                    path.display()
+                ),
+            ));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            ScenarioError::new(
+                "(file)",
+                format!(
+                    "{} is not UTF-8 text (at byte {})",
+                    path.display(),
+                    e.utf8_error().valid_up_to()
+                ),
+            )
         })?;
         Self::from_toml(&text)
     }

@@ -472,3 +472,23 @@ fn a_check_of_a_default_value_has_no_location() {
         .to_string()
         .starts_with("scenario key `physics.reach`: 0.35 must exceed"));
 }
+
+#[test]
+fn an_endless_or_binary_file_is_refused_not_read_forever() {
+    let endless = ScenarioSpec::from_file(Path::new("/dev/zero")).unwrap_err();
+    assert_eq!(endless.key, "(file)");
+    assert!(
+        endless.problem.contains("larger than 1048576 bytes"),
+        "{endless}"
+    );
+    let dir = std::env::temp_dir().join(format!("scenario-binary-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let binary = dir.join("binary.toml");
+    std::fs::write(&binary, [b'a', 0xff, 0xfe]).unwrap();
+    let error = ScenarioSpec::from_file(&binary).unwrap_err();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        error.problem.contains("not UTF-8 text (at byte 1)"),
+        "{error}"
+    );
+}
