@@ -65,8 +65,8 @@ done
 # below, before any process starts.
 [[ -z "$seed" || "$seed" =~ ^[0-9]+$ ]] || die "--seed: '$seed' is not a whole number in [0, 18446744073709551615]"
 [[ -z "$scenario" || -f "$scenario" ]] || die "--scenario: no such file '$scenario'"
-[[ "$namespace" =~ ^[A-Za-z0-9_-]{1,48}$ ]] ||
-  die "--namespace: '$namespace' may only hold letters, digits, '-' and '_' (1 to 48 of them)"
+[[ "$namespace" =~ ^[A-Za-z0-9-]{1,48}$ ]] ||
+  die "--namespace: '$namespace' may only hold letters, digits and '-' (1 to 48 of them)"
 
 echo "team.sh: building (release)..." >&2
 # Exactly the README's build: the same packages, hence the same features, so that nothing
@@ -85,6 +85,9 @@ fi
 [[ -n "$summary_file" ]] && world_args+=(--summary-file "$summary_file")
 world_args+=("${switch_goal[@]}")
 
+# Secrets come from this script alone: a stale exported one must not fail the checks.
+unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
+
 # Check before starting anything: the robots' flags (as the highest id gets them), then
 # the scenario and the world's flags, with the very arguments of the run. Each binary
 # prints its one-line error; exiting at once keeps it the last line. Neither creates an
@@ -97,7 +100,6 @@ world_args+=("${switch_goal[@]}")
 # in the environment of one process each (never exported): every secret to the
 # world-server, robot K's to robot K alone. The world accepts robot K's commands only with
 # robot K's secret (see docs/ARCHITECTURE.md, Identity).
-unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
 secrets=()
 for ((id = 0; id < team_size; id++)); do
   secret="$(od -An -tx1 -N16 /dev/urandom | tr -d ' \n')"

@@ -45,6 +45,18 @@ impl Observer {
         commands: &[protocol::Command],
         linger: Duration,
     ) -> usize {
+        self.inject_commands_and(robot, commands, || {}, linger)
+    }
+
+    /// As [`inject_commands`](Self::inject_commands), running `meanwhile` once every
+    /// command is sent, while the impostor's publisher is still up.
+    pub fn inject_commands_and(
+        &self,
+        robot: usize,
+        commands: &[protocol::Command],
+        meanwhile: impl FnOnce(),
+        linger: Duration,
+    ) -> usize {
         let publisher = services::command_service(&self.node, &self.namespace, robot)
             .unwrap()
             .publisher_builder()
@@ -61,6 +73,7 @@ impl Observer {
             notifier.notify().unwrap();
             std::thread::sleep(Duration::from_millis(50));
         }
+        meanwhile();
         std::thread::sleep(linger);
         delivered
     }

@@ -253,10 +253,12 @@ fn an_impostor_sending_valid_commands_for_robot_k_is_rejected_and_the_real_robot
         ..no_secret
     };
     assert_ne!(team.robot_secret(2), guessed.secret);
-    let sent = observer.inject_commands(2, &[no_secret, guessed], Duration::from_millis(300));
+    // While the impostor's publisher is still up, the launcher starts the real robot 2:
+    // it gets in beside it (the impostor cannot lock it out by being first).
+    let start_real = || team.start_robot(2, &[]);
+    let sent =
+        observer.inject_commands_and(2, &[no_secret, guessed], start_real, Duration::from_secs(2));
     assert!(sent >= 2, "the world's subscriber received the commands");
-    // The impostor's publisher is gone; now the launcher starts the real robot 2.
-    team.start_robot(2, &[]);
     let real_pid = team.robot_pid(2);
     drop(observer);
     let (status, summary) = team.wait_summary();
@@ -433,7 +435,7 @@ fn team_messages_lost_to_a_full_channel_are_counted() {
         })
         .collect();
     let resume = || team.signal_world(libc::SIGCONT);
-    let sent = observer.inject_team_and(&messages, resume, Duration::from_millis(500));
+    let sent = observer.inject_team_and(&messages, resume, Duration::from_secs(2));
     drop(observer);
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "{summary:#}");

@@ -96,6 +96,7 @@ pub fn run(any: &Anytime, out: &Path) -> Result<(), String> {
                 .map(move |l| (b, l))
         })
         .collect();
+    crate::fig5::check_scenarios(&any.field, jobs.iter().map(|(_, l)| (Team::HeRe, l)))?;
     let physical = crate::parallel::run_all(&jobs, any.jobs, "anytime", |&(budget, layout)| {
         let spec = crate::fig5::scenario_for(&any.field, Team::HeRe, &layout);
         let (_, first) = crate::plan::initial_plan(spec.build(layout.seed), layout.seed, budget);

@@ -60,6 +60,24 @@ pub fn scenario_for(field: &ScenarioSpec, team: Team, layout: &Layout) -> Scenar
     spec
 }
 
+/// Checks the scenario of every (team, layout) as a scenario file is checked: the
+/// experiments change the team and the object count after the field was loaded, and a
+/// field too small for the objects, say, must be refused before anything runs.
+pub fn check_scenarios<'a>(
+    field: &ScenarioSpec,
+    jobs: impl IntoIterator<Item = (Team, &'a Layout)>,
+) -> Result<(), String> {
+    let mut checked = std::collections::HashSet::new();
+    for (team, layout) in jobs {
+        if checked.insert((team, layout.objects)) {
+            scenario_for(field, team, layout)
+                .check()
+                .map_err(|e| format!("{} with {} objects: {e}", team.label(), layout.objects))?;
+        }
+    }
+    Ok(())
+}
+
 /// The robots of `team` on `layout`.
 pub fn robots_for(team: Team, layout: &Layout, budget: u32) -> RobotConfig {
     RobotConfig {
@@ -93,6 +111,7 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
         .into_iter()
         .flat_map(|l| Team::ALL.map(|t| (l, t)))
         .collect();
+    check_scenarios(&fig.field, jobs.iter().map(|(l, t)| (*t, l)))?;
     crate::parallel::run_all(&jobs, fig.jobs, "fig5", |(layout, team)| {
         let spec = scenario_for(&fig.field, *team, layout);
         let predicted_s = (*team != Team::Greedy).then(|| {

@@ -429,10 +429,7 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::from(if e.use_stderr() { 2 } else { 0 }))
         }
-        Err(e) => {
-            eprintln!("forage-lab: {}", telemetry::one_line(&e));
-            Err(ExitCode::from(2))
-        }
+        Err(e) => Err(fail(&telemetry::one_line(&e))),
     }
 }
 
@@ -444,9 +441,13 @@ fn main() -> ExitCode {
     telemetry::init("warn");
     match dispatch(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("forage-lab: {message}");
-            ExitCode::from(2)
-        }
+        Err(message) => fail(&message),
     }
+}
+
+/// One line on stderr and exit code 2 (not eprintln!: it panics when stderr is closed).
+fn fail(message: &str) -> ExitCode {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "forage-lab: {message}");
+    ExitCode::from(2)
 }

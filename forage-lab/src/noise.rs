@@ -138,6 +138,7 @@ pub fn run_outcomes(study: &NoiseStudy) -> Result<Vec<Outcome>, String> {
         .into_iter()
         .flat_map(|level| field_layouts(study).into_iter().map(move |l| (level, l)))
         .collect();
+    crate::fig5::check_scenarios(&study.field, jobs.iter().map(|(_, l)| (Team::HeRe, l)))?;
     crate::parallel::run_all(&jobs, study.jobs, "noise", |&(level, layout)| {
         let spec = scenario_for(&study.field, Team::HeRe, &layout);
         let report = episode::run(

@@ -7,7 +7,7 @@
 //! |----------------------------|-------------------------|------------|----------------------------|
 //! | `NS/sensation`             | pub-sub `Sensation`     | 1 (world)  | history 1: late joiners see the last tick |
 //! | `NS/sensation-ready`       | event                   | world      | wakes the robots           |
-//! | `NS/robot/K/command`       | pub-sub `Command`       | 1 (robot K)| one service per robot      |
+//! | `NS/robot/K/command`       | pub-sub `Command`       | robot K (at most 4) | one service per robot; robot K told apart by its secret |
 //! | `NS/command-ready`         | event                   | robots     | wakes the world            |
 //! | `NS/team`                  | pub-sub `[u8]` slice    | robots, world | bincode `TeamMessage`s  |
 //!
@@ -103,6 +103,13 @@ pub fn sensation_service(
         .map_err(|e| ipc_error(format!("open service {name}"))(&e))
 }
 
+/// Publishers a robot's command service admits. Robot K is told apart by its secret, not
+/// by being first: with one publisher only, a process that opened robot K's service
+/// first would lock robot K out. More than one lets robot K in beside a stray or hostile
+/// publisher, whose commands the world refuses; a process that opens all of them can
+/// still lock robot K out (see docs/ARCHITECTURE.md, Identity).
+pub const COMMAND_PUBLISHERS: usize = 4;
+
 pub fn command_service(
     node: &Node<ipc::Service>,
     namespace: &Namespace,
@@ -111,7 +118,7 @@ pub fn command_service(
     let name = namespace.command_service(robot);
     node.service_builder(&service_name(&name)?)
         .publish_subscribe::<Command>()
-        .max_publishers(1)
+        .max_publishers(COMMAND_PUBLISHERS)
         .max_subscribers(2)
         .max_nodes(MAX_NODES)
         .history_size(0)
@@ -179,9 +186,8 @@ pub fn command_event(
 ///
 /// The per-node directories under `node_dir()` are named by node id alone, not by the
 /// prefix, so they cannot be told apart from another namespace's and are left (a node
-/// that ends cleanly removes its own). The prefix of namespace `a` is also the start of
-/// namespace `a_b`'s: namespaces that run side by side should not extend one another by
-/// `_…` (the launchers' generated names do not).
+/// that ends cleanly removes its own). No namespace's prefix starts another's: the
+/// prefix ends in `_`, which a namespace cannot hold (`Namespace::new`).
 pub fn namespace_files(namespace: &Namespace) -> Vec<PathBuf> {
     // A namespace whose prefix is not a valid file name has no node, hence no file.
     let Ok(config) = config(namespace) else {

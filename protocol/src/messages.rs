@@ -404,9 +404,13 @@ impl RobotSecret {
     /// A secret from exactly 32 hex digits.
     pub fn from_hex(hex: &str) -> Result<Self, String> {
         let hex = hex.trim();
-        if hex.len() != 32 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        if !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            // The value itself is never shown: it is a secret.
+            return Err("a robot secret is 32 hex digits (got other characters)".into());
+        }
+        if hex.len() != 32 {
             return Err(format!(
-                "a robot secret is 32 hex digits (got {} characters)",
+                "a robot secret is 32 hex digits (got {} digits)",
                 hex.len()
             ));
         }
@@ -414,6 +418,10 @@ impl RobotSecret {
         for (byte, pair) in bytes.iter_mut().zip(hex.as_bytes().chunks(2)) {
             let pair = std::str::from_utf8(pair).map_err(|e| e.to_string())?;
             *byte = u8::from_str_radix(pair, 16).map_err(|e| e.to_string())?;
+        }
+        if bytes == Self::NONE.0 {
+            // All zeros is what a robot started without a secret sends.
+            return Err("a robot secret may not be all zeros".into());
         }
         Ok(Self(bytes))
     }
@@ -486,13 +494,15 @@ mod tests {
         for bad in ["", "0011", &format!("{hex}00"), &hex.replace('a', "g")] {
             assert!(RobotSecret::from_hex(bad).is_err(), "{bad:?}");
         }
-        let list = format!("{hex},{}", RobotSecret::NONE.to_hex());
-        assert_eq!(
-            RobotSecret::list_from_hex(&list),
-            Ok(vec![secret, RobotSecret::NONE])
-        );
+        let second = RobotSecret([7; 16]);
+        let list = format!("{hex},{}", second.to_hex());
+        assert_eq!(RobotSecret::list_from_hex(&list), Ok(vec![secret, second]));
         let bad_list = RobotSecret::list_from_hex(&format!("{hex},xyz")).unwrap_err();
         assert!(bad_list.starts_with("robot 1:"), "{bad_list}");
         assert_eq!(format!("{secret:?}"), "RobotSecret(..)", "never printed");
+        let zeros = RobotSecret::from_hex(&"0".repeat(32)).unwrap_err();
+        assert!(zeros.contains("all zeros"), "{zeros}");
+        let odd = RobotSecret::from_hex("s3cr3t-value-s3cr3t-value-s3cr3t").unwrap_err();
+        assert!(!odd.contains("s3cr3t"), "the value is never shown: {odd}");
     }
 }

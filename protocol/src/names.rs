@@ -8,7 +8,11 @@ use std::fmt;
 
 use crate::limits::{MAX_NAMESPACE_LEN, MAX_ROBOTS};
 
-/// A validated namespace: 1..=48 bytes of ASCII letters, digits, `-` and `_`.
+/// A validated namespace: 1..=48 bytes of ASCII letters, digits and `-`.
+///
+/// No `_`: the namespace's iceoryx2 file prefix is `iox2_NS_`, and with `_` allowed the
+/// prefix of namespace `a` would also be the start of namespace `a_b`'s files, so that
+/// cleaning up after `a` would remove `a_b`'s.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Namespace(String);
 
@@ -19,7 +23,7 @@ pub enum NamespaceError {
     Empty,
     #[error("namespace `{0}` is longer than {MAX_NAMESPACE_LEN} bytes")]
     TooLong(String),
-    #[error("namespace `{0}` may only hold ASCII letters, digits, `-` and `_`")]
+    #[error("namespace `{0}` may only hold ASCII letters, digits and `-`")]
     BadCharacter(String),
 }
 
@@ -36,7 +40,7 @@ impl Namespace {
         if name.len() > MAX_NAMESPACE_LEN {
             return Err(NamespaceError::TooLong(name.to_owned()));
         }
-        let allowed = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_';
+        let allowed = |c: char| c.is_ascii_alphanumeric() || c == '-';
         if !name.chars().all(allowed) {
             return Err(NamespaceError::BadCharacter(name.to_owned()));
         }
@@ -117,7 +121,12 @@ mod tests {
 
     #[test]
     fn accepts_plain_names_and_rejects_the_rest() {
-        assert!(Namespace::new("team-1_a").is_ok());
+        assert!(Namespace::new("team-1-a").is_ok());
+        // `_` would let one namespace's file prefix start another's (`a` and `a_b`).
+        assert!(matches!(
+            Namespace::new("team_1"),
+            Err(NamespaceError::BadCharacter(_))
+        ));
         assert_eq!(Namespace::new(""), Err(NamespaceError::Empty));
         assert!(matches!(
             Namespace::new("a/b"),

@@ -8,6 +8,7 @@
 //! naming the flag, the value and the allowed range (a malformed command line too);
 //! `--check` checks every flag as a run would and exits, joining no team.
 
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -146,10 +147,7 @@ fn main() -> ExitCode {
         Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
         Ok(Exit::WorldSilent) => ExitCode::from(3),
         Ok(Exit::DeclaredDead) => ExitCode::from(4),
-        Err(e) => {
-            eprintln!("robot-agent {}: {e}", cli.id);
-            ExitCode::from(2)
-        }
+        Err(e) => bad_input(&format!("robot {}: {e}", cli.id)),
     }
 }
 
@@ -162,12 +160,17 @@ fn robot_secret() -> Result<RobotSecret, String> {
             RobotSecret::from_hex(&hex).map_err(|e| format!("${}: {e}", RobotSecret::ROBOT_ENV))
         }
         Err(std::env::VarError::NotPresent) => Ok(RobotSecret::NONE),
-        Err(e) => Err(format!("${}: {e}", RobotSecret::ROBOT_ENV)),
+        // Not the error's text: it would show the value, a secret.
+        Err(std::env::VarError::NotUnicode(_)) => Err(format!(
+            "${}: not valid Unicode (the value is not shown)",
+            RobotSecret::ROBOT_ENV
+        )),
     }
 }
 
 fn bad_input(message: &str) -> ExitCode {
-    eprintln!("robot-agent: {message}");
+    // Not eprintln!: it panics when stderr is closed.
+    let _ = writeln!(std::io::stderr(), "robot-agent: {message}");
     ExitCode::from(2)
 }
 

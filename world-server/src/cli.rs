@@ -230,7 +230,10 @@ fn robot_secrets(robots: usize) -> Result<Option<Vec<RobotSecret>>, String> {
     let list = match std::env::var(var) {
         Ok(list) => list,
         Err(std::env::VarError::NotPresent) => return Ok(None),
-        Err(e) => return Err(bad(e.to_string())),
+        // Not `e`'s text: it would show the value, a secret.
+        Err(std::env::VarError::NotUnicode(_)) => {
+            return Err(bad("not valid Unicode (the value is not shown)".into()))
+        }
     };
     let secrets = RobotSecret::list_from_hex(&list).map_err(bad)?;
     if secrets.len() < robots {

@@ -59,7 +59,8 @@ fn main() -> ExitCode {
     };
     if cli.checks_only() {
         let scenario = &setup.scenario;
-        eprintln!(
+        let _ = writeln!(
+            io::stderr(),
             "world-server: check passed: scenario `{}`, seed {}, {} robots, {} objects, {}",
             scenario.name,
             scenario.seed,
@@ -92,7 +93,8 @@ fn parse_command_line() -> Result<cli::Cli, ExitCode> {
 }
 
 fn fail(message: &str) -> ExitCode {
-    eprintln!("world-server: {message}");
+    // Not eprintln!: it panics when stderr is closed.
+    let _ = writeln!(io::stderr(), "world-server: {message}");
     ExitCode::from(2)
 }
 
@@ -167,7 +169,11 @@ fn write_atomically(path: &Path, text: &str) -> io::Result<()> {
         name.to_string_lossy(),
         std::process::id()
     ));
-    let written = std::fs::File::create(&temp)
+    // A new file only: never through a link or a file someone put there.
+    let written = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temp)
         .and_then(|mut file| {
             file.write_all(text.as_bytes())?;
             file.sync_all()

@@ -12,7 +12,8 @@
 //! passes validation, the shell's identity check accepts it (over iceoryx2: robot K's
 //! secret, see `liveness`), and its stamp is a tick the world accepts ([`Pace`]): in
 //! lockstep exactly the current tick (the tick it answers), in realtime the current tick
-//! or one at most [`REALTIME_STAMP_BOUND_S`] of simulated time behind, never ahead. Every
+//! or one at most the lockstep timeout in wall time behind ([`stamp_bound_ticks`]), never
+//! ahead. Every
 //! other command is dropped and counted by reason ([`CommandRejections`]). An admitted
 //! command becomes its robot's pending command (the newest wins) and applies at the next
 //! step.
@@ -33,22 +34,32 @@ use crate::summary::{CommandRejections, Summary};
 use crate::team_record::TeamRecord;
 use crate::world::{RefusedAction, World};
 
-/// In realtime, how far behind the world's tick a command's stamp may be, in seconds of
-/// simulated time: an answer to a sensation older than that is stale (the robot's last
-/// velocity is held meanwhile). A well-behaved robot answers within a tick or two.
-pub const REALTIME_STAMP_BOUND_S: f64 = 2.0;
-
 /// How long before its `from_tick` a goal switch is announced, s of simulated time.
 pub const ANNOUNCE_LEAD_S: f64 = 1.0;
 
 /// How the world steps, and so which stamps it accepts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Pace {
     /// Each tick waits for every live robot's answer to it: a command must carry the
     /// current tick.
     Lockstep,
-    /// Ticks follow the wall clock; a command may answer a slightly older sensation.
-    Realtime,
+    /// Ticks follow the wall clock, `speedup` times faster than real time. A command may
+    /// answer a sensation as old as the lockstep timeout in wall time (a robot that
+    /// plans takes that long at most; one silent longer is declared dead), that is
+    /// `timing.lockstep_timeout_s × speedup / tick_s` ticks behind; never one ahead.
+    Realtime { speedup: f64 },
+}
+
+/// How many ticks behind the current one a command may answer at `pace`.
+pub fn stamp_bound_ticks(pace: Pace, scenario: &Scenario) -> u64 {
+    match pace {
+        Pace::Lockstep => 0,
+        Pace::Realtime { speedup } => {
+            let wall_s = scenario.timing.lockstep_timeout_s as f64;
+            let ticks = wall_s * speedup / scenario.physics.tick_s as f64;
+            (ticks.ceil() as u64).max(1)
+        }
+    }
 }
 
 /// Why a command was dropped; every rejection counts as an invalid message.
@@ -125,13 +136,7 @@ pub struct Referee {
 impl Referee {
     pub fn new(scenario: Scenario, pace: Pace) -> Self {
         let world = World::new(scenario);
-        let stamp_bound_ticks = match pace {
-            Pace::Lockstep => 0,
-            Pace::Realtime => {
-                let tick_s = world.scenario().physics.tick_s as f64;
-                ((REALTIME_STAMP_BOUND_S / tick_s).ceil() as u64).max(1)
-            }
-        };
+        let stamp_bound_ticks = stamp_bound_ticks(pace, world.scenario());
         Self {
             pending: vec![None; world.robot_count()],
             world,
@@ -179,10 +184,6 @@ impl Referee {
 
     pub fn world(&self) -> &World {
         &self.world
-    }
-
-    pub fn pace(&self) -> Pace {
-        self.pace
     }
 
     /// Notes robot `robot`'s process id, as its valid command reported it.
@@ -295,7 +296,7 @@ impl Referee {
     pub fn step(&mut self) -> Vec<RefusedAction> {
         let commands = std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
         debug_assert!(
-            self.pace == Pace::Realtime
+            matches!(self.pace, Pace::Realtime { .. })
                 || commands
                     .iter()
                     .flatten()
@@ -433,10 +434,14 @@ mod tests {
 
     #[test]
     fn realtime_applies_commands_up_to_the_bound_behind_and_none_ahead() {
-        let mut referee = Referee::new(scenario(), Pace::Realtime);
+        let pace = Pace::Realtime { speedup: 2.0 };
+        let mut referee = Referee::new(scenario(), pace);
+        let bound = stamp_bound_ticks(pace, referee.world().scenario());
+        let timing = &referee.world().scenario().timing;
         let tick_s = referee.world().scenario().physics.tick_s as f64;
-        let bound = (REALTIME_STAMP_BOUND_S / tick_s).ceil() as u64;
-        assert!(bound >= 1);
+        // The lockstep timeout in wall time, at twice real time.
+        let expected = (timing.lockstep_timeout_s as f64 * 2.0 / tick_s).ceil() as u64;
+        assert_eq!(bound, expected.max(1));
         for _ in 0..bound + 5 {
             referee.step();
         }

@@ -169,7 +169,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     }
     let pace = match setup.clock {
         Clock::Lockstep => Pace::Lockstep,
-        Clock::Realtime { .. } => Pace::Realtime,
+        Clock::Realtime { speedup } => Pace::Realtime { speedup },
     };
     let mut referee = Referee::new(setup.scenario.clone(), pace);
     if let Some(switch) = setup.switch_goal {

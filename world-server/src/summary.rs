@@ -44,7 +44,7 @@ pub struct CommandRejections {
     /// For a robot already declared dead.
     pub dead_robot: u64,
     /// Stamped with a tick older than the world accepts: in lockstep any tick before the
-    /// current one, in realtime one more than `referee::REALTIME_STAMP_BOUND_S` behind.
+    /// current one, in realtime more than `referee::stamp_bound_ticks` behind (the lockstep timeout in wall time).
     pub stale_tick: u64,
     /// Stamped with a tick the world has not reached yet.
     pub future_tick: u64,

@@ -10,6 +10,10 @@ use protocol::team::{TeamBody, TeamMessage};
 
 use crate::summary::{GoalSwitchRecord, PlanRecord, TeamRejections};
 
+/// The most messages one gap in a sender's sequence counts as lost: far more than a
+/// team could send between two reads of the world (robots send a few per plan).
+const MAX_GAP: u64 = 1 << 16;
+
 #[derive(Debug, Default, Clone)]
 pub struct TeamRecord {
     policies: Vec<String>,
@@ -66,7 +70,10 @@ impl TeamRecord {
     fn sequence(&mut self, sender: u32, seq: u64) {
         let expected = self.next_seq.entry(sender).or_insert(0);
         if seq >= *expected {
-            self.lost = self.lost.saturating_add(seq - *expected);
+            // A gap larger than any channel could lose is no loss but a bogus number (a
+            // spoofed `u64::MAX`): it counts at most `MAX_GAP`, so the count stays meaningful.
+            let gap = (seq - *expected).min(MAX_GAP);
+            self.lost = self.lost.saturating_add(gap);
             *expected = seq.saturating_add(1);
         }
     }
@@ -224,5 +231,12 @@ mod tests {
             .collect();
         assert_eq!(kept, vec![(40, 30), (31, 30)]);
         assert_eq!(record.goal_switches()[0].goal, "energy");
+    }
+
+    #[test]
+    fn a_bogus_sequence_number_counts_at_most_one_gap() {
+        let mut record = TeamRecord::default();
+        record.record_all(vec![digest(3, 0), digest(3, u64::MAX)], 0);
+        assert_eq!(record.lost(), MAX_GAP);
     }
 }

@@ -220,7 +220,7 @@ fn malformed_flags_get_one_line_naming_the_flag() {
     }
     refused(
         &["--namespace", "no/slashes"],
-        "--namespace: namespace `no/slashes` may only hold ASCII letters, digits, `-` and `_`",
+        "--namespace: namespace `no/slashes` may only hold ASCII letters, digits and `-`",
     );
     let (code, stdout, _, _) = run_in(&unique_namespace(), &["--help"]);
     assert_eq!(code, Some(0));

@@ -112,13 +112,22 @@ impl fmt::Display for ScenarioError {
 impl std::error::Error for ScenarioError {}
 
 impl ScenarioSpec {
-    pub(super) fn check(&self) -> Result<(), ScenarioError> {
+    /// Checks every key, as loading a file does; for specs changed after loading (the
+    /// experiments change the team and the object count).
+    pub fn check(&self) -> Result<(), ScenarioError> {
         if self.name.len() > NAME_BYTES {
             return Err(ScenarioError::from(OutOfRange {
                 field: "name".into(),
                 value: format!("a name of {} bytes", self.name.len()),
                 allowed: format!("[0, {NAME_BYTES}] bytes"),
             }));
+        }
+        if self.name.chars().any(char::is_control) {
+            // It is printed in one-line messages, logs and the summary.
+            return Err(ScenarioError::new(
+                "name",
+                "may not hold control characters (a line break, a tab, …)",
+            ));
         }
         // `seed`: any u64 (a TOML integer, so 0..=i64::MAX in a file).
         within("arena.width", self.arena.width, ARENA)?;

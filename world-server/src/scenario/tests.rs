@@ -492,3 +492,11 @@ fn an_endless_or_binary_file_is_refused_not_read_forever() {
         "{error}"
     );
 }
+
+#[test]
+fn a_name_with_a_line_break_is_refused() {
+    let text = format!("name = \"two\\nlines\"\n{MINIMAL}");
+    let error = ScenarioSpec::from_toml(&text).unwrap_err();
+    assert_eq!(error.key, "name");
+    assert!(error.problem.contains("control characters"), "{error}");
+}
