@@ -200,9 +200,9 @@ mod tests {
         assert_eq!(record.lost(), 4);
         record.record_all(vec![digest(0, 9)], 0);
         assert_eq!(record.lost(), 7, "6, 7 and 8");
-        // Numbers near the top do not overflow the count.
+        // Numbers near the top do not overflow the count: one gap counts `MAX_GAP` at most.
         record.record_all(vec![digest(2, u64::MAX), digest(2, u64::MAX)], 0);
-        assert_eq!(record.lost(), u64::MAX);
+        assert_eq!(record.lost(), 7 + MAX_GAP);
         // An undecodable message has no sender: it is invalid, not a gap.
         record.record_all(vec![Err("garbled".into())], 0);
         assert_eq!(record.rejections().invalid, 1);
