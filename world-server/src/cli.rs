@@ -245,27 +245,32 @@ fn robot_secrets(robots: usize) -> Result<Option<Vec<RobotSecret>>, String> {
     Ok(Some(secrets))
 }
 
+/// A hidden file beside `path`, in the same directory, named after it, this process and
+/// `suffix` (`.NAME.PID.SUFFIX`): where the summary is written before it is renamed onto
+/// `path`. `None` if `path` names no file.
+pub fn beside(path: &Path, suffix: &str) -> Option<PathBuf> {
+    let name = path.file_name()?;
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let pid = std::process::id();
+    Some(dir.join(format!(".{}.{pid}.{suffix}", name.to_string_lossy())))
+}
+
 /// Whether the summary can be written to `path` at the end of the episode, checked before
 /// it starts: `path` names a file (not a directory) in a directory where this process can
 /// create files (the summary is written to a temporary file there, then renamed). The
 /// probe file is removed at once.
 fn check_summary_file(path: &Path) -> Result<(), String> {
     let flag = format!("--summary-file {}", path.display());
-    let Some(name) = path.file_name() else {
+    let Some(probe) = beside(path, "check") else {
         return Err(format!("{flag}: names no file"));
     };
     if path.is_dir() {
         return Err(format!("{flag}: is a directory"));
     }
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    let probe = dir.join(format!(
-        ".{}.{}.check",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let dir = probe.parent().unwrap_or(Path::new("."));
     std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)

@@ -157,18 +157,8 @@ fn report(setup: &cli::Setup, outcome: &server::Outcome) -> ExitCode {
 /// Writes `text` to `path` atomically: to a temporary file in the same directory, synced,
 /// then renamed onto `path`. The temporary file does not outlive a failure.
 fn write_atomically(path: &Path, text: &str) -> io::Result<()> {
-    let name = path
-        .file_name()
+    let temp = cli::beside(path, "tmp")
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "names no file"))?;
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    let temp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
     // A new file only: never through a link or a file someone put there.
     let written = std::fs::OpenOptions::new()
         .write(true)
