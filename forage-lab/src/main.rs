@@ -155,12 +155,14 @@ struct AllocationTrials {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Allocate task costs to robots: Least Workload (LPT), exact, and brute force.
+    #[command(allow_negative_numbers = true)]
     Schedule {
         /// JSON lines: {"robots": m, "costs": [seconds, ...]}
         #[arg(long)]
         input: PathBuf,
     },
     /// Group points into entities with the competitive-learning network.
+    #[command(allow_negative_numbers = true)]
     Cluster {
         /// JSON: {"pick_radius": r, "arena": [w, h], "points": [[x, y], ...]}
         #[arg(long)]
@@ -170,12 +172,14 @@ enum Command {
         seed: u64,
     },
     /// Measure the brain: planning speed, gap to the exact reference, LPT gap and times.
+    #[command(allow_negative_numbers = true)]
     BrainReport {
         /// Seeds (and a tenfold or twentyfold number of random trials) to measure over.
         #[arg(long, default_value_t = 5)]
         seeds: u64,
     },
     /// Run ES → NP → DP → reschedule once on a scenario's initial state.
+    #[command(allow_negative_numbers = true)]
     Plan {
         /// Scenario TOML file.
         #[arg(long)]
@@ -188,8 +192,10 @@ enum Command {
         budget: u32,
     },
     /// One in-process episode; prints the same JSON summary as world-server.
+    #[command(allow_negative_numbers = true)]
     Episode(EpisodeArgs),
     /// Fig. 5: completion time of HoSr, HeFr, HeRe and greedy on shared random layouts.
+    #[command(allow_negative_numbers = true)]
     Fig5 {
         /// Layouts; every team runs every layout.
         #[arg(long, default_value_t = 200)]
@@ -204,10 +210,13 @@ enum Command {
         experiment: Experiment,
     },
     /// Fig. 6: Least Workload against Brute Force and exact, 2 robots, 1–15 tasks.
+    #[command(allow_negative_numbers = true)]
     Fig6(AllocationTrials),
     /// Fig. 7: Least Workload against Brute Force and exact, 2–5 robots, 5–15 tasks.
+    #[command(allow_negative_numbers = true)]
     Fig7(AllocationTrials),
     /// Plan quality against the learning budget: predicted, measured, and exact gap.
+    #[command(allow_negative_numbers = true)]
     Anytime {
         /// Budgets T_b to compare, comma-separated.
         #[arg(
@@ -226,6 +235,7 @@ enum Command {
         experiment: Experiment,
     },
     /// Sweep reliability: does the plow land a pile on its target, and how fast?
+    #[command(allow_negative_numbers = true)]
     Sweep {
         /// Trials per (distance, approach, pile size) cell.
         #[arg(long, default_value_t = 10)]
@@ -234,6 +244,7 @@ enum Command {
         experiment: Experiment,
     },
     /// HeRe under perception noise: completion, plan disagreement, conflicts, relearning.
+    #[command(allow_negative_numbers = true)]
     Noise {
         /// Position noise levels σ (m), comma-separated.
         #[arg(
@@ -429,7 +440,7 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::from(if e.use_stderr() { 2 } else { 0 }))
         }
-        Err(e) => Err(fail(&telemetry::one_line(&e))),
+        Err(e) => Err(fail(&telemetry::one_line_with_range(&e, flag_range))),
     }
 }
 
@@ -442,6 +453,28 @@ fn main() -> ExitCode {
     match dispatch(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => fail(&message),
+    }
+}
+
+/// The allowed range of a numeric flag, for errors about values clap could not parse
+/// (the ranges that depend on other flags, such as `--min-objects`, at their widest).
+fn flag_range(flag: &str) -> Option<String> {
+    use robot_agent::noise_flags::{BUDGET_EPISODES, PROBABILITY, SIGMA_M};
+    use telemetry::range_text;
+    match flag {
+        "--jobs" => Some(range_text(&JOBS)),
+        "--budget" => Some(range_text(&BUDGET_EPISODES)),
+        "--seeds" => Some(range_text(&SEEDS)),
+        "--trials" | "--small-trials" => Some(range_text(&TRIALS)),
+        "--max-objects" | "--min-objects" => Some(range_text(&(1..=MAX_OBJECTS))),
+        "--processes" => Some(range_text(&(0..=*TRIALS.end()))),
+        "--noise-sigma" | "--sigmas" => Some(range_text(&SIGMA_M)),
+        "--miss-probability" | "--role-misread-probability" | "--misses" => {
+            Some(range_text(&PROBABILITY))
+        }
+        "--budgets" => Some(range_text(&BUDGET_EPISODES)),
+        "--seed" => Some(range_text(&(0..=u64::MAX))),
+        _ => None,
     }
 }
 

@@ -238,7 +238,7 @@ fn a_malformed_command_line_is_one_line_naming_the_flag() {
     for (args, error) in [
         (
             vec!["fig5", "--trials", "x", "--out", "/tmp/unused"],
-            "invalid value 'x' for '--trials <TRIALS>': invalid digit found in string (see --help)",
+            "invalid value 'x' for '--trials <TRIALS>': invalid digit found in string; the allowed range is [1, 10000] (see --help)",
         ),
         (
             vec!["fig5"],
@@ -246,11 +246,11 @@ fn a_malformed_command_line_is_one_line_naming_the_flag() {
         ),
         (
             vec!["noise", "--sigmas", "0,,1", "--out", "/tmp/unused"],
-            "invalid value '' for '--sigmas <SIGMAS>': cannot parse float from empty string (see --help)",
+            "invalid value '' for '--sigmas <SIGMAS>': cannot parse float from empty string; the allowed range is [0, 10] (see --help)",
         ),
         (
             vec!["fig6", "--trials=-1", "--out", "/tmp/unused"],
-            "invalid value '-1' for '--trials <TRIALS>': invalid digit found in string (see --help)",
+            "invalid value '-1' for '--trials <TRIALS>': invalid digit found in string; the allowed range is [1, 10000] (see --help)",
         ),
         (
             vec!["frobnicate"],

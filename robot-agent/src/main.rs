@@ -36,7 +36,8 @@ use tracing::{debug, info, warn};
 #[derive(Debug, Parser)]
 #[command(
     version,
-    about = "A thinkalike robot: one robot-agent process per robot"
+    about = "A thinkalike robot: one robot-agent process per robot",
+    allow_negative_numbers = true
 )]
 struct Cli {
     /// This robot's id: its index in the scenario's robot list.
@@ -168,6 +169,22 @@ fn robot_secret() -> Result<RobotSecret, String> {
     }
 }
 
+/// The allowed range of a numeric flag, for errors about values clap could not parse.
+fn flag_range(flag: &str) -> Option<String> {
+    use robot_agent::noise_flags::{BUDGET_EPISODES, BUDGET_MS, PROBABILITY, SIGMA_M};
+    use telemetry::range_text;
+    match flag {
+        "--id" => Some(range_text(&(0..=MAX_ROBOTS - 1))),
+        "--budget" => Some(range_text(&BUDGET_EPISODES)),
+        "--budget-ms" => Some(range_text(&BUDGET_MS)),
+        "--world-timeout-s" => Some(range_text(&WORLD_TIMEOUT_S)),
+        "--noise-sigma" => Some(range_text(&SIGMA_M)),
+        "--miss-probability" | "--role-misread-probability" => Some(range_text(&PROBABILITY)),
+        "--brain-seed" => Some(range_text(&(0..=u64::MAX))),
+        _ => None,
+    }
+}
+
 fn bad_input(message: &str) -> ExitCode {
     // Not eprintln!: it panics when stderr is closed.
     let _ = writeln!(std::io::stderr(), "robot-agent: {message}");
@@ -183,7 +200,7 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::SUCCESS)
         }
-        Err(e) => Err(bad_input(&telemetry::one_line(&e))),
+        Err(e) => Err(bad_input(&telemetry::one_line_with_range(&e, flag_range))),
     }
 }
 

@@ -161,11 +161,11 @@ fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
         // Malformed values: clap's first line, naming the flag and the value.
         (
             vec!["--id", "-1"],
-            "unexpected argument '-1' found (see --help)",
+            "invalid value '-1' for '--id <ID>': invalid digit found in string; the allowed range is [0, 31] (see --help)",
         ),
         (
             vec!["--id", "zero"],
-            "invalid value 'zero' for '--id <ID>': invalid digit found in string (see --help)",
+            "invalid value 'zero' for '--id <ID>': invalid digit found in string; the allowed range is [0, 31] (see --help)",
         ),
         (
             vec!["--id", "0", "--budget", "5", "--budget-ms", "5"],
@@ -173,7 +173,7 @@ fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
         ),
         (
             vec!["--id", "0", "--brain-seed", "18446744073709551616"],
-            "invalid value '18446744073709551616' for '--brain-seed <BRAIN_SEED>': number too large to fit in target type (see --help)",
+            "invalid value '18446744073709551616' for '--brain-seed <BRAIN_SEED>': number too large to fit in target type; the allowed range is [0, 18446744073709551615] (see --help)",
         ),
     ] {
         refused(&args, error);

@@ -23,7 +23,8 @@ pub const TEAM_SIZE: RangeInclusive<usize> = 1..=MAX_ROBOTS;
 #[derive(Debug, Parser)]
 #[command(
     version,
-    about = "The thinkalike world-server: a rapier2d foraging field over iceoryx2"
+    about = "The thinkalike world-server: a rapier2d foraging field over iceoryx2",
+    allow_negative_numbers = true
 )]
 pub struct Cli {
     /// Scenario TOML file (default: the built-in scenarios/default.toml).
@@ -74,6 +75,19 @@ pub struct Cli {
     /// shared memory (for launch scripts, before they start any robot).
     #[arg(long)]
     check: bool,
+}
+
+/// The allowed range of a numeric flag, for errors about values clap could not parse.
+pub fn flag_range(flag: &str) -> Option<String> {
+    use telemetry::range_text;
+    match flag {
+        "--speedup" => Some(range_text(&SPEEDUP)),
+        "--team-size" | "--expect-robots" => Some(range_text(&TEAM_SIZE)),
+        "--lockstep-timeout-s" => Some(range_text(&LOCKSTEP_TIMEOUT_S)),
+        "--startup-timeout-s" => Some(range_text(&STARTUP_TIMEOUT_S)),
+        "--seed" => Some(range_text(&(0..=u64::MAX))),
+        _ => None,
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -88,7 +88,7 @@ fn parse_command_line() -> Result<cli::Cli, ExitCode> {
             let _ = e.print();
             Err(ExitCode::SUCCESS)
         }
-        Err(e) => Err(fail(&telemetry::one_line(&e))),
+        Err(e) => Err(fail(&telemetry::one_line_with_range(&e, cli::flag_range))),
     }
 }
 

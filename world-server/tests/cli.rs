@@ -193,19 +193,19 @@ fn malformed_flags_get_one_line_naming_the_flag() {
     for (args, error) in [
         (
             vec!["--seed", "minus-one"],
-            "invalid value 'minus-one' for '--seed <SEED>': invalid digit found in string (see --help)",
+            "invalid value 'minus-one' for '--seed <SEED>': invalid digit found in string; the allowed range is [0, 18446744073709551615] (see --help)",
         ),
         (
             vec!["--seed", "18446744073709551616"],
-            "invalid value '18446744073709551616' for '--seed <SEED>': number too large to fit in target type (see --help)",
+            "invalid value '18446744073709551616' for '--seed <SEED>': number too large to fit in target type; the allowed range is [0, 18446744073709551615] (see --help)",
         ),
         (
             vec!["--team-size", "-1"],
-            "unexpected argument '-1' found (see --help)",
+            "invalid value '-1' for '--team-size <TEAM_SIZE>': invalid digit found in string; the allowed range is [1, 32] (see --help)",
         ),
         (
             vec!["--speedup", "fast"],
-            "invalid value 'fast' for '--speedup <SPEEDUP>': invalid float literal (see --help)",
+            "invalid value 'fast' for '--speedup <SPEEDUP>': invalid float literal; the allowed range is [0.01, 1000] (see --help)",
         ),
         (
             vec!["--frobnicate"],
