@@ -14,7 +14,7 @@ use protocol::limits::{MAX_OBJECTS, MAX_ROBOTS};
 use protocol::Capability;
 
 use super::layout::default_starts;
-use super::source::{line_column, locate, LineColumn};
+use super::source::{key_at, line_column, locate, LineColumn};
 use super::spec::ScenarioSpec;
 
 /// Longest scenario name, in bytes.
@@ -382,8 +382,13 @@ pub(super) fn toml_error(
             Some(table) => format!("{table}.{field}"),
             None => field.to_owned(),
         });
-    let key = missing.or(path).unwrap_or_else(|| "(syntax)".into());
     let location = error.span().map(|span| line_column(text, span.start));
+    // No path (a duplicate key, an integer too large for any type): the key on its line.
+    let written = || error.span().and_then(|span| key_at(text, span.start));
+    let key = missing
+        .or(path)
+        .or_else(written)
+        .unwrap_or_else(|| "(syntax)".into());
     // An integer its type cannot hold (`count = -1`, `substeps = 1e13`): say its range.
     let overflow = message
         .strip_prefix("invalid value: integer `")

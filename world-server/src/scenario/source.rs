@@ -123,3 +123,50 @@ impl<'a> Node<'a> {
         }
     }
 }
+
+/// The key path written on the line of `offset`, from the table headers above it: for a
+/// parse error that has no path (a duplicate key, a number too large for any integer).
+/// `arena.width` for a `width = …` line under `[arena]`, `robots[1].start` under the
+/// second `[[robots]]`, the table's own path on a header line; `None` where the line holds
+/// no key.
+pub(super) fn key_at(text: &str, offset: usize) -> Option<String> {
+    let target = line_column(text, offset).line;
+    let mut table: Option<String> = None;
+    let mut arrays = std::collections::BTreeMap::<String, usize>::new();
+    for (number, line) in text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())) {
+        let header = if let Some(name) = line.strip_prefix("[[") {
+            name.split("]]").next().map(|name| {
+                let name = name.trim().to_owned();
+                let count = arrays.entry(name.clone()).or_insert(0);
+                *count += 1;
+                format!("{name}[{}]", *count - 1)
+            })
+        } else if let Some(name) = line.strip_prefix('[') {
+            name.split(']').next().map(|name| name.trim().to_owned())
+        } else {
+            None
+        };
+        if let Some(header) = header {
+            table = Some(header).filter(|h| !h.is_empty() && !h.starts_with('['));
+            if number == target {
+                return table;
+            }
+            continue;
+        }
+        if number == target {
+            let key = line.split('=').next()?.trim();
+            let plain = !key.is_empty()
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+            if !plain || !line.contains('=') {
+                return None;
+            }
+            return Some(match &table {
+                Some(table) => format!("{table}.{key}"),
+                None => key.to_owned(),
+            });
+        }
+    }
+    None
+}

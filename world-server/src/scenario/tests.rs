@@ -147,8 +147,14 @@ fn errors_name_the_key() {
     assert_eq!(both.key, "objects");
     let missing = error_of(&MINIMAL.replace("[deposit]", "[depot]"));
     assert_eq!(missing.key, "depot", "{missing}");
+    // A syntax error names what is written on its line: here the broken header's table.
     let syntax = error_of("[arena\nwidth = ");
-    assert_eq!(syntax.key, "(syntax)");
+    assert_eq!(syntax.key, "arena");
+    let duplicate = error_of(&MINIMAL.replace("[arena]\n", "[arena]\nwidth = 1.0\n"));
+    assert_eq!(duplicate.key, "arena.width", "{duplicate}");
+    let huge = error_of(&format!("seed = 9223372036854775808\n{MINIMAL}"));
+    assert_eq!(huge.key, "seed", "{huge}");
+    assert_eq!(error_of("= 3\n").key, "(syntax)", "no key on the line");
     let mut physics = MINIMAL.to_owned();
     physics.push_str("[physics]\nreach = 0.1\n");
     assert_eq!(error_of(&physics).key, "physics.reach");
@@ -252,18 +258,18 @@ fn an_unknown_or_missing_key_is_named_with_its_table() {
 #[test]
 fn a_syntax_error_has_its_line_and_column() {
     let error = error_of("[arena\nwidth = ");
-    assert_eq!(error.key, "(syntax)");
+    assert_eq!(error.key, "arena");
     assert_eq!(error.location, Some(LineColumn { line: 1, column: 7 }));
     let error = error_of("[arena\nwidth = 3.0");
     assert_eq!(
         error.to_string(),
-        "scenario key `(syntax)` (line 1, column 7): invalid table header: expected `.`, `]`",
+        "scenario key `arena` (line 1, column 7): invalid table header: expected `.`, `]`",
         "one line"
     );
     let error = error_of(&field_with("height = 10.0", "height = 10.0\nwidth = 3.0"));
     assert_eq!(
         error.to_string(),
-        "scenario key `(syntax)` (line 4, column 1): duplicate key `width` in table `arena`"
+        "scenario key `arena.width` (line 4, column 1): duplicate key `width` in table `arena`"
     );
 }
 
