@@ -20,8 +20,9 @@
 //!
 //! A goal switch scheduled with [`Referee::switch_goal`] is handed to the shell to
 //! announce on the team channel ([`Referee::announcement`]) at its announcement tick,
-//! [`ANNOUNCE_LEAD_S`] of simulated time before its `from_tick` (tick 1 at the earliest:
-//! by then every live robot has answered tick 0, so it is up and listening).
+//! [`ANNOUNCE_LEAD_S`] of simulated time before its `from_tick`, in realtime at least the
+//! stamp bound before (tick 1 at the earliest: by then every live robot has answered tick
+//! 0, so it is up and listening).
 
 use std::fmt;
 
@@ -153,7 +154,9 @@ impl Referee {
     /// tick 1 at the earliest, and always before `from_tick`); see [`Self::announcement`].
     pub fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {
         let tick_s = self.world.scenario().physics.tick_s as f64;
-        let lead = (ANNOUNCE_LEAD_S / tick_s).ceil() as u64;
+        // In realtime a robot may answer (and so hear) up to the stamp bound late: the
+        // lead is at least that, so that every robot hears the switch before its tick.
+        let lead = ((ANNOUNCE_LEAD_S / tick_s).ceil() as u64).max(self.stamp_bound_ticks);
         let at = from_tick.saturating_sub(lead).max(1);
         self.goal_switch = Some((goal, from_tick, at));
     }
