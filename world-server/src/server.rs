@@ -232,8 +232,14 @@ impl Session<'_> {
         let start = self.now_s();
         let mut next = Instant::now() + period;
         while !self.referee.status().is_over() && !self.interrupted {
-            while Instant::now() < next && !self.interrupted {
+            // Take in what arrived at least once a tick, even when behind the clock: a
+            // world that falls behind must not stop hearing its robots (it declared every
+            // robot of an overloaded team silent, then dead).
+            loop {
                 self.wait_for_commands(next.saturating_duration_since(Instant::now()).min(POLL))?;
+                if Instant::now() >= next || self.interrupted {
+                    break;
+                }
             }
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
