@@ -22,14 +22,17 @@ use std::path::{Path, PathBuf};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{
     ipc, CallbackProgression, FileName, NodeBuilder, NodeName, SemanticString, ServiceName,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
+use crate::clock;
 use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
 use crate::messages::{Command, Sensation};
 use crate::names::Namespace;
+use crate::team::TeamMessage;
 
 /// An iceoryx2 failure, with what was being attempted.
 #[derive(Debug, thiserror::Error)]
@@ -144,6 +147,27 @@ pub fn team_service(
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| ipc_error(format!("open service {name}"))(&e))
+}
+
+/// Publishes `message` on the team channel through `publisher`, stamped with the send
+/// time and encoded by the codec, as every sender (robots, the world) must.
+pub fn publish_team(
+    publisher: &Publisher<ipc::Service, [u8], ()>,
+    message: &TeamMessage,
+) -> Result<(), IpcError> {
+    let mut message = message.clone();
+    message.stamp.monotonic_ns = clock::monotonic_ns();
+    let bytes = message
+        .encode()
+        .map_err(|e| ipc_error("encode team message")(&e))?;
+    let sample = publisher
+        .loan_slice_uninit(bytes.len())
+        .map_err(|e| ipc_error("loan team sample")(&e))?;
+    sample
+        .write_from_slice(&bytes)
+        .send()
+        .map_err(|e| ipc_error("send team message")(&e))?;
+    Ok(())
 }
 
 /// The largest slice a team publisher must be able to loan.

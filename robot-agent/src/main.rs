@@ -261,20 +261,7 @@ impl RobotLink for IpcRobotLink {
     }
 
     fn send_team(&mut self, message: &TeamMessage) -> Result<(), IpcError> {
-        let mut message = message.clone();
-        message.stamp.monotonic_ns = clock::monotonic_ns();
-        let bytes = message
-            .encode()
-            .map_err(|e| ipc_error("encode team message")(&e))?;
-        let sample = self
-            .team
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| ipc_error("loan team sample")(&e))?;
-        sample
-            .write_from_slice(&bytes)
-            .send()
-            .map_err(|e| ipc_error("send team message")(&e))?;
-        Ok(())
+        services::publish_team(&self.team, message)
     }
 }
 

@@ -280,24 +280,14 @@ impl Session<'_> {
     /// Publishes the world's team message due now (a goal switch), if any, before the
     /// tick's sensation goes out.
     fn announce_goal_if_due(&mut self) -> Result<(), IpcError> {
-        let Some(mut message) = self.referee.announcement() else {
+        let Some(message) = self.referee.announcement() else {
             return Ok(());
         };
         // Opened whenever a switch is scheduled.
         let Some(publisher) = self.ports.team_out.as_ref() else {
             return Ok(());
         };
-        message.stamp.monotonic_ns = clock::monotonic_ns();
-        let bytes = message
-            .encode()
-            .map_err(|e| ipc_error("encode the goal switch")(&e))?;
-        let sample = publisher
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| ipc_error("loan team sample")(&e))?;
-        sample
-            .write_from_slice(&bytes)
-            .send()
-            .map_err(|e| ipc_error("send the goal switch")(&e))?;
+        services::publish_team(publisher, &message)?;
         info!(
             tick = self.referee.tick(),
             "announced on the team channel: {:?}", message.body
