@@ -3,7 +3,7 @@
 #
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
-#                              [--switch-goal TICK:GOAL]
+#                              [--switch-goal TICK:GOAL] [--profile DIR]
 #
 # It builds the workspace (release; `cargo build --release`, as the README does, so that a
 # build made by hand is reused), checks every flag and the scenario before it starts any
@@ -14,13 +14,15 @@
 # scenarios/default.toml with the default team for N robots (about two thirds P2, the rest
 # S/P1); with --scenario, the file's robots are used and N must match them. Every child is
 # ended by pid on exit, on Ctrl-C and on failure, and the namespace's shared-memory files
-# are removed.
+# are removed. With --profile DIR every process records its spans and latencies, and at
+# the end DIR holds trace.json (open it in https://ui.perfetto.dev), latency.csv and
+# latency.md (`forage-lab profile DIR` merges them).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,17p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -46,6 +48,7 @@ realtime=()
 namespace="team-$$"
 summary_file=""
 switch_goal=()
+profile=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seed) [[ $# -ge 2 ]] || die "--seed needs a value"; seed="$2"; shift 2 ;;
@@ -57,6 +60,7 @@ while [[ $# -gt 0 ]]; do
     --summary-file) [[ $# -ge 2 ]] || die "--summary-file needs a path"; summary_file="$2"; shift 2 ;;
     # The world announces a team goal switch (GOAL: time or energy) ahead of tick TICK.
     --switch-goal) [[ $# -ge 2 ]] || die "--switch-goal needs TICK:GOAL"; switch_goal=(--switch-goal "$2"); shift 2 ;;
+    --profile) [[ $# -ge 2 ]] || die "--profile needs a directory"; profile="$2"; shift 2 ;;
     -h | --help) usage 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -65,6 +69,11 @@ done
 # below, before any process starts.
 [[ -z "$seed" || "$seed" =~ ^[0-9]+$ ]] || die "--seed: '$seed' is not a whole number in [0, 18446744073709551615]"
 [[ -z "$scenario" || -f "$scenario" ]] || die "--scenario: no such file '$scenario'"
+if [[ -n "$profile" ]]; then
+  mkdir -p "$profile" 2>/dev/null || die "--profile: cannot create the directory '$profile'"
+  # Parts of an earlier profile in DIR would be merged into this one.
+  rm -rf "$profile/parts"
+fi
 [[ "$namespace" =~ ^[A-Za-z0-9-]{1,48}$ ]] ||
   die "--namespace: '$namespace' may only hold letters, digits and '-' (1 to 48 of them)"
 
@@ -84,6 +93,11 @@ else
 fi
 [[ -n "$summary_file" ]] && world_args+=(--summary-file "$summary_file")
 world_args+=("${switch_goal[@]}")
+robot_args=(--namespace "$namespace" --policy "$policy")
+if [[ -n "$profile" ]]; then
+  world_args+=(--profile "$profile")
+  robot_args+=(--profile "$profile")
+fi
 
 # Secrets come from this script alone: a stale exported one must not fail the checks.
 unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
@@ -92,7 +106,7 @@ unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
 # the scenario and the world's flags, with the very arguments of the run. Each binary
 # prints its one-line error; exiting at once keeps it the last line. Neither creates an
 # iceoryx2 node or shared memory, so there is nothing to clean up yet.
-"$bin/robot-agent" --id "$((team_size - 1))" --namespace "$namespace" --policy "$policy" --check ||
+"$bin/robot-agent" --id "$((team_size - 1))" "${robot_args[@]}" --check ||
   exit 2
 "$bin/world-server" "${world_args[@]}" --check || exit 2
 
@@ -145,7 +159,7 @@ world_pid=$!
 pids+=("$world_pid")
 for ((id = 0; id < team_size; id++)); do
   THINKALIKE_ROBOT_SECRET="${secrets[$id]}" \
-    "$bin/robot-agent" --id "$id" --namespace "$namespace" --policy "$policy" &
+    "$bin/robot-agent" --id "$id" "${robot_args[@]}" &
   pids+=("$!")
 done
 
@@ -160,6 +174,11 @@ if ((interrupted)); then
 fi
 set -e
 cat "$summary"
+if [[ -n "$profile" ]]; then
+  # Every process writes its part as it ends: wait for the robots before merging.
+  wait_for_children
+  "$bin/forage-lab" profile "$profile" >&2 || echo "team.sh: merging the profile failed" >&2
+fi
 if ((status == 0)); then
   echo "team.sh: episode completed" >&2
 else

@@ -83,6 +83,7 @@ fn two_lockstep_runs_with_the_same_seed_give_the_same_episode() {
         assert!(status.success(), "{summary:#}");
         assert_clean(team);
         summary["wall_time_s"] = 0.into();
+        summary["ticks_per_s"] = 0.into();
         for robot in summary["robots"].as_array_mut().unwrap() {
             robot["pid"] = 0.into();
         }

@@ -196,7 +196,10 @@ pub fn perceive_and_plan(
         [view.info.arena[0] as f64, view.info.arena[1] as f64],
         config.learning.seed,
     );
-    let entities = competitive_entities(&points, &perception);
+    let entities = {
+        let _span = tracing::trace_span!(target: "profile", "np").entered();
+        competitive_entities(&points, &perception)
+    };
     let object_ids = entities
         .iter()
         .map(|e| e.members.iter().map(|&m| view.objects[m].id).collect())
@@ -207,7 +210,10 @@ pub fn perceive_and_plan(
     };
     let model = TeamModel::from_view(view, &entities, config.goal, sweep);
     let robot_ids = model.robots.iter().map(|r| r.id).collect();
-    let plan = plan(&model, &config.learning, table);
+    let plan = {
+        let _span = tracing::trace_span!(target: "profile", "dp").entered();
+        plan(&model, &config.learning, table)
+    };
     TeamPlan {
         entities,
         object_ids,

@@ -22,6 +22,7 @@ pub mod brain_report;
 pub mod cluster;
 pub mod episode;
 pub mod fig5;
+pub mod latency;
 pub mod launcher;
 pub mod noise;
 pub mod output;

@@ -265,6 +265,107 @@ enum Command {
         #[command(flatten)]
         experiment: Experiment,
     },
+    /// What a tick costs across processes: a team's latency profile next to the raw
+    /// iceoryx2 floor and the in-process episode, measured in one run.
+    #[command(allow_negative_numbers = true)]
+    Latency(LatencyArgs),
+    /// Merge a profiled team's parts (DIR/parts, from `--profile DIR`) into DIR/trace.json,
+    /// DIR/latency.csv and DIR/latency.md.
+    Profile {
+        /// The directory the team was profiled into.
+        dir: PathBuf,
+    },
+    /// One side of `latency`'s raw floor (started by `latency` itself).
+    #[command(hide = true)]
+    LatencyProbe {
+        #[arg(long)]
+        role: String,
+        #[arg(long)]
+        namespace: String,
+        #[arg(long)]
+        rounds: u64,
+        #[arg(long)]
+        spin_us: u64,
+        #[arg(long)]
+        profile: PathBuf,
+    },
+}
+
+#[derive(Debug, Args)]
+struct LatencyArgs {
+    /// Robot processes in the team (the default mix for N robots on the field).
+    #[arg(long, default_value_t = 3)]
+    robots: usize,
+    /// At most this many ticks per team episode, and this many raw exchanges (the
+    /// episode may complete earlier).
+    #[arg(long, default_value_t = 2000)]
+    ticks: u64,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// The robots' policy, as robot-agent's --policy.
+    #[arg(long, default_value = "greedy")]
+    policy: String,
+    /// Learning budget T_b, in episodes per plan (hybrid-q).
+    #[arg(long, default_value_t = 400)]
+    budget: u32,
+    /// Run the team in realtime at this speedup instead of lockstep (deadlines).
+    #[arg(long)]
+    speedup: Option<f64>,
+    /// Repeats; figures are their medians.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Episode seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The field (default: the shipped scenarios/default.toml); its robots are replaced by
+    /// the default mix for --robots.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+}
+
+/// `latency --ticks`: from a handful to a million.
+const LATENCY_TICKS: RangeInclusive<u64> = 10..=1_000_000;
+/// `latency --repeats`.
+const REPEATS: RangeInclusive<usize> = 1..=100;
+/// `latency --speedup`, as world-server's.
+const SPEEDUP: RangeInclusive<f64> = 0.01..=1000.0;
+
+fn run_latency(args: &LatencyArgs) -> Result<(), String> {
+    let robots = bounded("--robots", args.robots, 1..=protocol::limits::MAX_ROBOTS)?;
+    let ticks = bounded("--ticks", args.ticks, LATENCY_TICKS)?;
+    let repeats = bounded("--repeats", args.repeats, REPEATS)?;
+    policy_name(&args.policy)?;
+    let budget = bounded("--budget", args.budget, BUDGET_EPISODES)?;
+    let speedup = args
+        .speedup
+        .map(|s| bounded("--speedup", s, SPEEDUP))
+        .transpose()?;
+    let mut field = match &args.scenario {
+        Some(path) => ScenarioSpec::from_file(path)
+            .map_err(|e| format!("--scenario {}: {e}", path.display()))?,
+        None => default_field(),
+    };
+    field = field
+        .with_default_team(robots)
+        .map_err(|e| format!("--robots {robots}: {e}"))?;
+    field.timing.time_limit_s = (ticks as f64 * field.physics.tick_s as f64) as f32;
+    field.check().map_err(|e| format!("--ticks {ticks}: {e}"))?;
+    let study = forage_lab::latency::LatencyStudy {
+        field,
+        seed: args.seed,
+        ticks,
+        policy: args.policy.clone(),
+        budget,
+        speedup,
+        repeats,
+    };
+    let outcome = forage_lab::latency::run(&study, &args.out)?;
+    println!(
+        "{}",
+        serde_json::to_string(&outcome).map_err(|e| e.to_string())?
+    );
+    Ok(())
 }
 
 #[derive(Debug, Args)]
@@ -425,6 +526,23 @@ fn dispatch(command: &Command) -> Result<(), String> {
             };
             noise::run(&study, &experiment.out)
         }
+        Command::Latency(args) => run_latency(args),
+        Command::Profile { dir } => {
+            let report = telemetry::profile::merge(dir)?;
+            println!(
+                "{}: trace.json, latency.csv and latency.md from {} processes",
+                dir.display(),
+                report.processes.len()
+            );
+            Ok(())
+        }
+        Command::LatencyProbe {
+            role,
+            namespace,
+            rounds,
+            spin_us,
+            ..
+        } => forage_lab::latency::probe(role, namespace, *rounds, *spin_us),
     }
 }
 
@@ -449,8 +567,30 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(code) => return code,
     };
-    telemetry::init("warn");
-    match dispatch(&cli.command) {
+    // A probe is profiled, as one process of a team is.
+    let profile = match &cli.command {
+        Command::LatencyProbe {
+            role,
+            profile,
+            spin_us,
+            ..
+        } => {
+            let process = forage_lab::latency::probe_process(role, *spin_us);
+            match telemetry::profile::Profile::new(profile, process) {
+                Ok(profile) => Some(profile),
+                Err(message) => return fail(&message),
+            }
+        }
+        _ => None,
+    };
+    let profiled = telemetry::init_profiled("warn", profile);
+    let result = dispatch(&cli.command);
+    if let Some(profiled) = profiled {
+        if let Err(message) = profiled.finish(telemetry::profile::RunMeta::default()) {
+            return fail(&message);
+        }
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => fail(&message),
     }
@@ -474,6 +614,10 @@ fn flag_range(flag: &str) -> Option<String> {
         }
         "--budgets" => Some(range_text(&BUDGET_EPISODES)),
         "--seed" => Some(range_text(&(0..=u64::MAX))),
+        "--robots" => Some(range_text(&(1..=protocol::limits::MAX_ROBOTS))),
+        "--ticks" => Some(range_text(&LATENCY_TICKS)),
+        "--repeats" => Some(range_text(&REPEATS)),
+        "--speedup" => Some(range_text(&SPEEDUP)),
         _ => None,
     }
 }

@@ -47,12 +47,30 @@ impl Drop for Scratch {
     }
 }
 
+/// Flags added to the processes' own: the world-server's and every robot-agent's.
+#[derive(Debug, Clone, Default)]
+pub struct ExtraFlags {
+    pub world: Vec<std::ffi::OsString>,
+    pub robot: Vec<std::ffi::OsString>,
+}
+
 /// Runs the episode of `spec` and `seed` as processes and returns world-server's summary.
 pub fn run(
     spec: &ScenarioSpec,
     seed: u64,
     robots: &RobotConfig,
     tag: &str,
+) -> Result<Summary, String> {
+    run_with(spec, seed, robots, tag, &ExtraFlags::default())
+}
+
+/// As [`run`], with `extra` flags for the processes (`--profile`, `--realtime`, …).
+pub fn run_with(
+    spec: &ScenarioSpec,
+    seed: u64,
+    robots: &RobotConfig,
+    tag: &str,
+    extra: &ExtraFlags,
 ) -> Result<Summary, String> {
     let binaries = binaries()?;
     let namespace = format!("lab-{}-{tag}", std::process::id());
@@ -66,18 +84,29 @@ pub fn run(
     let mut team = Team::new(binaries, namespace, Output::Quiet);
     let seed = seed.to_string();
     let expect_robots = spec.robots.len().to_string();
-    team.start_world(&[
-        "--scenario".as_ref(),
-        scenario_file.as_os_str(),
-        "--seed".as_ref(),
-        seed.as_ref(),
-        "--expect-robots".as_ref(),
-        expect_robots.as_ref(),
-        "--summary-file".as_ref(),
-        summary_file.as_os_str(),
-    ])?;
+    team.start_world(
+        &[
+            "--scenario".as_ref(),
+            scenario_file.as_os_str(),
+            "--seed".as_ref(),
+            seed.as_ref(),
+            "--expect-robots".as_ref(),
+            expect_robots.as_ref(),
+            "--summary-file".as_ref(),
+            summary_file.as_os_str(),
+        ]
+        .into_iter()
+        .chain(extra.world.iter().map(|f| f.as_ref()))
+        .collect::<Vec<&std::ffi::OsStr>>(),
+    )?;
+    let mut robot_args: Vec<std::ffi::OsString> = robots
+        .robot_agent_args()
+        .into_iter()
+        .map(Into::into)
+        .collect();
+    robot_args.extend(extra.robot.iter().cloned());
     for id in 0..spec.robots.len() {
-        team.start_robot(id, &robots.robot_agent_args())?;
+        team.start_robot(id, &robot_args)?;
     }
     match team.wait_world(EPISODE_TIMEOUT) {
         Ok(Some(_)) => {}

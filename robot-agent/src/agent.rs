@@ -182,7 +182,10 @@ impl Agent {
             let policy = self.policy.name().into();
             self.say(link, tick, TeamBody::Hello { policy })?;
         }
-        let decision = self.policy.decide(sensation, id);
+        let decision = {
+            let _span = telemetry::profile::span("decide");
+            self.policy.decide(sensation, id)
+        };
         let mut command = decision.command;
         command.stamp = Stamp {
             tick,

@@ -21,7 +21,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 use protocol::bounds::within;
-use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
+use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US, TEAM_SLICE_LEN};
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
@@ -31,6 +31,7 @@ use robot_agent::agent::{Agent, Leave, Turn, TurnError};
 use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, BUDGET_MS};
 use robot_agent::policy::Policy;
 use robot_agent::registry::{self, PolicyOptions};
+use telemetry::profile::{self, Process, RunMeta};
 use tracing::{debug, info, warn};
 
 #[derive(Debug, Parser)]
@@ -63,9 +64,17 @@ struct Cli {
     brain_seed: u64,
     #[command(flatten)]
     noise: NoiseFlags,
+    /// After answering, look for the next sensation for up to this many µs (yielding the
+    /// core between looks) before sleeping until the world's event wakes the robot.
+    #[arg(long, default_value_t = protocol::ipc::DEFAULT_SPIN_US)]
+    spin_us: u64,
     /// Give up when no sensation arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     world_timeout_s: f64,
+    /// Profile the run: write this process's spans and latencies to DIR/parts/ (see
+    /// `forage-lab profile DIR`, which merges a team's parts).
+    #[arg(long, value_name = "DIR")]
+    profile: Option<std::path::PathBuf>,
     /// Only check the flags, and exit (0 if they are valid) without joining a team.
     #[arg(long)]
     check: bool,
@@ -113,15 +122,26 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(code) => return code,
     };
-    init_tracing(cli.id);
+    if let Err(e) = within("--id", cli.id, 0..=MAX_ROBOTS - 1) {
+        return bad_input(&e.to_string());
+    }
+    let profile = match &cli.profile {
+        Some(dir) => match telemetry::profile::Profile::new(dir, Process::Robot(cli.id)) {
+            Ok(profile) => Some(profile),
+            Err(message) => return bad_input(&message),
+        },
+        None => None,
+    };
+    let profiled = telemetry::init_profiled("info,iceoryx2=warn", profile);
+    debug!(robot = cli.id, "tracing up");
     let namespace = match Namespace::resolve(cli.namespace.as_deref()) {
         Ok(ns) => ns,
         Err(e) => return bad_input(&format!("--namespace: {e}")),
     };
-    if let Err(e) = within("--id", cli.id, 0..=MAX_ROBOTS - 1) {
+    if let Err(e) = within("--world-timeout-s", cli.world_timeout_s, WORLD_TIMEOUT_S) {
         return bad_input(&e.to_string());
     }
-    if let Err(e) = within("--world-timeout-s", cli.world_timeout_s, WORLD_TIMEOUT_S) {
+    if let Err(e) = within("--spin-us", cli.spin_us, SPIN_US) {
         return bad_input(&e.to_string());
     }
     let options = match cli.policy_options() {
@@ -139,7 +159,14 @@ fn main() -> ExitCode {
     if cli.check {
         return ExitCode::SUCCESS;
     }
+    let policy_name = policy.name();
     let outcome = run(&cli, &namespace, policy, secret);
+    if let Some(profiled) = profiled {
+        let meta = RunMeta::default().with(&format!("robot {}", cli.id), policy_name);
+        if let Err(e) = profiled.finish(meta) {
+            warn!(robot = cli.id, "--profile: {e}");
+        }
+    }
     // Its node is gone: if it was the namespace's last, nothing of the namespace stays.
     if let Err(e) = protocol::ipc::remove_namespace_files_if_unused(&namespace) {
         warn!(robot = cli.id, "removing the namespace's files: {e}");
@@ -178,6 +205,7 @@ fn flag_range(flag: &str) -> Option<String> {
         "--budget" => Some(range_text(&BUDGET_EPISODES)),
         "--budget-ms" => Some(range_text(&BUDGET_MS)),
         "--world-timeout-s" => Some(range_text(&WORLD_TIMEOUT_S)),
+        "--spin-us" => Some(range_text(&SPIN_US)),
         "--noise-sigma" => Some(range_text(&SIGMA_M)),
         "--miss-probability" | "--role-misread-probability" => Some(range_text(&PROBABILITY)),
         "--brain-seed" => Some(range_text(&(0..=u64::MAX))),
@@ -204,11 +232,6 @@ fn parse_command_line() -> Result<Cli, ExitCode> {
     }
 }
 
-fn init_tracing(id: usize) {
-    telemetry::init("info,iceoryx2=warn");
-    debug!(robot = id, "tracing up");
-}
-
 /// The robot's end of the iceoryx2 services: a [`RobotLink`] over shared memory.
 struct IpcRobotLink {
     sensations: Subscriber<ipc::Service, Sensation, ()>,
@@ -218,6 +241,8 @@ struct IpcRobotLink {
     team_inbox: Subscriber<ipc::Service, [u8], ()>,
     /// Stamped into every command.
     secret: RobotSecret,
+    /// The newest sensation taken: its tick, its stamp and when it was taken.
+    taken: Option<(u64, u64, u64)>,
 }
 
 impl RobotLink for IpcRobotLink {
@@ -231,6 +256,10 @@ impl RobotLink for IpcRobotLink {
             .map_err(|e| ipc_error("receive sensation")(&e))?
         {
             newest = Some(*sample.payload());
+        }
+        if let Some(sensation) = &newest {
+            let stamp = sensation.stamp;
+            self.taken = Some((stamp.tick, stamp.monotonic_ns, clock::monotonic_ns()));
         }
         Ok(newest)
     }
@@ -248,6 +277,7 @@ impl RobotLink for IpcRobotLink {
     }
 
     fn send_command(&mut self, mut command: Command) -> Result<(), IpcError> {
+        let _span = profile::span("send");
         command.stamp.monotonic_ns = clock::monotonic_ns();
         command.pid = std::process::id();
         command.secret = self.secret;
@@ -273,6 +303,7 @@ fn open_link(
 ) -> Result<IpcRobotLink, IpcError> {
     Ok(IpcRobotLink {
         secret,
+        taken: None,
         sensations: services::sensation_service(node, namespace)?
             .subscriber_builder()
             .create()
@@ -324,16 +355,26 @@ fn run(
 
     let mut agent = Agent::new(id, policy);
     let mut last_heard = Instant::now();
+    let spin = Duration::from_micros(cli.spin_us);
     loop {
-        let result = waitset
-            .wait_and_process_once_with_timeout(
-                |_| {
-                    let _ = wake.try_wait(|_| {});
-                    CallbackProgression::Continue
-                },
-                WAKE_CHECK,
-            )
-            .map_err(|e| ipc_error("wait for sensation")(&e))?;
+        // A robot that sleeps is woken through the scheduler: on a machine with fewer
+        // cores than processes that trip is most of a lockstep tick.
+        let sensed = services::spin_until(spin, || link.sensations.has_samples().unwrap_or(true));
+        let result = if sensed {
+            // Its wake-up came too: drained, so that the next wait sleeps.
+            let _ = wake.try_wait(|_| {});
+            WaitSetRunResult::AllEventsHandled
+        } else {
+            waitset
+                .wait_and_process_once_with_timeout(
+                    |_| {
+                        let _ = wake.try_wait(|_| {});
+                        CallbackProgression::Continue
+                    },
+                    WAKE_CHECK,
+                )
+                .map_err(|e| ipc_error("wait for sensation")(&e))?
+        };
         // The WaitSet also reports "interrupt" when any signal (a SIGCONT after a SIGSTOP,
         // say) breaks its wait; only a SIGINT or SIGTERM that iceoryx2 caught ends us.
         let signalled = matches!(
@@ -365,9 +406,16 @@ fn run(
                 return Ok(Exit::WorldSilent);
             }
             Turn::Quiet => {}
-            Turn::Answered { .. } | Turn::AlreadyAnswered | Turn::Rejected(_) => {
-                last_heard = Instant::now()
+            Turn::Answered { tick } => {
+                last_heard = Instant::now();
+                // The flight of the sensation answered: once per tick, not per re-send.
+                if let Some((taken_tick, stamp_ns, taken_ns)) = link.taken {
+                    if taken_tick == tick {
+                        profile::flight("sensation", stamp_ns, taken_ns);
+                    }
+                }
             }
+            Turn::AlreadyAnswered | Turn::Rejected(_) => last_heard = Instant::now(),
             Turn::Leave(Leave::EpisodeOver) => return Ok(Exit::EpisodeOver),
             Turn::Leave(Leave::DeclaredDead) => return Ok(Exit::DeclaredDead),
         }

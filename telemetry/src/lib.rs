@@ -1,14 +1,21 @@
 //! How every thinkalike binary (world-server, robot-agent, forage-lab) reports: its one
-//! tracing set-up, and its command-line errors as one line ([`one_line`]).
+//! tracing set-up, its command-line errors as one line ([`one_line`]), and the latency
+//! profile of a team ([`profile`]).
 //!
 //! The tracing set-up: the filter comes from `THINKALIKE_LOG` (an `EnvFilter` directive such as
 //! `debug` or `info,iceoryx2=warn`), else from the binary's own default, and events are
 //! written to stderr, so that stdout stays free for the binaries' output (the
-//! world-server's JSON summary).
-//!
-//! Later, latency profiling (the messages' `CLOCK_MONOTONIC` stamps) lands here.
+//! world-server's JSON summary). A profiled process ([`init_profiled`]) also records the
+//! spans of target [`profile::TARGET`] on its own layer, whatever the log filter says.
 
-use tracing_subscriber::EnvFilter;
+mod cli_errors;
+pub mod profile;
+
+pub use cli_errors::{one_line, one_line_with_range, range_text};
+
+use tracing_subscriber::layer::SubscriberExt;
+use tracing_subscriber::util::SubscriberInitExt;
+use tracing_subscriber::{EnvFilter, Layer};
 
 /// The environment variable holding the filter directive of every binary.
 pub const ENV_VAR: &str = "THINKALIKE_LOG";
@@ -17,87 +24,32 @@ pub const ENV_VAR: &str = "THINKALIKE_LOG";
 /// `default_filter`, formatted to stderr. Call it once, early in `main`; it panics if a
 /// global subscriber is already set.
 pub fn init(default_filter: &str) {
+    let _unprofiled = init_profiled(default_filter, None);
+}
+
+/// As [`init`], and with `Some(profile)` this process is profiled: its profile spans and
+/// flights are recorded until the returned guard is finished (or dropped), which writes
+/// them to the profile's directory. Without a profile the profile spans stay disabled
+/// callsites (one relaxed atomic load each), so profiling costs nothing when off.
+pub fn init_profiled(
+    default_filter: &str,
+    profile: Option<profile::Profile>,
+) -> Option<profile::ProfileGuard> {
     let filter =
         EnvFilter::try_from_env(ENV_VAR).unwrap_or_else(|_| EnvFilter::new(default_filter));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let log = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
-        .init();
-}
-
-/// A command-line error as one line: clap's first paragraph (a list of missing arguments
-/// runs over several lines), without its `error: ` label, with a pointer to `--help`.
-pub fn one_line(error: &clap::Error) -> String {
-    one_line_with_range(error, |_| None)
-}
-
-/// As [`one_line`], and when clap refused a flag's value (not a number, say, or a negative
-/// number for a count), it adds the flag's allowed range from `range_of` (given the
-/// flag's long name, `--id`): every bad value is then told what is allowed.
-pub fn one_line_with_range(
-    error: &clap::Error,
-    range_of: impl Fn(&str) -> Option<String>,
-) -> String {
-    use clap::error::{ContextKind, ContextValue, ErrorKind};
-    let text = error.render().to_string();
-    let first = text.trim_start().split("\n\n").next().unwrap_or("");
-    let line = first.split_whitespace().collect::<Vec<_>>().join(" ");
-    let line = line.trim_start_matches("error: ");
-    let about_a_value = matches!(
-        error.kind(),
-        ErrorKind::InvalidValue | ErrorKind::ValueValidation
-    );
-    let flag = match error.get(ContextKind::InvalidArg) {
-        Some(ContextValue::String(arg)) if about_a_value => {
-            arg.split([' ', '=']).next().map(str::to_owned)
+        .with_filter(filter);
+    match profile {
+        None => tracing_subscriber::registry().with(log).init(),
+        Some(profile) => {
+            let (layer, guard) = profile.start();
+            tracing_subscriber::registry()
+                .with(log)
+                .with(layer.with_filter(profile::filter()))
+                .init();
+            return Some(guard);
         }
-        _ => None,
-    };
-    match flag.and_then(|flag| range_of(&flag)) {
-        Some(range) => format!("{line}; the allowed range is {range} (see --help)"),
-        None => format!("{line} (see --help)"),
     }
-}
-
-/// The text of an allowed range, as `protocol::bounds` writes it: `[min, max]`.
-pub fn range_text<T: std::fmt::Display>(range: &std::ops::RangeInclusive<T>) -> String {
-    format!("[{}, {}]", range.start(), range.end())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::Parser;
-
-    #[derive(Debug, Parser)]
-    struct Cli {
-        #[arg(long)]
-        count: u32,
-        #[arg(long)]
-        name: String,
-    }
-
-    #[test]
-    fn a_clap_error_is_one_line_without_its_label() {
-        let error = Cli::try_parse_from(["x", "--count", "many", "--name", "a"]).unwrap_err();
-        let line = one_line(&error);
-        assert!(!line.contains('\n'), "{line}");
-        assert!(
-            line.starts_with("invalid value 'many' for '--count <COUNT>'"),
-            "{line}"
-        );
-        assert!(line.ends_with("(see --help)"), "{line}");
-        let missing = one_line(&Cli::try_parse_from(["x"]).unwrap_err());
-        assert!(
-            !missing.contains('\n') && missing.contains("--count"),
-            "{missing}"
-        );
-        let ranged = one_line_with_range(&error, |flag| {
-            (flag == "--count").then(|| range_text(&(1..=5)))
-        });
-        assert!(
-            ranged.ends_with("; the allowed range is [1, 5] (see --help)"),
-            "{ranged}"
-        );
-    }
+    None
 }

@@ -62,12 +62,20 @@ pub struct Cli {
     #[arg(long, value_name = "TICK:GOAL", value_parser = parse_goal_switch,
           conflicts_with = "remove_namespace_files")]
     switch_goal: Option<GoalSwitch>,
+    /// Lockstep: after publishing a tick, look for the robots' commands for up to this
+    /// many µs (yielding the core between looks) before sleeping until they wake it.
+    #[arg(long, default_value_t = protocol::ipc::DEFAULT_SPIN_US)]
+    spin_us: u64,
+    /// Profile the run: write this process's spans and latencies to DIR/parts/ (see
+    /// `forage-lab profile DIR`, which merges a team's parts).
+    #[arg(long, value_name = "DIR")]
+    profile: Option<PathBuf>,
     /// Run no episode: remove the namespace's iceoryx2 files (shared memory, service and
     /// node files) and exit 0. Only once every process of the namespace has ended (for
     /// launch scripts).
     #[arg(long, conflicts_with_all = [
         "scenario", "seed", "team_size", "realtime", "speedup", "lockstep_timeout_s",
-        "startup_timeout_s", "expect_robots", "summary_file", "check",
+        "startup_timeout_s", "expect_robots", "summary_file", "check", "profile",
     ])]
     remove_namespace_files: bool,
     /// Run no episode: check the scenario and every flag exactly as a run would, and exit
@@ -82,6 +90,7 @@ pub fn flag_range(flag: &str) -> Option<String> {
     use telemetry::range_text;
     match flag {
         "--speedup" => Some(range_text(&SPEEDUP)),
+        "--spin-us" => Some(range_text(&protocol::ipc::SPIN_US)),
         "--team-size" | "--expect-robots" => Some(range_text(&TEAM_SIZE)),
         "--lockstep-timeout-s" => Some(range_text(&LOCKSTEP_TIMEOUT_S)),
         "--startup-timeout-s" => Some(range_text(&STARTUP_TIMEOUT_S)),
@@ -117,6 +126,8 @@ pub struct Setup {
     /// One secret per robot from `$THINKALIKE_ROBOT_SECRETS` (robot K's commands must
     /// carry the K-th), or `None` when it is not set.
     pub secrets: Option<Vec<RobotSecret>>,
+    /// `--spin-us`: how long a lockstep world looks for commands before it sleeps.
+    pub spin: Duration,
 }
 
 /// A team goal switch from tick `from_tick` on (`--switch-goal TICK:GOAL`).
@@ -150,6 +161,14 @@ impl Cli {
     }
 
     /// Whether only to check the scenario and the flags (`--check`).
+    /// The profile this run writes, if `--profile` asks for one (its directory is created).
+    pub fn profile(&self) -> Result<Option<telemetry::profile::Profile>, String> {
+        self.profile
+            .as_deref()
+            .map(|dir| telemetry::profile::Profile::new(dir, telemetry::profile::Process::World))
+            .transpose()
+    }
+
     pub fn checks_only(&self) -> bool {
         self.check
     }
@@ -226,7 +245,10 @@ impl Cli {
         }
         let seed = self.seed.unwrap_or(spec.seed);
         let secrets = robot_secrets(spec.robots.len())?;
+        let spin_us =
+            within("--spin-us", self.spin_us, protocol::ipc::SPIN_US).map_err(|e| e.to_string())?;
         Ok(Setup {
+            spin: Duration::from_micros(spin_us),
             secrets,
             namespace,
             scenario: spec.build(seed),

@@ -188,6 +188,14 @@ impl<P: PartialEq + Clone> Liveness<P> {
             .collect()
     }
 
+    /// Whether some live robot has not answered `tick` yet ([`Self::waiting_on`] is not
+    /// empty), without allocating: the lockstep loop asks it between every look.
+    pub fn awaits(&self, tick: u64) -> bool {
+        self.links
+            .iter()
+            .any(|l| !l.dead && l.answered_tick.is_none_or(|t| t < tick))
+    }
+
     /// Lockstep: the robots still missing for `tick` after waiting since `since_s`.
     pub fn overdue_for_tick(
         &self,
@@ -307,12 +315,14 @@ mod tests {
         live.mark_dead(2);
         live.answered(0, 1, 2.0);
         assert_eq!(live.waiting_on(1), vec![1]);
+        assert!(live.awaits(1));
         assert!(live.overdue_for_tick(1, 2.0, 3.9).is_empty());
         assert_eq!(
             live.overdue_for_tick(1, 2.0, 4.1),
             vec![(1, DeathCause::StoppedAnswering)]
         );
         assert!(live.mark_dead(1));
+        assert!(!live.awaits(1), "the dead are not awaited");
         assert!(!live.mark_dead(1), "dead stays dead, once");
     }
 

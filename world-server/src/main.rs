@@ -42,6 +42,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use protocol::Namespace;
 use serde::Serialize;
+use telemetry::profile::RunMeta;
 use world_server::summary::Summary;
 
 fn main() -> ExitCode {
@@ -49,7 +50,11 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(code) => return code,
     };
-    telemetry::init("info,iceoryx2=warn");
+    let profile = match cli.profile() {
+        Ok(profile) => profile,
+        Err(message) => return fail(&message),
+    };
+    let profiled = telemetry::init_profiled("info,iceoryx2=warn", profile);
     if cli.removes_namespace_files() {
         return remove_namespace_files(&cli);
     }
@@ -73,9 +78,44 @@ fn main() -> ExitCode {
     let result = server::run(&setup);
     // The world's node is gone by now, whatever happened.
     remove_files_if_last(&setup.namespace);
+    if let (Some(profiled), Ok(outcome)) = (profiled, &result) {
+        if let Err(e) = profiled.finish(run_meta(&setup, outcome)) {
+            tracing::warn!("--profile: {e}");
+        }
+    }
     match result {
         Ok(outcome) => report(&setup, &outcome),
         Err(error) => fail(&error.to_string()),
+    }
+}
+
+/// The run's parameters and deadlines, for the profile's report.
+fn run_meta(setup: &cli::Setup, outcome: &server::Outcome) -> RunMeta {
+    let summary = &outcome.summary;
+    let clock = match setup.clock {
+        cli::Clock::Lockstep => "lockstep".to_owned(),
+        cli::Clock::Realtime { speedup } => format!("realtime, speedup {speedup}"),
+    };
+    let ticks_per_s = summary
+        .ticks_per_s
+        .map_or_else(|| "-".to_owned(), |t| format!("{t:.0}"));
+    let meta = RunMeta::default()
+        .with("scenario", &setup.scenario.name)
+        .with("seed", setup.scenario.seed)
+        .with("robots", setup.scenario.robots.len())
+        .with("objects", setup.scenario.objects.len())
+        .with("clock", clock)
+        .with("policies", &summary.policy)
+        .with("status", &summary.status)
+        .with("ticks", summary.ticks)
+        .with("wall_time_s", format!("{:.3}", summary.wall_time_s))
+        .with("ticks_per_s", ticks_per_s);
+    RunMeta {
+        deadlines: match setup.clock {
+            cli::Clock::Lockstep => Vec::new(),
+            cli::Clock::Realtime { .. } => outcome.deadlines.clone(),
+        },
+        ..meta
     }
 }
 

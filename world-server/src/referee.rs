@@ -297,15 +297,18 @@ impl Referee {
     /// Steps the world: every pending command applies (in lockstep each carries the
     /// current tick, as admitted) and is used up. Returns the refused actions.
     pub fn step(&mut self) -> Vec<RefusedAction> {
-        let commands = std::mem::replace(&mut self.pending, vec![None; self.world.robot_count()]);
         debug_assert!(
             matches!(self.pace, Pace::Realtime { .. })
-                || commands
+                || self
+                    .pending
                     .iter()
                     .flatten()
                     .all(|c| c.stamp.tick == self.world.tick())
         );
-        self.world.step(&commands)
+        let refused = self.world.step(&self.pending);
+        // Used up; the same slots wait for the next tick's (no allocation per tick).
+        self.pending.fill(None);
+        refused
     }
 
     /// Commands dropped so far, by reason.

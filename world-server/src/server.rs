@@ -31,6 +31,7 @@ use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
 use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
+use telemetry::profile::{self, Deadline};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
 use world_server::referee::{Pace, Referee};
@@ -62,6 +63,8 @@ fn report_cleanup(result: Result<(), NodeCleanupFailure>) {
 pub struct Outcome {
     pub summary: Summary,
     pub interrupted: bool,
+    /// Each robot's deadlines: in lockstep none is ever missed.
+    pub deadlines: Vec<Deadline>,
 }
 
 impl Outcome {
@@ -147,6 +150,14 @@ struct Session<'a> {
     started: Instant,
     last_recheck: Instant,
     interrupted: bool,
+    /// When the current tick's sensation first went out (`clock::monotonic_ns`), until
+    /// its last command is in: the tick's reaction time.
+    tick_published_ns: Option<u64>,
+    /// The tick whose sensation was published last.
+    published_tick: Option<u64>,
+    /// When the first and the last step were taken.
+    steps: Option<(Instant, Instant, u64)>,
+    deadlines: Vec<Deadline>,
 }
 
 pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
@@ -182,6 +193,15 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         started: Instant::now(),
         last_recheck: Instant::now(),
         interrupted: false,
+        tick_published_ns: None,
+        published_tick: None,
+        steps: None,
+        deadlines: (0..robots)
+            .map(|robot| Deadline {
+                robot,
+                ..Deadline::default()
+            })
+            .collect(),
         setup,
     };
     info!(
@@ -208,15 +228,17 @@ impl Session<'_> {
             self.publish_sensation()?;
             let tick = self.referee.tick();
             let since = if tick == 0 { 0.0 } else { self.now_s() };
-            while !self.liveness.waiting_on(tick).is_empty() && !self.interrupted {
+            let waiting = profile::span("wait");
+            self.spin_for_commands(tick);
+            while self.liveness.awaits(tick) && !self.interrupted {
                 self.wait_for_commands(POLL)?;
                 self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
             }
+            drop(waiting);
             if self.referee.status().is_over() {
                 break; // the last robot died while we waited
             }
-            let refused = self.referee.step();
-            self.log_refused(&refused);
+            self.step();
         }
         Ok(())
     }
@@ -225,7 +247,7 @@ impl Session<'_> {
         let period = Duration::from_secs_f64(self.setup.scenario.physics.tick_s as f64 / speedup);
         // Start once every robot has answered (or was declared dead), as in lockstep.
         self.publish_sensation()?;
-        while !self.liveness.waiting_on(0).is_empty() && !self.interrupted {
+        while self.liveness.awaits(0) && !self.interrupted {
             self.wait_for_commands(POLL)?;
             self.housekeeping(|live, now| live.overdue_for_tick(0, 0.0, now))?;
         }
@@ -235,20 +257,49 @@ impl Session<'_> {
             // Take in what arrived at least once a tick, even when behind the clock: a
             // world that falls behind must not stop hearing its robots (it declared every
             // robot of an overloaded team silent, then dead).
+            let waiting = profile::span("wait");
             loop {
                 self.wait_for_commands(next.saturating_duration_since(Instant::now()).min(POLL))?;
                 if Instant::now() >= next || self.interrupted {
                     break;
                 }
             }
+            drop(waiting);
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
-            let refused = self.referee.step();
-            self.log_refused(&refused);
+            self.step();
             self.announce_goal_if_due()?;
             self.publish_sensation()?;
         }
         Ok(())
+    }
+
+    /// Steps the referee; a live robot whose command for the tick is not in missed it.
+    fn step(&mut self) {
+        let tick = self.referee.tick();
+        if self.liveness.awaits(tick) {
+            for robot in self.liveness.waiting_on(tick) {
+                self.deadlines[robot].missed += 1;
+            }
+        }
+        self.tick_published_ns = None;
+        let refused = {
+            let _span = profile::span("step");
+            self.referee.step()
+        };
+        self.log_refused(&refused);
+        let now = Instant::now();
+        self.steps = Some(match self.steps {
+            None => (now, now, 1),
+            Some((first, _, steps)) => (first, now, steps + 1),
+        });
+    }
+
+    /// Ticks per second between the first and the last step.
+    fn ticks_per_s(&self) -> Option<f64> {
+        let (first, last, steps) = self.steps?;
+        let seconds = (last - first).as_secs_f64();
+        (steps > 1 && seconds > 0.0).then(|| (steps - 1) as f64 / seconds)
     }
 
     fn log_refused(&self, refused: &[RefusedAction]) {
@@ -263,8 +314,14 @@ impl Session<'_> {
     }
 
     fn publish_sensation(&mut self) -> Result<(), IpcError> {
+        let _span = profile::span("publish");
         let mut sensation = self.referee.sensation();
         sensation.stamp.monotonic_ns = clock::monotonic_ns();
+        // A re-send (housekeeping) is not the tick's publication.
+        if self.published_tick != Some(sensation.stamp.tick) {
+            self.published_tick = Some(sensation.stamp.tick);
+            self.tick_published_ns = Some(sensation.stamp.monotonic_ns);
+        }
         let sample = self
             .ports
             .sensation
@@ -301,6 +358,22 @@ impl Session<'_> {
             .notify()
             .map(|_| ())
             .map_err(|e| ipc_error("notify robots")(&e))
+    }
+
+    /// Looks for `tick`'s commands for up to `--spin-us` without sleeping, yielding the
+    /// core between looks (a robot on it runs at once): a sleeping world is woken once per
+    /// robot, and each wake-up is a trip through the scheduler.
+    fn spin_for_commands(&mut self, tick: u64) {
+        if self.setup.spin.is_zero() || tick == 0 {
+            return;
+        }
+        services::spin_until(self.setup.spin, || {
+            // The robots' wake-ups pile up meanwhile: drained, or the socket fills.
+            let _ = self.ports.command_ready.try_wait(|_| {});
+            self.receive_commands();
+            !self.liveness.awaits(tick)
+        });
+        self.receive_team_messages();
     }
 
     /// Blocks until a robot signals a command (or `timeout`), then takes in every command.
@@ -363,6 +436,7 @@ impl Session<'_> {
                     Ok((pid, tick)) => {
                         self.referee.record_pid(robot, pid);
                         self.liveness.answered(robot, tick, now);
+                        self.note_answer(robot, tick, command.stamp.monotonic_ns);
                     }
                     Err(rejected) => {
                         if rejected.from_the_robot() {
@@ -377,6 +451,21 @@ impl Session<'_> {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    /// Profiles an accepted command: its flight, a late one, and the tick's reaction time
+    /// once the last live robot's command for it is in.
+    fn note_answer(&mut self, robot: usize, tick: u64, stamp_ns: u64) {
+        let received_ns = clock::monotonic_ns();
+        profile::flight("command", stamp_ns, received_ns);
+        let current = self.referee.tick();
+        if tick < current {
+            self.deadlines[robot].late += 1;
+        } else if !self.liveness.awaits(current) {
+            if let Some(published_ns) = self.tick_published_ns.take() {
+                profile::flight("tick", published_ns, received_ns);
             }
         }
     }
@@ -476,10 +565,12 @@ impl Session<'_> {
         let status = self.referee.status();
         self.receive_team_messages();
         let (free, carried, deposited) = self.referee.world().object_census();
+        let ticks_per_s = self.ticks_per_s();
         let mut summary = self.referee.finish(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),
         );
+        summary.ticks_per_s = ticks_per_s;
         if self.interrupted {
             summary.status = "interrupted".into();
         }
@@ -491,6 +582,7 @@ impl Session<'_> {
         Ok(Outcome {
             summary,
             interrupted: self.interrupted,
+            deadlines: self.deadlines,
         })
     }
 }

@@ -93,6 +93,10 @@ pub struct Summary {
     pub sim_time_s: f64,
     pub ticks: u64,
     pub wall_time_s: f64,
+    /// Ticks per wall-clock second from the first step to the last, start-up left out:
+    /// the world-server's rate (not written in-process).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ticks_per_s: Option<f64>,
     pub seed: u64,
     /// "lockstep", "realtime" or "in-process".
     pub clock: String,

@@ -102,6 +102,7 @@ impl World {
         if self.status.is_over() {
             return Vec::new();
         }
+        let rules = telemetry::profile::span("rules");
         let mut refused = Vec::new();
         for (robot, command) in commands.iter().enumerate().take(self.robots.len()) {
             let Some(command) = command else { continue };
@@ -117,6 +118,7 @@ impl World {
             }
         }
         self.refused_actions += refused.len() as u64;
+        drop(rules);
         self.advance_physics();
         self.tick += 1;
         self.status = rules::episode_status(
@@ -233,7 +235,10 @@ impl World {
                 }
             })
             .collect();
-        self.physics.step(&drives);
+        {
+            let _span = telemetry::profile::span("physics");
+            self.physics.step(&drives);
+        }
         let dt = self.scenario.physics.tick_s;
         for robot in &mut self.robots {
             rules::advance_timers(robot, dt);
@@ -406,6 +411,7 @@ impl World {
             sim_time_s: self.sim_time_s(),
             ticks: self.tick,
             wall_time_s,
+            ticks_per_s: None,
             seed: self.scenario.seed,
             clock: clock.to_owned(),
             policy: policy.to_owned(),

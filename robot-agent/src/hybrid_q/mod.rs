@@ -276,9 +276,11 @@ impl Policy for HybridQ {
     }
 
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
-        let view = self
-            .memory
-            .recall(sense(sensation, &self.config.noise, &mut self.noise_rng));
+        let view = {
+            let _span = telemetry::profile::span("perceive");
+            self.memory
+                .recall(sense(sensation, &self.config.noise, &mut self.noise_rng))
+        };
         self.settling.observe(&view, sensation.sim_time_s);
         self.adopt_if_due(sensation, me);
         if let Some((goal, from_tick)) = self.goal_switch {

@@ -36,6 +36,12 @@ pub trait Planner: Send {
     fn take(&mut self) -> Option<Planned>;
 }
 
+/// One plan, as the profile span `plan`.
+fn plan_profiled(view: &View, config: &BrainConfig, table: &mut Table) -> TeamPlan {
+    let _span = tracing::trace_span!(target: "profile", "plan").entered();
+    perceive_and_plan(view, config, table)
+}
+
 /// Plans on a worker thread: [`Planner::take`] joins it.
 #[derive(Default)]
 pub struct ThreadPlanner {
@@ -44,10 +50,13 @@ pub struct ThreadPlanner {
 
 impl Planner for ThreadPlanner {
     fn start(&mut self, view: View, config: BrainConfig, mut table: Table) {
-        let worker = std::thread::spawn(move || {
-            let team = perceive_and_plan(&view, &config, &mut table);
-            (team, table, view)
-        });
+        let worker = std::thread::Builder::new()
+            .name("planner".into())
+            .spawn(move || {
+                let team = plan_profiled(&view, &config, &mut table);
+                (team, table, view)
+            })
+            .expect("the system can start the planner's thread");
         self.worker = Some(worker);
     }
 
@@ -66,7 +75,7 @@ pub struct InlinePlanner {
 
 impl Planner for InlinePlanner {
     fn start(&mut self, view: View, config: BrainConfig, mut table: Table) {
-        let team = perceive_and_plan(&view, &config, &mut table);
+        let team = plan_profiled(&view, &config, &mut table);
         self.done = Some((team, table, view));
     }
 

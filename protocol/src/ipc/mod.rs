@@ -11,14 +11,20 @@
 //! | `NS/command-ready`         | event                   | robots     | wakes the world            |
 //! | `NS/team`                  | pub-sub `[u8]` slice    | robots, world | bincode `TeamMessage`s  |
 //!
+//! [`floor`] exchanges a Sensation and a Command over these very services with nothing in
+//! between: the floor a tick's latency is measured against.
+//!
 //! [`namespace_files`] and [`remove_namespace_files`] are the one place that knows where a
 //! namespace's iceoryx2 files are on the host; launchers call them once every process of
 //! the namespace has ended.
+
+pub mod floor;
 
 use std::ffi::OsStr;
 use std::io;
 use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
@@ -55,6 +61,32 @@ pub type SensationService = publish_subscribe::PortFactory<ipc::Service, Sensati
 pub type CommandService = publish_subscribe::PortFactory<ipc::Service, Command, ()>;
 pub type TeamService = publish_subscribe::PortFactory<ipc::Service, [u8], ()>;
 pub type EventService = event::PortFactory<ipc::Service>;
+
+/// How long, by default, a lockstep world looks for its robots' commands, and a robot for
+/// the next sensation, before sleeping until an event wakes it (their `--spin-us`), µs.
+/// On a machine with fewer cores than processes, a wake-up through the scheduler is most
+/// of a lockstep tick: looking first (and yielding the core between looks) more than
+/// doubles the ticks per second (docs/PERFORMANCE.md).
+pub const DEFAULT_SPIN_US: u64 = 1_000;
+
+/// `--spin-us`: up to a tenth of a second.
+pub const SPIN_US: std::ops::RangeInclusive<u64> = 0..=100_000;
+
+/// Looks for `ready()` for up to `spin`, yielding the core between looks; whether it came.
+/// What a lockstep world and a robot do before they sleep (`--spin-us`).
+pub fn spin_until(spin: Duration, mut ready: impl FnMut() -> bool) -> bool {
+    if spin.is_zero() {
+        return false;
+    }
+    let until = Instant::now() + spin;
+    while Instant::now() < until {
+        if ready() {
+            return true;
+        }
+        std::thread::yield_now();
+    }
+    false
+}
 
 /// Every process of the team, plus room for observers.
 const MAX_NODES: usize = MAX_ROBOTS + 4;

@@ -1,0 +1,460 @@
+//! `forage-lab latency`: what a tick costs across processes, against the raw iceoryx2
+//! floor of the same machine, measured side by side in one run.
+//!
+//! Each repeat runs, one after the other:
+//! 1. **the raw floor**: two probe processes (`forage-lab latency-probe`) exchanging a
+//!    Sensation and a Command over the team's own services (`protocol::ipc::floor`),
+//!    `--ticks` times, profiled: once with the team's own wake-up (look for up to
+//!    `protocol::ipc::DEFAULT_SPIN_US`, then sleep until the event: stages `raw` and
+//!    `raw_round_trip`), once woken by events alone (`raw_event`, `raw_event_round_trip`);
+//! 2. **the team, profiled**: a world-server and `--robots` robot-agents, every one with
+//!    `--profile`;
+//! 3. **the team, not profiled**, for the profile's own cost (2 and 3 swap places every
+//!    other repeat, so that neither always runs first);
+//! 4. **the same episode in-process** (`episode::run`), for what crossing processes
+//!    costs a lockstep tick: the process tick period minus the in-process one.
+//!
+//! In realtime (`--speedup`) the clock sets the tick rate, so 3 and 4 are left out and
+//! the figures of interest are the flights and each robot's deadlines.
+//!
+//! `--out` gets `repeat-K/` (each repeat's profile: parts, trace, latency.csv and .md),
+//! and over all repeats: `trace.json` (every process of every repeat, on the shared
+//! clock), `latency.csv` (every stage), `latency.md` (the stages, then the repeats side by
+//! side with their medians) and `latency.json`, the JSON line printed on stdout.
+
+use std::path::Path;
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+use protocol::Namespace;
+use serde::Serialize;
+use telemetry::profile::{self, Report};
+use world_server::scenario::ScenarioSpec;
+
+use crate::episode::{self, RobotConfig};
+use crate::launcher;
+use crate::output::{self, markdown_table};
+use crate::processes::{self, ExtraFlags};
+
+/// How long a probe pair may take before it is abandoned.
+const PROBE_TIMEOUT: Duration = Duration::from_secs(300);
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct LatencyStudy {
+    /// The field, with its robots already the team's.
+    pub field: ScenarioSpec,
+    pub seed: u64,
+    /// At most this many ticks (the episode's time limit); it may complete earlier.
+    pub ticks: u64,
+    pub policy: String,
+    pub budget: u32,
+    /// Realtime at this speedup, or lockstep.
+    pub speedup: Option<f64>,
+    pub repeats: usize,
+}
+
+/// One repeat's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct Repeat {
+    pub ticks: u64,
+    pub status: String,
+    pub sensation_p50_us: f64,
+    pub sensation_p99_us: f64,
+    pub command_p99_us: f64,
+    pub tick_p50_us: f64,
+    pub tick_p99_us: f64,
+    pub raw_p50_us: f64,
+    pub raw_p99_us: f64,
+    pub raw_round_trip_p50_us: f64,
+    pub raw_round_trip_mean_us: f64,
+    pub raw_event_p99_us: f64,
+    pub raw_event_round_trip_p50_us: f64,
+    pub raw_event_round_trip_mean_us: f64,
+    pub ticks_per_s: f64,
+    pub ticks_per_s_unprofiled: f64,
+    pub ticks_per_s_in_process: f64,
+    /// Realtime: ticks stepped without a robot's command, over every robot.
+    pub missed_deadlines: u64,
+}
+
+impl Repeat {
+    /// The lockstep cost of crossing processes, µs per tick: the unprofiled process tick
+    /// period minus the in-process one.
+    pub fn crossing_us(&self) -> f64 {
+        1e6 / self.ticks_per_s_unprofiled - 1e6 / self.ticks_per_s_in_process
+    }
+
+    /// The profile's cost, µs per tick: the profiled tick period minus the unprofiled one.
+    pub fn profiling_us_per_tick(&self) -> f64 {
+        1e6 / self.ticks_per_s - 1e6 / self.ticks_per_s_unprofiled
+    }
+}
+
+/// The JSON line: medians over the repeats.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    pub robots: usize,
+    pub policy: String,
+    pub clock: String,
+    pub repeats: usize,
+    pub ticks: u64,
+    pub sensation_p99_us: f64,
+    pub raw_p99_us: f64,
+    pub ratio_p99: f64,
+    pub ticks_per_s: f64,
+    pub ticks_per_s_unprofiled: f64,
+    pub ticks_per_s_in_process: f64,
+    pub raw_round_trip_p50_us: f64,
+    /// The mean round trip: a tick period is a mean, so it is compared with this.
+    pub raw_round_trip_mean_us: f64,
+    pub raw_event_p99_us: f64,
+    pub raw_event_round_trip_p50_us: f64,
+    pub raw_event_round_trip_mean_us: f64,
+    pub crossing_us_per_tick: f64,
+    /// Crossing per tick over the mean raw round trip (same wake-up mechanism).
+    pub crossing_over_round_trip: f64,
+    /// Crossing per tick over the mean raw round trip woken by events alone.
+    pub crossing_over_event_round_trip: f64,
+    pub profiling_overhead_pct: f64,
+    /// The profile's cost per tick over the messages of a tick (a sensation and a
+    /// command per robot).
+    pub profiling_us_per_message: f64,
+    pub missed_deadlines: u64,
+}
+
+/// Runs the study into `out`, prints nothing, returns the medians.
+pub fn run(study: &LatencyStudy, out: &Path) -> Result<Outcome, String> {
+    processes::check_binaries()?;
+    let out = output::prepare(out)?;
+    let mut repeats = Vec::new();
+    let mut part_dirs = Vec::new();
+    for index in 1..=study.repeats {
+        let dir = out.join(format!("repeat-{index}"));
+        // A profile directory of an earlier run would mix in its parts.
+        let _ = std::fs::remove_dir_all(&dir);
+        let repeat = run_repeat(study, index, &dir)?;
+        part_dirs.push(dir.join(profile::PARTS_DIR));
+        repeats.push(repeat);
+    }
+    let outcome = medians(study, &repeats);
+    let table = repeats_markdown(&repeats, &outcome);
+    profile::merge_into(&part_dirs, &out, &table)?;
+    let json = serde_json::to_string(&outcome).map_err(|e| e.to_string())?;
+    output::write(&out.join("latency.json"), &(json + "\n"))?;
+    Ok(outcome)
+}
+
+fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, String> {
+    let tag = format!("lat{index}");
+    run_probes(
+        study.ticks,
+        protocol::ipc::DEFAULT_SPIN_US,
+        dir,
+        &format!("{tag}s"),
+    )?;
+    run_probes(study.ticks, 0, dir, &format!("{tag}e"))?;
+    let robots = RobotConfig {
+        policy: study.policy.clone(),
+        budget: study.budget,
+        brain_seed: 0,
+        noise: Default::default(),
+    };
+    let mut clock = Vec::new();
+    if let Some(speedup) = study.speedup {
+        clock = vec![
+            "--realtime".into(),
+            "--speedup".into(),
+            speedup.to_string().into(),
+        ];
+    }
+    let profiled = ExtraFlags {
+        world: [
+            clock.clone(),
+            vec!["--profile".into(), dir.as_os_str().to_owned()],
+        ]
+        .concat(),
+        robot: vec!["--profile".into(), dir.as_os_str().to_owned()],
+    };
+    let plain = ExtraFlags {
+        world: clock,
+        robot: Vec::new(),
+    };
+    let spec = &study.field;
+    let run = |flags: &ExtraFlags, what: &str| {
+        processes::run_with(spec, study.seed, &robots, &format!("{tag}{what}"), flags)
+    };
+    // In realtime the clock sets the ticks per second: only the profiled run is made.
+    let lockstep = study.speedup.is_none();
+    let (with_profile, without) = if !lockstep {
+        (run(&profiled, "p")?, None)
+    } else if index % 2 == 1 {
+        let a = run(&profiled, "p")?;
+        (a, Some(run(&plain, "u")?))
+    } else {
+        let b = run(&plain, "u")?;
+        (run(&profiled, "p")?, Some(b))
+    };
+    let ticks_per_s_in_process = if lockstep {
+        let started = Instant::now();
+        let in_process = episode::run(spec.build(study.seed), &robots)?;
+        in_process.summary.ticks as f64 / started.elapsed().as_secs_f64()
+    } else {
+        f64::NAN
+    };
+    let report = profile::merge(dir)?;
+    let stage = |name: &str| report.stage(name).cloned();
+    let figure =
+        |name: &str, f: fn(&profile::StageStats) -> f64| stage(name).map_or(f64::NAN, |s| f(&s));
+    Ok(Repeat {
+        ticks: with_profile.ticks,
+        status: with_profile.status.clone(),
+        sensation_p50_us: figure("sensation", |s| s.p50_us),
+        sensation_p99_us: figure("sensation", |s| s.p99_us),
+        command_p99_us: figure("command", |s| s.p99_us),
+        tick_p50_us: figure("tick", |s| s.p50_us),
+        tick_p99_us: figure("tick", |s| s.p99_us),
+        raw_p50_us: figure("raw", |s| s.p50_us),
+        raw_p99_us: figure("raw", |s| s.p99_us),
+        raw_round_trip_p50_us: figure("raw_round_trip", |s| s.p50_us),
+        raw_round_trip_mean_us: figure("raw_round_trip", |s| s.mean_us),
+        raw_event_p99_us: figure("raw_event", |s| s.p99_us),
+        raw_event_round_trip_p50_us: figure("raw_event_round_trip", |s| s.p50_us),
+        raw_event_round_trip_mean_us: figure("raw_event_round_trip", |s| s.mean_us),
+        ticks_per_s: with_profile.ticks_per_s.unwrap_or(f64::NAN),
+        ticks_per_s_unprofiled: without.and_then(|s| s.ticks_per_s).unwrap_or(f64::NAN),
+        ticks_per_s_in_process,
+        missed_deadlines: missed(&report),
+    })
+}
+
+fn missed(report: &Report) -> u64 {
+    report.deadlines.iter().map(|d| d.missed).sum()
+}
+
+/// The two probe processes: an echo and a ping of `rounds` rounds, looking for up to
+/// `spin_us` before they sleep, profiled into `dir`.
+fn run_probes(rounds: u64, spin_us: u64, dir: &Path, tag: &str) -> Result<(), String> {
+    let namespace = Namespace::new(&format!("lab-{}-{tag}-raw", std::process::id()))
+        .map_err(|e| e.to_string())?;
+    // The forage-lab binary beside the team's (not necessarily this executable: a test).
+    let binaries = launcher::Binaries::find()?;
+    let me = binaries.world_server.with_file_name("forage-lab");
+    if !me.is_file() {
+        return Err(format!(
+            "{} is not built (run `cargo build --release`)",
+            me.display()
+        ));
+    }
+    let mut probes = Probes {
+        namespace: namespace.clone(),
+        children: Vec::new(),
+    };
+    for role in ["echo", "ping"] {
+        let child = launcher::command(&me)
+            .args([
+                "latency-probe",
+                "--role",
+                role,
+                "--namespace",
+                namespace.as_str(),
+            ])
+            .arg("--rounds")
+            .arg(rounds.to_string())
+            .arg("--spin-us")
+            .arg(spin_us.to_string())
+            .arg("--profile")
+            .arg(dir)
+            .env(telemetry::ENV_VAR, "error")
+            .stdout(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start the {role} probe: {e}"))?;
+        probes.children.push(child);
+    }
+    let deadline = Instant::now() + PROBE_TIMEOUT;
+    for (child, role) in probes.children.iter_mut().zip(["echo", "ping"]) {
+        match launcher::wait_until(child, deadline) {
+            Ok(Some(status)) if status.success() => {}
+            Ok(Some(status)) => return Err(format!("the {role} probe failed: {status}")),
+            Ok(None) => return Err(format!("the {role} probe took over {PROBE_TIMEOUT:?}")),
+            Err(e) => return Err(format!("waiting for the {role} probe: {e}")),
+        }
+    }
+    Ok(())
+}
+
+/// The probe processes of one repeat: killed, reaped and their namespace's files removed
+/// when dropped, however the repeat ended.
+struct Probes {
+    namespace: Namespace,
+    children: Vec<Child>,
+}
+
+impl Drop for Probes {
+    fn drop(&mut self) {
+        for child in &mut self.children {
+            if matches!(child.try_wait(), Ok(None)) {
+                let _ = child.kill();
+            }
+            let _ = child.wait();
+        }
+        let _ = protocol::ipc::remove_namespace_files(&self.namespace);
+    }
+}
+
+/// A probe's process, as its profile names it.
+pub fn probe_process(role: &str, spin_us: u64) -> profile::Process {
+    let woken = if spin_us > 0 { "" } else { " (events)" };
+    profile::Process::Other {
+        name: format!("raw {role}{woken}"),
+        order: u32::from(role == "echo") + if spin_us > 0 { 0 } else { 2 },
+    }
+}
+
+/// `forage-lab latency-probe`: one side of the raw floor, in its own process.
+pub fn probe(role: &str, namespace: &str, rounds: u64, spin_us: u64) -> Result<(), String> {
+    let namespace = Namespace::new(namespace).map_err(|e| format!("--namespace: {e}"))?;
+    let spin = Duration::from_micros(spin_us);
+    let (one_way, round_trip) = if spin_us > 0 {
+        ("raw", "raw_round_trip")
+    } else {
+        ("raw_event", "raw_event_round_trip")
+    };
+    match role {
+        "ping" => protocol::ipc::floor::ping(&namespace, rounds, spin, |sent, back| {
+            profile::flight(round_trip, sent, back)
+        })
+        .map_err(|e| e.to_string()),
+        "echo" => protocol::ipc::floor::echo(&namespace, spin, |sent, taken| {
+            profile::flight(one_way, sent, taken)
+        })
+        .map(|_| ())
+        .map_err(|e| e.to_string()),
+        other => Err(format!("--role: `{other}` is not \"ping\" or \"echo\"")),
+    }
+}
+
+fn median(values: impl Iterator<Item = f64>) -> f64 {
+    let mut values: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+    values.sort_by(f64::total_cmp);
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    crate::stats::quantile(&values, 0.5)
+}
+
+fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
+    let m = |f: fn(&Repeat) -> f64| median(repeats.iter().map(f));
+    let robots = study.field.robots.len();
+    let profiling_us = m(Repeat::profiling_us_per_tick);
+    let tps = m(|r| r.ticks_per_s);
+    let tps_plain = m(|r| r.ticks_per_s_unprofiled);
+    Outcome {
+        robots,
+        policy: study.policy.clone(),
+        clock: match study.speedup {
+            None => "lockstep".into(),
+            Some(s) => format!("realtime x{s}"),
+        },
+        repeats: repeats.len(),
+        ticks: repeats.iter().map(|r| r.ticks).max().unwrap_or(0),
+        sensation_p99_us: m(|r| r.sensation_p99_us),
+        raw_p99_us: m(|r| r.raw_p99_us),
+        ratio_p99: m(|r| r.sensation_p99_us / r.raw_p99_us),
+        ticks_per_s: tps,
+        ticks_per_s_unprofiled: tps_plain,
+        ticks_per_s_in_process: m(|r| r.ticks_per_s_in_process),
+        raw_round_trip_p50_us: m(|r| r.raw_round_trip_p50_us),
+        raw_round_trip_mean_us: m(|r| r.raw_round_trip_mean_us),
+        raw_event_p99_us: m(|r| r.raw_event_p99_us),
+        raw_event_round_trip_p50_us: m(|r| r.raw_event_round_trip_p50_us),
+        raw_event_round_trip_mean_us: m(|r| r.raw_event_round_trip_mean_us),
+        crossing_us_per_tick: m(Repeat::crossing_us),
+        crossing_over_round_trip: m(|r| r.crossing_us() / r.raw_round_trip_mean_us),
+        crossing_over_event_round_trip: m(|r| r.crossing_us() / r.raw_event_round_trip_mean_us),
+        profiling_overhead_pct: m(|r| 100.0 * (1.0 - r.ticks_per_s / r.ticks_per_s_unprofiled)),
+        profiling_us_per_message: profiling_us / (2 * robots) as f64,
+        missed_deadlines: repeats.iter().map(|r| r.missed_deadlines).sum(),
+    }
+}
+
+fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
+    let f = |v: f64| format!("{v:.1}");
+    let k = |v: f64| format!("{v:.0}");
+    let header = [
+        "repeat",
+        "ticks",
+        "sensation p99",
+        "raw p99",
+        "raw RT p50",
+        "raw RT mean",
+        "event RT p50",
+        "event RT mean",
+        "tick p50",
+        "ticks/s profiled",
+        "ticks/s",
+        "ticks/s in-process",
+        "crossing µs/tick",
+        "missed",
+    ];
+    let mut rows: Vec<Vec<String>> = repeats
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            vec![
+                (i + 1).to_string(),
+                r.ticks.to_string(),
+                f(r.sensation_p99_us),
+                f(r.raw_p99_us),
+                f(r.raw_round_trip_p50_us),
+                f(r.raw_round_trip_mean_us),
+                f(r.raw_event_round_trip_p50_us),
+                f(r.raw_event_round_trip_mean_us),
+                f(r.tick_p50_us),
+                k(r.ticks_per_s),
+                k(r.ticks_per_s_unprofiled),
+                k(r.ticks_per_s_in_process),
+                f(r.crossing_us()),
+                r.missed_deadlines.to_string(),
+            ]
+        })
+        .collect();
+    let o = outcome;
+    rows.push(vec![
+        "**median**".into(),
+        o.ticks.to_string(),
+        f(o.sensation_p99_us),
+        f(o.raw_p99_us),
+        f(o.raw_round_trip_p50_us),
+        f(o.raw_round_trip_mean_us),
+        f(o.raw_event_round_trip_p50_us),
+        f(o.raw_event_round_trip_mean_us),
+        String::new(),
+        k(o.ticks_per_s),
+        k(o.ticks_per_s_unprofiled),
+        k(o.ticks_per_s_in_process),
+        f(o.crossing_us_per_tick),
+        o.missed_deadlines.to_string(),
+    ]);
+    format!(
+        "\n## Side by side, per repeat (µs)\n\n{robots} robots, policy {policy}, {clock}. \
+         \"raw\" is the floor: a Sensation-sized sample between two processes over the \
+         team's own iceoryx2 services, with the team's wake-up (look for up to \
+         {spin} µs, then sleep until the event); \"event\" the same woken by events alone. \
+         RT = round trip. Crossing = the process tick period (not profiled) minus the \
+         in-process one.\n\n{table}\n\
+         Medians: sensation p99 / raw p99 = {ratio:.2}; crossing / raw RT mean = \
+         {crossing:.2}, / event RT mean = {event:.2}; profiling costs {pct:.1} % of \
+         ticks/s, {msg:.2} µs per message.\n",
+        robots = o.robots,
+        policy = o.policy,
+        clock = o.clock,
+        spin = protocol::ipc::DEFAULT_SPIN_US,
+        table = markdown_table(&header, &rows),
+        ratio = o.ratio_p99,
+        crossing = o.crossing_over_round_trip,
+        event = o.crossing_over_event_round_trip,
+        pct = o.profiling_overhead_pct,
+        msg = o.profiling_us_per_message,
+    )
+}

@@ -1,0 +1,215 @@
+//! The raw iceoryx2 floor of a tick: two processes exchanging a Sensation and a Command
+//! over the team's own services and wake-ups, with nothing else in between (no world, no
+//! validation, no policy). What a tick costs above this is the team's own overhead.
+//!
+//! The [`ping`] side stands where the world-server does: it loans and publishes a
+//! [`Sensation`], notifies the sensation event, then looks for the answer for up to
+//! `spin` (yielding between looks, as a lockstep world does: `--spin-us`) before it
+//! waits on the command event's listener (`timed_wait`). The [`echo`] side stands where a
+//! robot does: it looks for a sensation for up to `spin` before it sleeps on a WaitSet
+//! attached to the sensation event, takes the newest sample, and answers with a
+//! [`Command`] (`send_copy`) and a notification. The sensation's stamp carries the
+//! round's tick and send time; the command's, the echo's. With a zero `spin` both sides
+//! only sleep and are woken by events.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeWaitFailure;
+use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+use iceoryx2::waitset::WaitSetRunResult;
+
+use super::{
+    command_event, command_service, ipc_error, node, sensation_event, sensation_service,
+    spin_until, IpcError,
+};
+use crate::clock::monotonic_ns;
+use crate::messages::{Command, Sensation};
+use crate::names::Namespace;
+use crate::Stamp;
+
+/// The tick that tells the echo to stop.
+const STOP: u64 = u64::MAX;
+/// How long the ping waits for the echo to come up, and either side for the other.
+const PATIENCE: Duration = Duration::from_secs(30);
+/// How often the ping looks again while it waits for an answer.
+const RETRY: Duration = Duration::from_millis(20);
+
+/// Runs `rounds` exchanges against an [`echo`] in `namespace` (after a first one that
+/// waits for the echo to be up), calling `round_trip(sent_ns, answered_ns)` for each: the
+/// sensation's send time and when its answer was taken. Tells the echo to stop at the end.
+pub fn ping(
+    namespace: &Namespace,
+    rounds: u64,
+    spin: Duration,
+    mut round_trip: impl FnMut(u64, u64),
+) -> Result<(), IpcError> {
+    let node = node(namespace, &namespace.world_node())?;
+    let publisher = sensation_service(&node, namespace)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| ipc_error("create the ping's publisher")(&e))?;
+    let wake = sensation_event(&node, namespace)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| ipc_error("create the ping's notifier")(&e))?;
+    let answers = command_service(&node, namespace, 0)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| ipc_error("create the ping's subscriber")(&e))?;
+    let answered = command_event(&node, namespace)?
+        .listener_builder()
+        .create()
+        .map_err(|e| ipc_error("create the ping's listener")(&e))?;
+    let send = |tick: u64| -> Result<u64, IpcError> {
+        let mut sensation = Sensation::default();
+        let sent_ns = monotonic_ns();
+        sensation.stamp = Stamp {
+            tick,
+            monotonic_ns: sent_ns,
+        };
+        let sample = publisher
+            .loan_uninit()
+            .map_err(|e| ipc_error("loan a ping sample")(&e))?;
+        sample
+            .write_payload(sensation)
+            .send()
+            .map_err(|e| ipc_error("send a ping")(&e))?;
+        wake.notify()
+            .map_err(|e| ipc_error("notify the echo")(&e))?;
+        Ok(sent_ns)
+    };
+    let started = Instant::now();
+    for tick in 0..=rounds {
+        let sent_ns = send(tick)?;
+        if tick > 0 {
+            spin_until(spin, || answers.has_samples().unwrap_or(true));
+        }
+        loop {
+            answered
+                .timed_wait(|_| {}, RETRY)
+                .map_err(|e| ipc_error("wait for the echo")(&e))?;
+            let mut heard = false;
+            while let Some(sample) = answers
+                .receive()
+                .map_err(|e| ipc_error("receive an echo")(&e))?
+            {
+                heard |= sample.payload().stamp.tick == tick;
+            }
+            if heard {
+                // Round 0 only finds the echo up.
+                if tick > 0 {
+                    round_trip(sent_ns, monotonic_ns());
+                }
+                break;
+            }
+            if started.elapsed() > PATIENCE && tick == 0 {
+                return Err(IpcError {
+                    what: "wait for the echo".into(),
+                    detail: format!("no answer in {PATIENCE:?}"),
+                });
+            }
+            if tick == 0 {
+                send(0)?; // the echo may have subscribed after the first one
+            }
+        }
+    }
+    send(STOP)?;
+    Ok(())
+}
+
+/// Answers a [`ping`] in `namespace` until it says stop (or a SIGINT/SIGTERM, or nothing
+/// for 30 s), calling `flight(sent_ns, taken_ns)` for every sensation of a round: its
+/// stamp and when it was taken. Returns the rounds answered.
+pub fn echo(
+    namespace: &Namespace,
+    spin: Duration,
+    mut flight: impl FnMut(u64, u64),
+) -> Result<u64, IpcError> {
+    let node = node(namespace, &namespace.robot_node(0))?;
+    let sensations = sensation_service(&node, namespace)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| ipc_error("create the echo's subscriber")(&e))?;
+    let answers = command_service(&node, namespace, 0)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| ipc_error("create the echo's publisher")(&e))?;
+    let answered = command_event(&node, namespace)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| ipc_error("create the echo's notifier")(&e))?;
+    let wake = sensation_event(&node, namespace)?
+        .listener_builder()
+        .create()
+        .map_err(|e| ipc_error("create the echo's listener")(&e))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<iceoryx2::prelude::ipc::Service>()
+        .map_err(|e| ipc_error("create the echo's WaitSet")(&e))?;
+    let _guard = waitset
+        .attach_notification(&wake)
+        .map_err(|e| ipc_error("attach the echo's listener")(&e))?;
+    let mut rounds = 0;
+    let mut last_heard = Instant::now();
+    loop {
+        let result = if rounds > 0 && spin_until(spin, || sensations.has_samples().unwrap_or(true))
+        {
+            let _ = wake.try_wait(|_| {});
+            WaitSetRunResult::AllEventsHandled
+        } else {
+            waitset
+                .wait_and_process_once_with_timeout(
+                    |_| {
+                        let _ = wake.try_wait(|_| {});
+                        CallbackProgression::Continue
+                    },
+                    RETRY * 5,
+                )
+                .map_err(|e| ipc_error("wait for a ping")(&e))?
+        };
+        let signalled = matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        );
+        if signalled
+            && matches!(
+                node.wait(Duration::ZERO),
+                Err(NodeWaitFailure::TerminationRequest)
+            )
+        {
+            return Ok(rounds);
+        }
+        let mut newest = None;
+        while let Some(sample) = sensations
+            .receive()
+            .map_err(|e| ipc_error("receive a ping")(&e))?
+        {
+            newest = Some(sample.payload().stamp);
+        }
+        let Some(stamp) = newest else {
+            if last_heard.elapsed() > PATIENCE {
+                return Ok(rounds);
+            }
+            continue;
+        };
+        let taken_ns = monotonic_ns();
+        last_heard = Instant::now();
+        if stamp.tick == STOP {
+            return Ok(rounds);
+        }
+        if stamp.tick > 0 {
+            flight(stamp.monotonic_ns, taken_ns);
+            rounds += 1;
+        }
+        let mut command = Command::drive(0, [0.0; 2]);
+        command.stamp = Stamp {
+            tick: stamp.tick,
+            monotonic_ns: monotonic_ns(),
+        };
+        answers
+            .send_copy(command)
+            .map_err(|e| ipc_error("send an echo")(&e))?;
+        answered
+            .notify()
+            .map_err(|e| ipc_error("notify the ping")(&e))?;
+    }
+}

@@ -1,0 +1,152 @@
+//! The team's latency profile: spans at every stage of a tick, and the flights of its
+//! messages, in every process, on the one clock they share.
+//!
+//! Every process of a host reads the same `CLOCK_MONOTONIC` (`protocol::clock`), so a
+//! world-server's span and a robot's line up without any offset, and a message's flight
+//! is its receipt time minus the stamp its sender wrote.
+//!
+//! - **Spans** are tracing spans of target [`TARGET`] at TRACE level:
+//!   `let _span = tracing::trace_span!(target: "profile", "plan").entered();`. A process
+//!   that is not profiled has them as disabled callsites: nothing is recorded and the
+//!   cost is one relaxed load. A profiled one ([`crate::init_profiled`]) records each
+//!   span's start and duration on its thread's track, and its duration in the stage's
+//!   histogram. A tracing span costs about 370 ns when recorded here (most of it the
+//!   span registry's bookkeeping and the per-layer filters: `cargo run --release -p
+//!   telemetry --example span_cost`), so the stages of every tick (physics, publish,
+//!   decide, …) use [`span`] instead, which records the same into the same place for
+//!   about 50 ns; the brain's (a plan, NP, DP: once per plan, in a library that knows
+//!   only tracing) are tracing spans.
+//! - **Flights** ([`flight`]) are a message's time from its stamp to its receipt (or a
+//!   tick's, from its publication to its last command): a histogram of the stage, and a
+//!   bar on the receiver's track.
+//! - Each profiled process writes one **part**, `DIR/parts/<process>.json`, when its
+//!   [`ProfileGuard`] is finished (or dropped); [`merge`] then makes the team's files of
+//!   `DIR`: `trace.json` (Chrome trace events, one track per process, for Perfetto),
+//!   `latency.csv` and `latency.md`.
+//!
+//! Histograms are HdrHistograms with 3 significant digits (values within 0.1 % of the
+//! truth), from 1 ns to an hour: percentiles without sorting the samples.
+
+mod part;
+mod recorder;
+mod report;
+
+use std::path::{Path, PathBuf};
+
+pub use part::{Deadline, Part, RunMeta};
+pub use recorder::{flight, is_on, span, SpanGuard, StageLayer};
+pub use report::{merge, merge_into, Report, StageStats, STAGES};
+
+/// The target of every profile span.
+pub const TARGET: &str = "profile";
+
+/// The subdirectory of a profile directory holding the processes' parts.
+pub const PARTS_DIR: &str = "parts";
+
+/// Which process of a team a part is from: its track's name and place in the trace.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Process {
+    World,
+    Robot(usize),
+    /// Any other process (the raw-floor probes of `forage-lab latency`), placed after
+    /// the team, in `order`.
+    Other {
+        name: String,
+        order: u32,
+    },
+}
+
+impl Process {
+    /// The track's name: `world-server`, `robot 0`, ….
+    pub fn label(&self) -> String {
+        match self {
+            Process::World => "world-server".into(),
+            Process::Robot(id) => format!("robot {id}"),
+            Process::Other { name, .. } => name.clone(),
+        }
+    }
+
+    /// The part's file name, without `.json`: `world-server`, `robot-0`, ….
+    pub fn file_stem(&self) -> String {
+        self.label().replace(' ', "-")
+    }
+
+    /// The track's place in the trace: the world, then the robots by id, then the others.
+    pub fn order(&self) -> u32 {
+        match self {
+            Process::World => 0,
+            Process::Robot(id) => 1 + *id as u32,
+            Process::Other { order, .. } => 1_000 + order,
+        }
+    }
+}
+
+/// Where a process writes its part, checked before it starts.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    part: PathBuf,
+    process: Process,
+}
+
+impl Profile {
+    /// The profile of `process` into directory `dir`, which is created if need be (with
+    /// its `parts/`). The error names the directory and why it cannot be used.
+    pub fn new(dir: &Path, process: Process) -> Result<Self, String> {
+        let parts = dir.join(PARTS_DIR);
+        std::fs::create_dir_all(&parts)
+            .map_err(|e| format!("--profile {}: cannot create it: {e}", dir.display()))?;
+        let part = parts.join(format!("{}.json", process.file_stem()));
+        Ok(Self { part, process })
+    }
+
+    /// Starts recording: the layer to install, and the guard that writes the part.
+    pub fn start(self) -> (StageLayer, ProfileGuard) {
+        let (layer, recorder) = StageLayer::new_global();
+        let guard = ProfileGuard {
+            part: self.part,
+            process: self.process,
+            recorder,
+            written: false,
+        };
+        (layer, guard)
+    }
+}
+
+/// The filter of the profile layer: profile spans only, at every level.
+pub fn filter() -> tracing_subscriber::filter::Targets {
+    tracing_subscriber::filter::Targets::new().with_target(TARGET, tracing::Level::TRACE)
+}
+
+/// Writes the process's part when finished, or else when dropped (then without the run's
+/// parameters): a process that ends on an error still leaves what it measured.
+pub struct ProfileGuard {
+    part: PathBuf,
+    process: Process,
+    recorder: recorder::Shared,
+    written: bool,
+}
+
+impl ProfileGuard {
+    /// Stops recording and writes the part, with the run's parameters and deadlines.
+    pub fn finish(mut self, meta: RunMeta) -> Result<PathBuf, String> {
+        self.write(meta)
+    }
+
+    fn write(&mut self, meta: RunMeta) -> Result<PathBuf, String> {
+        self.written = true;
+        let part = recorder::take(&self.recorder, &self.process, meta);
+        part.write(&self.part)?;
+        Ok(self.part.clone())
+    }
+}
+
+impl Drop for ProfileGuard {
+    fn drop(&mut self) {
+        if !self.written {
+            // Nobody to tell but the log: the part is what was asked for.
+            if let Err(e) = self.write(RunMeta::default()) {
+                tracing::warn!("writing the profile: {e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! Latency profiling across a team's processes: a profiled lockstep team leaves a trace
+//! with spans from every process and a latency table whose counts are the episode's
+//! messages; `forage-lab latency` measures the raw floor and the team in one run. No
+//! timing is asserted: only what was recorded, and that percentiles are in order.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+use telemetry::profile::{self, Report};
+use thinkalike::harness::{binaries, unique_namespace, Team};
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(unique_namespace(test));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn assert_percentiles_in_order(report: &Report) {
+    for s in &report.stages {
+        assert!(s.count > 0, "{s:?}");
+        assert!(
+            s.p50_us <= s.p90_us
+                && s.p90_us <= s.p99_us
+                && s.p99_us <= s.p999_us
+                && s.p999_us <= s.max_us,
+            "{s:?}"
+        );
+    }
+}
+
+fn trace_events(dir: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(dir.join("trace.json")).unwrap();
+    let trace: Value = serde_json::from_str(&text).unwrap();
+    trace["traceEvents"].as_array().unwrap().clone()
+}
+
+#[test]
+fn a_profiled_lockstep_team_traces_every_process_and_counts_every_message() {
+    let dir = scratch("profiled");
+    let dir_arg = dir.to_str().unwrap();
+    let world = ["--team-size", "3", "--seed", "21", "--profile", dir_arg];
+    let mut team = Team::start_with("profiled", &world, &[0, 1, 2], &["--profile", dir_arg]);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    let exits = team.wait_all_robots();
+    assert!(
+        exits.iter().all(|s| s.is_some_and(|s| s.success())),
+        "{exits:?}"
+    );
+    assert!(team.shutdown().is_empty(), "no shared memory left");
+    assert_eq!(summary["invalid_messages"], 0, "every message counts");
+    let ticks = summary["ticks"].as_u64().unwrap();
+    assert!(ticks > 100);
+
+    let report = profile::merge(&dir).unwrap();
+    let labels: Vec<&str> = report.processes.iter().map(|p| p.0.as_str()).collect();
+    assert_eq!(labels, ["world-server", "robot 0", "robot 1", "robot 2"]);
+    let count = |stage: &str| report.stage(stage).map_or(0, |s| s.count);
+    // Lockstep: every robot takes every tick's sensation once and answers it once.
+    assert_eq!(count("sensation"), ticks * 3);
+    assert_eq!(count("command"), ticks * 3);
+    assert_eq!(count("decide"), ticks * 3);
+    assert_eq!(count("tick"), ticks);
+    assert_eq!(count("step"), ticks);
+    assert_eq!(count("physics"), ticks);
+    assert!(count("plan") >= 3, "every brain planned at least once");
+    assert!(count("np") >= 3 && count("dp") >= 3);
+    assert_percentiles_in_order(&report);
+
+    // The trace: a named track per process, and spans on each.
+    let events = trace_events(&dir);
+    for (label, pid, spans) in &report.processes {
+        assert!(*spans > 0, "{label}");
+        let named = events.iter().any(|e| {
+            e["name"] == "process_name" && e["pid"] == *pid && e["args"]["name"] == *label
+        });
+        assert!(named, "{label} has its track");
+        let spans_in_trace = events
+            .iter()
+            .filter(|e| e["pid"] == *pid && e["ph"] == "X")
+            .count();
+        assert!(spans_in_trace > 0, "{label} has spans in the trace");
+    }
+    let csv = std::fs::read_to_string(dir.join("latency.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("stage,count,p50_us,p90_us,p99_us,p999_us,max_us")
+    );
+    for stage in ["sensation", "command", "tick", "plan", "decide"] {
+        assert!(
+            lines.clone().any(|l| l.starts_with(&format!("{stage},"))),
+            "{stage} in {csv}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
+    let dir = scratch("latency");
+    let forage_lab = binaries().world_server.with_file_name("forage-lab");
+    let output = std::process::Command::new(&forage_lab)
+        .args([
+            "latency",
+            "--robots",
+            "2",
+            "--ticks",
+            "200",
+            "--repeats",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let line: Value = serde_json::from_slice(&output.stdout).unwrap();
+    for key in [
+        "sensation_p99_us",
+        "raw_p99_us",
+        "ratio_p99",
+        "ticks_per_s",
+        "raw_round_trip_p50_us",
+        "ticks_per_s_unprofiled",
+        "crossing_us_per_tick",
+    ] {
+        assert!(
+            line[key].as_f64().is_some_and(f64::is_finite),
+            "{key}: {line}"
+        );
+    }
+    for file in ["trace.json", "latency.csv", "latency.md", "latency.json"] {
+        assert!(dir.join(file).is_file(), "{file}");
+    }
+    let report = profile::merge(&dir.join("repeat-1")).unwrap();
+    let count = |stage: &str| report.stage(stage).map_or(0, |s| s.count);
+    assert_eq!(count("raw"), 200, "one flight per exchange");
+    assert_eq!(count("raw_round_trip"), 200);
+    assert_eq!(count("raw_event"), 200);
+    let ticks = line["ticks"].as_u64().unwrap();
+    assert_eq!(count("sensation"), ticks * 2);
+    assert_percentiles_in_order(&report);
+    let probes = report
+        .processes
+        .iter()
+        .filter(|p| p.0.starts_with("raw "))
+        .count();
+    assert_eq!(
+        probes, 4,
+        "two probe pairs: the team's wake-up, and events alone"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
