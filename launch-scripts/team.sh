@@ -60,7 +60,9 @@ while [[ $# -gt 0 ]]; do
     --summary-file) [[ $# -ge 2 ]] || die "--summary-file needs a path"; summary_file="$2"; shift 2 ;;
     # The world announces a team goal switch (GOAL: time or energy) ahead of tick TICK.
     --switch-goal) [[ $# -ge 2 ]] || die "--switch-goal needs TICK:GOAL"; switch_goal=(--switch-goal "$2"); shift 2 ;;
-    --profile) [[ $# -ge 2 ]] || die "--profile needs a directory"; profile="$2"; shift 2 ;;
+    --profile)
+      [[ $# -ge 2 && -n "$2" ]] || die "--profile needs a directory"
+      profile="$2"; shift 2 ;;
     -h | --help) usage 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac

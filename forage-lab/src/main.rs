@@ -325,7 +325,7 @@ struct LatencyArgs {
 }
 
 /// `latency --ticks`: from a handful to a million.
-const LATENCY_TICKS: RangeInclusive<u64> = 10..=1_000_000;
+const LATENCY_TICKS: RangeInclusive<u64> = 20..=1_000_000;
 /// `latency --repeats`.
 const REPEATS: RangeInclusive<usize> = 1..=100;
 /// `latency --speedup`, as world-server's.
@@ -349,7 +349,14 @@ fn run_latency(args: &LatencyArgs) -> Result<(), String> {
     field = field
         .with_default_team(robots)
         .map_err(|e| format!("--robots {robots}: {e}"))?;
-    field.timing.time_limit_s = (ticks as f64 * field.physics.tick_s as f64) as f32;
+    // The episode's time limit is --ticks ticks: within the scenario's limits, which for
+    // this field's tick narrows --ticks' range.
+    let tick_s = field.physics.tick_s as f64;
+    let limits = world_server::scenario::TIME_LIMIT_S;
+    let fewest = ((*limits.start() as f64 / tick_s).ceil() as u64).max(*LATENCY_TICKS.start());
+    let most = ((*limits.end() as f64 / tick_s).floor() as u64).min(*LATENCY_TICKS.end());
+    let ticks = bounded("--ticks", ticks, fewest..=most)?;
+    field.timing.time_limit_s = (ticks as f64 * tick_s) as f32;
     field.check().map_err(|e| format!("--ticks {ticks}: {e}"))?;
     let study = forage_lab::latency::LatencyStudy {
         field,

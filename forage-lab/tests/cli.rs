@@ -266,3 +266,112 @@ fn a_malformed_command_line_is_one_line_naming_the_flag() {
     assert_eq!(code, Some(0));
     assert!(stdout.contains("fig5"));
 }
+
+/// A directory of this test process under the temporary directory, not created.
+fn out_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("forage-lab-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn latency_refuses_bad_flags_before_starting_anything() {
+    let dir = out_dir("latency");
+    let out = dir.to_str().unwrap();
+    for (args, error) in [
+        (
+            vec!["--robots", "0"],
+            "--robots: 0 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--robots", "33"],
+            "--robots: 33 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--robots", "-1"],
+            "invalid value '-1' for '--robots <ROBOTS>': invalid digit found in string; the allowed range is [1, 32] (see --help)",
+        ),
+        (
+            vec!["--ticks", "5"],
+            "--ticks: 5 is outside the allowed range [20, 1000000]",
+        ),
+        (
+            vec!["--ticks", "1000001"],
+            "--ticks: 1000001 is outside the allowed range [20, 1000000]",
+        ),
+        (
+            vec!["--ticks", "many"],
+            "invalid value 'many' for '--ticks <TICKS>': invalid digit found in string; the allowed range is [20, 1000000] (see --help)",
+        ),
+        (
+            vec!["--repeats", "0"],
+            "--repeats: 0 is outside the allowed range [1, 100]",
+        ),
+        (
+            vec!["--repeats", "101"],
+            "--repeats: 101 is outside the allowed range [1, 100]",
+        ),
+        (
+            vec!["--speedup", "0"],
+            "--speedup: 0 is outside the allowed range [0.01, 1000]",
+        ),
+        (
+            vec!["--speedup", "NaN"],
+            "--speedup: NaN is outside the allowed range [0.01, 1000]",
+        ),
+        (
+            vec!["--speedup", "fast"],
+            "invalid value 'fast' for '--speedup <SPEEDUP>': invalid float literal; the allowed range is [0.01, 1000] (see --help)",
+        ),
+        (
+            vec!["--policy", "nope"],
+            "--policy: unknown policy `nope`; expected one of: hybrid-q, greedy",
+        ),
+        (
+            vec!["--budget", "0"],
+            "--budget: 0 is outside the allowed range [1, 100000]",
+        ),
+        (
+            vec!["--scenario", "/nonexistent.toml"],
+            "--scenario /nonexistent.toml: scenario key `(file)`: cannot read /nonexistent.toml: No such file or directory (os error 2)",
+        ),
+    ] {
+        let mut all = vec!["latency", "--out", out];
+        all.extend(args);
+        let (code, stdout, stderr) = forage_lab(&all);
+        assert_eq!(code, Some(2), "{all:?}: {stderr}");
+        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{all:?}");
+        assert!(stdout.is_empty(), "{all:?}: {stdout}");
+    }
+    // --out is created before the first process starts.
+    assert!(!dir.exists(), "nothing ran, so --out was never created");
+}
+
+#[test]
+fn profile_without_parts_is_refused_naming_the_parts_directory() {
+    let dir = out_dir("profile");
+    let parts = dir.join("parts");
+    let (code, stdout, stderr) = forage_lab(&["profile", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert_eq!(
+        stderr,
+        format!(
+            "forage-lab: cannot read {}: No such file or directory (os error 2)\n",
+            parts.display()
+        )
+    );
+    assert!(stdout.is_empty(), "{stdout}");
+    std::fs::create_dir_all(&parts).unwrap();
+    let (code, stdout, stderr) = forage_lab(&["profile", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert_eq!(
+        stderr,
+        format!(
+            "forage-lab: {}: no profile parts (was the team run with --profile?)\n",
+            parts.display()
+        )
+    );
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(!dir.join("trace.json").exists(), "nothing was merged");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -181,6 +181,34 @@ fn every_flag_is_refused_outside_its_range_naming_flag_value_and_range() {
 }
 
 #[test]
+fn spin_us_and_profile_are_refused_naming_flag_value_and_range() {
+    for (args, error) in [
+        (
+            vec!["--id", "0", "--spin-us", "100001"],
+            "--spin-us: 100001 is outside the allowed range [0, 100000]",
+        ),
+        (
+            vec!["--id", "0", "--spin-us", "-1"],
+            "invalid value '-1' for '--spin-us <SPIN_US>': invalid digit found in string; the allowed range is [0, 100000] (see --help)",
+        ),
+        (
+            vec!["--id", "0", "--spin-us", "many"],
+            "invalid value 'many' for '--spin-us <SPIN_US>': invalid digit found in string; the allowed range is [0, 100000] (see --help)",
+        ),
+        (
+            vec!["--id", "0", "--profile", "/dev/null/x"],
+            "--profile /dev/null/x: cannot create it: Not a directory (os error 20)",
+        ),
+    ] {
+        refused(&args, error);
+    }
+    for edge in ["0", "100000"] {
+        let (code, stderr) = robot_agent(&["--id", "0", "--spin-us", edge, "--check"]);
+        assert_eq!(code, Some(0), "--spin-us {edge}: {stderr}");
+    }
+}
+
+#[test]
 fn the_edges_of_every_range_are_accepted() {
     let ns = format!("cli-edges-{}", std::process::id());
     let (code, stderr) = robot_agent(&[

@@ -47,6 +47,12 @@ const MIN_WAIT: Duration = Duration::from_millis(1);
 /// How often a waiting world re-sends its wake-up event and looks for dead nodes.
 const RECHECK: Duration = Duration::from_millis(200);
 
+/// How often the world re-sends tick 0 while its robots start: a subscriber that connects
+/// after a sample was sent gets it only with the publisher's next one (iceoryx2 delivers
+/// history when the publisher updates its connections), and a robot that subscribed in
+/// that gap would wait for the next `RECHECK`.
+const STARTUP_RESEND: Duration = Duration::from_millis(5);
+
 /// How long the final sweep waits for one dead node's resources.
 const CLEANUP_WAIT: Duration = Duration::from_secs(1);
 
@@ -231,7 +237,11 @@ impl Session<'_> {
             let waiting = profile::span("wait");
             self.spin_for_commands(tick);
             while self.liveness.awaits(tick) && !self.interrupted {
-                self.wait_for_commands(POLL)?;
+                let poll = if tick == 0 { STARTUP_RESEND } else { POLL };
+                self.wait_for_commands(poll)?;
+                if tick == 0 {
+                    self.publish_sensation()?;
+                }
                 self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
             }
             drop(waiting);
@@ -248,7 +258,8 @@ impl Session<'_> {
         // Start once every robot has answered (or was declared dead), as in lockstep.
         self.publish_sensation()?;
         while self.liveness.awaits(0) && !self.interrupted {
-            self.wait_for_commands(POLL)?;
+            self.wait_for_commands(STARTUP_RESEND)?;
+            self.publish_sensation()?;
             self.housekeeping(|live, now| live.overdue_for_tick(0, 0.0, now))?;
         }
         let start = self.now_s();

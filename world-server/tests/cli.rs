@@ -228,6 +228,36 @@ fn malformed_flags_get_one_line_naming_the_flag() {
 }
 
 #[test]
+fn spin_us_is_refused_outside_its_range_naming_flag_value_and_range() {
+    let range_error = "--spin-us: 100001 is outside the allowed range [0, 100000]";
+    refused(&["--spin-us", "100001"], range_error);
+    refused(&["--spin-us", "100001", "--check"], range_error);
+    refused(
+        &["--spin-us", "-1", "--check"],
+        "invalid value '-1' for '--spin-us <SPIN_US>': invalid digit found in string; the allowed range is [0, 100000] (see --help)",
+    );
+    refused(
+        &["--spin-us", "many", "--check"],
+        "invalid value 'many' for '--spin-us <SPIN_US>': invalid digit found in string; the allowed range is [0, 100000] (see --help)",
+    );
+    for edge in ["0", "100000"] {
+        let (code, stderr) = world_server(&["--spin-us", edge, "--check"]);
+        assert_eq!(code, Some(0), "--spin-us {edge}: {stderr}");
+    }
+}
+
+#[test]
+fn a_profile_directory_that_cannot_be_created_is_refused_before_anything_starts() {
+    let error = "--profile /dev/null/x: cannot create it: Not a directory (os error 20)";
+    refused(&["--profile", "/dev/null/x"], error);
+    refused(&["--profile", "/dev/null/x", "--check"], error);
+    refused(
+        &["--profile"],
+        "a value is required for '--profile <DIR>' but none was supplied (see --help)",
+    );
+}
+
+#[test]
 fn a_summary_file_that_cannot_be_written_is_refused_before_the_episode() {
     refused(
         &["--summary-file", "/nonexistent/summary.json"],

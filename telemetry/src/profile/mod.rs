@@ -142,7 +142,9 @@ impl ProfileGuard {
 
 impl Drop for ProfileGuard {
     fn drop(&mut self) {
-        if !self.written {
+        // A process that recorded nothing (it only checked its flags, or refused them)
+        // leaves no part.
+        if !self.written && recorder::has_records(&self.recorder) {
             // Nobody to tell but the log: the part is what was asked for.
             if let Err(e) = self.write(RunMeta::default()) {
                 tracing::warn!("writing the profile: {e}");

@@ -110,11 +110,91 @@ impl Part {
             .map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 
-    /// Reads the part at `path`.
+    /// Reads the part at `path`, and checks what a merge relies on: every span names a
+    /// stage and ends within the clock's range, and no stage counts more samples than a
+    /// u64 holds.
     pub fn read(path: &Path) -> Result<Self, String> {
+        let part = Self::parse(path)?;
+        part.check()
+            .map_err(|problem| format!("{}: {problem}", path.display()))?;
+        Ok(part)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        for (index, span) in self.spans.iter().enumerate() {
+            if span.name as usize >= self.names.len() {
+                return Err(format!(
+                    "spans[{index}].name: {} is outside the allowed range [0, {}]",
+                    span.name,
+                    self.names.len() as i64 - 1
+                ));
+            }
+            if span.start_ns.checked_add(span.duration_ns).is_none() {
+                return Err(format!(
+                    "spans[{index}]: start_ns {} + duration_ns {} is past the clock's range",
+                    span.start_ns, span.duration_ns
+                ));
+            }
+        }
+        for (stage, buckets) in &self.stages {
+            let total = buckets
+                .iter()
+                .try_fold(0u64, |total, &(_, count)| total.checked_add(count));
+            if total.is_none() {
+                return Err(format!(
+                    "stages.{stage}: its counts add up to more than {}",
+                    u64::MAX
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn parse(path: &Path) -> Result<Self, String> {
         let text =
             std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         serde_json::from_slice(&text)
             .map_err(|e| format!("{}: not a profile part: {e}", path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn written(json: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.json");
+        std::fs::write(&path, json).unwrap();
+        (dir, path)
+    }
+
+    const HEAD: &str = r#""label":"w","order":0,"pid":1,"threads":[],"dropped_spans":0,"meta":{"parameters":[],"deadlines":[]}"#;
+
+    #[test]
+    fn a_damaged_part_is_refused_naming_its_file_and_field() {
+        let cases = [
+            (
+                r#""names":[],"spans":[],"stages":{"tick":[[5,18446744073709551615],[6,1]]}"#,
+                "stages.tick: its counts add up to more than 18446744073709551615",
+            ),
+            (
+                r#""names":["a"],"spans":[{"name":3,"thread":0,"start_ns":1,"duration_ns":1,"flight":false}],"stages":{}"#,
+                "spans[0].name: 3 is outside the allowed range [0, 0]",
+            ),
+            (
+                r#""names":["a"],"spans":[{"name":0,"thread":0,"start_ns":18446744073709551615,"duration_ns":1,"flight":false}],"stages":{}"#,
+                "spans[0]: start_ns 18446744073709551615 + duration_ns 1 is past the clock's range",
+            ),
+            (r#""names":"#, "not a profile part"),
+        ];
+        for (body, expected) in cases {
+            let (_dir, path) = written(&format!("{{{HEAD},{body}}}"));
+            let error = Part::read(&path).unwrap_err();
+            assert!(
+                error.contains("w.json") && error.contains(expected),
+                "{error}"
+            );
+        }
     }
 }

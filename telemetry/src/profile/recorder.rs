@@ -167,6 +167,11 @@ fn lock(shared: &Shared) -> std::sync::MutexGuard<'_, State> {
         .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// Whether anything was recorded.
+pub(crate) fn has_records(shared: &Shared) -> bool {
+    !lock(shared).stages.is_empty()
+}
+
 /// Stops recording, and hands what was recorded over as the part of `process`.
 pub(crate) fn take(shared: &Shared, process: &Process, meta: RunMeta) -> Part {
     ON.store(false, Ordering::Relaxed);

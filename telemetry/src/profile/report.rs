@@ -120,7 +120,9 @@ pub fn merge_into(
             .iter()
             .map(|p| (p.label.clone(), p.pid, p.spans.len()))
             .collect(),
-        dropped_spans: parts.iter().map(|p| p.dropped_spans).sum(),
+        dropped_spans: parts
+            .iter()
+            .fold(0u64, |sum, p| sum.saturating_add(p.dropped_spans)),
     };
     write_trace(&out.join("trace.json"), &parts)?;
     write_file(&out.join("latency.csv"), &csv(&report))?;
@@ -158,6 +160,12 @@ fn merged_stages(parts: &[Part]) -> Result<BTreeMap<String, Histogram<u64>>, Str
                 Histogram::new_with_bounds(1, 3_600_000_000_000, 3).expect("valid bounds")
             });
             for &(value, count) in buckets {
+                if histogram.len().checked_add(count).is_none() {
+                    return Err(format!(
+                        "stage {stage}: the parts' counts add up to more than {}",
+                        u64::MAX
+                    ));
+                }
                 histogram.record_n(value, count).map_err(|e| {
                     format!("{}'s stage {stage}: value {value} ns: {e}", part.label)
                 })?;

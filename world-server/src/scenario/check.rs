@@ -52,7 +52,7 @@ const PLOW_DEPTH: RangeInclusive<f32> = 0.005..=2.0;
 /// How long a pick, a drop or a role switch holds a robot, s.
 const HOLD_S: RangeInclusive<f32> = 0.0..=3600.0;
 /// Simulated time limit, s (a day).
-const TIME_LIMIT_S: RangeInclusive<f32> = 1.0..=86_400.0;
+pub const TIME_LIMIT_S: RangeInclusive<f32> = 1.0..=86_400.0;
 /// Wall-clock timeouts, s (public, for the flags that override them).
 pub const LOCKSTEP_TIMEOUT_S: RangeInclusive<f32> = 0.01..=3600.0;
 pub const STARTUP_TIMEOUT_S: RangeInclusive<f32> = 0.1..=3600.0;

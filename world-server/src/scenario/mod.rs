@@ -131,7 +131,7 @@ mod layout;
 mod source;
 mod spec;
 
-pub use check::{ScenarioError, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
+pub use check::{ScenarioError, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S, TIME_LIMIT_S};
 pub use layout::default_team;
 pub use source::LineColumn;
 pub use spec::{
