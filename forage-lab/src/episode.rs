@@ -17,8 +17,9 @@ use std::time::Instant;
 
 use brain::q_learning::Budget;
 use brain::sensation::NoiseModel;
+use protocol::faults::{FaultyRobotLink, LinkFaults};
 use protocol::team::TeamGoal;
-use protocol::transport::{memory, WorldLink};
+use protocol::transport::{memory, RobotLink, WorldLink};
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
 use robot_agent::hybrid_q::PlannerKind;
@@ -127,14 +128,46 @@ pub fn run_switching_goal(
     robots: &RobotConfig,
     switch: Option<(TeamGoal, u64)>,
 ) -> Result<EpisodeReport, String> {
+    let options = EpisodeOptions {
+        switch,
+        ..EpisodeOptions::default()
+    };
+    run_with(scenario, robots, &options)
+}
+
+/// What an in-process episode does besides the paper's setting: what the processes'
+/// flags do.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeOptions {
+    /// `world-server --switch-goal`: `(goal, from_tick)`, `from_tick` at least 2.
+    pub switch: Option<(TeamGoal, u64)>,
+    /// `--link-faults` of the world and of every robot: lossy links.
+    pub link_faults: LinkFaults,
+    /// Replace the world by one resumed from its snapshot at this tick, as a world-server
+    /// restarted with `--resume` (the robots go on as they were).
+    pub resume_world_at: Option<u64>,
+}
+
+/// As [`run`], with `options`.
+pub fn run_with(
+    scenario: Scenario,
+    robots: &RobotConfig,
+    options: &EpisodeOptions,
+) -> Result<EpisodeReport, String> {
     let started = Instant::now();
     let team = scenario.robots.len();
     let tick_s = scenario.physics.tick_s as f64;
-    let mut referee = Referee::new(scenario, Pace::Lockstep);
-    if let Some((goal, from_tick)) = switch {
+    let mut referee =
+        Referee::new(scenario, Pace::Lockstep).with_link_faults(options.link_faults.clone());
+    if let Some((goal, from_tick)) = options.switch {
         referee.switch_goal(goal, from_tick);
     }
-    let (mut world_link, mut links) = memory::bus(team);
+    let (mut world_link, links) = memory::bus(team);
+    let mut links: Vec<FaultyRobotLink<memory::MemoryRobot>> = links
+        .into_iter()
+        .enumerate()
+        .map(|(id, link)| FaultyRobotLink::new(link, id, options.link_faults.clone()))
+        .collect();
     let mut agents: Vec<Agent> = (0..team)
         .map(|id| {
             let policy = registry::by_name(&robots.policy, &robots.options(id))
@@ -144,6 +177,10 @@ pub fn run_switching_goal(
         .collect::<Result<_, String>>()?;
     let mut observer = ConductObserver::default();
     while !referee.status().is_over() {
+        if options.resume_world_at == Some(referee.tick()) {
+            let snapshot = referee.snapshot().map_err(|e| e.to_string())?;
+            referee = Referee::resume(&snapshot).map_err(|e| e.to_string())?;
+        }
         if let Some(message) = referee.announcement() {
             // Before the tick's sensation, as the world-server announces.
             world_link.send_team(&message).map_err(|e| e.to_string())?;
@@ -174,7 +211,10 @@ pub fn run_switching_goal(
     Ok(EpisodeReport { summary, conduct })
 }
 
-fn take_turns(agents: &mut [Agent], links: &mut [memory::MemoryRobot]) -> Result<(), String> {
+fn take_turns<L: RobotLink>(agents: &mut [Agent], links: &mut [L]) -> Result<(), String>
+where
+    L::Error: std::fmt::Display,
+{
     for (agent, link) in agents.iter_mut().zip(links.iter_mut()) {
         // Without timeouts in-process, a robot only leaves when the episode is over, and
         // its policy stays for the report.
@@ -333,5 +373,59 @@ mod tests {
         let at = args.iter().position(|a| a == "--noise-sigma").unwrap();
         assert_eq!(args[at + 1], "0.05");
         assert_eq!(config.options(2).brain.noise, config.noise);
+    }
+
+    fn here(seed: u64) -> Scenario {
+        let spec = world_server::scenario::ScenarioSpec::from_toml(include_str!(
+            "../../scenarios/here.toml"
+        ))
+        .unwrap();
+        spec.build(seed)
+    }
+
+    /// Every field of a summary but the wall-clock ones and the restart count.
+    fn comparable(summary: &Summary) -> serde_json::Value {
+        let mut value = serde_json::to_value(summary).unwrap();
+        for field in ["wall_time_s", "world_restarts"] {
+            value.as_object_mut().unwrap().remove(field);
+        }
+        value
+    }
+
+    #[test]
+    fn a_world_resumed_from_its_snapshot_goes_on_exactly_as_the_uninterrupted_one() {
+        let robots = RobotConfig::default();
+        for (seed, tick) in [(3, 1), (5, 250), (8, 600)] {
+            let uninterrupted = run(here(seed), &robots).unwrap();
+            let options = EpisodeOptions {
+                resume_world_at: Some(tick),
+                ..EpisodeOptions::default()
+            };
+            let resumed = run_with(here(seed), &robots, &options).unwrap();
+            assert!(uninterrupted.summary.ticks > tick, "seed {seed}");
+            assert_eq!(resumed.summary.world_restarts, 1);
+            assert_eq!(
+                comparable(&resumed.summary),
+                comparable(&uninterrupted.summary),
+                "seed {seed}, resumed at tick {tick}: the same ticks, deposits, plans and end state"
+            );
+        }
+    }
+
+    #[test]
+    fn lossy_links_repeat_and_the_team_still_completes() {
+        let robots = RobotConfig::default();
+        let options = EpisodeOptions {
+            link_faults: LinkFaults::parse("drop=0.2,seed=4").unwrap(),
+            ..EpisodeOptions::default()
+        };
+        let first = run_with(here(5), &robots, &options).unwrap();
+        let second = run_with(here(5), &robots, &options).unwrap();
+        assert!(first.summary.completed, "{:?}", first.summary.status);
+        assert_eq!(comparable(&first.summary), comparable(&second.summary));
+        let faults = first.summary.link_faults.as_ref().unwrap();
+        assert!(faults.commands.dropped > 0, "{faults:?}");
+        let clean = run(here(5), &robots).unwrap();
+        assert_ne!(clean.summary.state_digest, first.summary.state_digest);
     }
 }

@@ -33,6 +33,13 @@ impl Fnv1a {
     }
 }
 
+/// The digest of a byte string (a snapshot's checksum).
+pub fn of_bytes(bytes: &[u8]) -> u64 {
+    let mut hash = Fnv1a::default();
+    hash.bytes(bytes);
+    hash.finish()
+}
+
 /// The digest of a sequence of 64-bit words.
 pub fn of_words(words: impl IntoIterator<Item = u64>) -> u64 {
     let mut hash = Fnv1a::default();

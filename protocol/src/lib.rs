@@ -18,6 +18,7 @@ pub mod bounds;
 pub mod clock;
 pub mod codec;
 pub mod digest;
+pub mod faults;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod limits;

@@ -242,7 +242,11 @@ pub struct RobotView {
     pub carrying: u8,
     /// The role being switched to while `busy_s` counts down a switch, else equal to `role`.
     pub target_role: u8,
-    pub _reserved: [u8; 3],
+    /// How many times the robot rejoined after being declared dead (wrapping): a brain
+    /// that sees it change knows the team's membership changed, even if it missed the
+    /// death (it was the one stopped).
+    pub incarnation: u8,
+    pub _reserved: [u8; 2],
 }
 
 /// One object as everyone sees it. Object ids are indices and never change.
@@ -269,7 +273,9 @@ pub struct Sensation {
     pub robot_count: u8,
     pub object_count: u16,
     pub objects_deposited: u16,
-    pub _reserved: [u8; 2],
+    /// The world-server's episode epoch: 0 for the first world process of an episode, one
+    /// more for each world restarted from its snapshot (robots notice the restart by it).
+    pub epoch: u16,
     pub robots: [RobotView; MAX_ROBOTS],
     pub objects: [ObjectView; MAX_OBJECTS],
 }
@@ -284,7 +290,7 @@ impl Default for Sensation {
             robot_count: 0,
             object_count: 0,
             objects_deposited: 0,
-            _reserved: [0; 2],
+            epoch: 0,
             robots: [RobotView::default(); MAX_ROBOTS],
             objects: [ObjectView::default(); MAX_OBJECTS],
         }

@@ -36,7 +36,7 @@ impl fmt::Display for Rejection {
 impl std::error::Error for Rejection {}
 
 /// A command that passed validation, with its codes decoded.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ValidCommand {
     pub robot_id: usize,
     pub pid: u32,
@@ -45,7 +45,7 @@ pub struct ValidCommand {
     pub action: ValidAction,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum ValidAction {
     Move,
     /// Drive keeping the heading.

@@ -25,6 +25,8 @@ pub enum Turn {
     AlreadyAnswered,
     /// Answered the sensation of `tick`.
     Answered { tick: u64 },
+    /// Declared dead while the episode goes on: asked the world, at `tick`, to rejoin.
+    AskedToRejoin { tick: u64 },
     /// A sensation failed validation and was dropped.
     Rejected(Rejection),
     /// The robot is done: it leaves.
@@ -35,7 +37,8 @@ pub enum Turn {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Leave {
     EpisodeOver,
-    /// The world declared this robot dead (it stopped answering in time).
+    /// The world declared this robot dead (it stopped answering in time) and the episode
+    /// is over, or this robot does not rejoin.
     DeclaredDead,
 }
 
@@ -69,6 +72,10 @@ pub struct Agent {
     rejected: u64,
     /// Team messages sent so far: the next one's sequence number.
     sent: u64,
+    /// The world's epoch seen last: a new one is a world restarted from its snapshot.
+    epoch: Option<u16>,
+    /// The tick this robot last asked to rejoin at.
+    asked_to_rejoin: Option<u64>,
 }
 
 impl Agent {
@@ -80,6 +87,8 @@ impl Agent {
             last_digest: None,
             rejected: 0,
             sent: 0,
+            epoch: None,
+            asked_to_rejoin: None,
         }
     }
 
@@ -163,12 +172,9 @@ impl Agent {
             });
         }
         let tick = sensation.stamp.tick;
+        self.follow_epoch(sensation);
         if sensation.robots[id].alive == 0 {
-            warn!(
-                robot = id,
-                tick, "the world declared this robot dead; leaving"
-            );
-            return Ok(Turn::Leave(Leave::DeclaredDead));
+            return self.dead(link, sensation);
         }
         if sensation.status().is_over() {
             info!(robot = id, status = ?sensation.status(), tick, "episode over");
@@ -205,6 +211,60 @@ impl Agent {
             self.say(link, tick, TeamBody::PlanDigest { digest })?;
         }
         Ok(Turn::Answered { tick })
+    }
+
+    /// A world restarted from its snapshot (a new epoch) may be back at a tick this robot
+    /// answered already: it answers again from there, and the policy is told if the world
+    /// went back in time.
+    fn follow_epoch(&mut self, sensation: &Sensation) {
+        let epoch = sensation.epoch;
+        if self.epoch == Some(epoch) {
+            return;
+        }
+        if self.epoch.is_some() {
+            let tick = sensation.stamp.tick;
+            let rewound = self.answered.is_some_and(|answered| tick <= answered);
+            info!(robot = self.id, epoch, tick, rewound, "the world restarted");
+            if rewound {
+                self.policy.world_rewound();
+            }
+            self.answered = None;
+        }
+        self.epoch = Some(epoch);
+    }
+
+    /// Declared dead: while the episode goes on, ask to rejoin (once a tick, with an idle
+    /// command: the world brings the robot back between two ticks); else leave.
+    fn dead<L: RobotLink>(
+        &mut self,
+        link: &mut L,
+        sensation: &Sensation,
+    ) -> Result<Turn, TurnError<L::Error>> {
+        let (id, tick) = (self.id, sensation.stamp.tick);
+        if sensation.status().is_over() {
+            warn!(
+                robot = id,
+                tick, "the world declared this robot dead; leaving"
+            );
+            return Ok(Turn::Leave(Leave::DeclaredDead));
+        }
+        if self.asked_to_rejoin == Some(tick) {
+            return Ok(Turn::AlreadyAnswered);
+        }
+        if self.asked_to_rejoin.is_none() {
+            warn!(
+                robot = id,
+                tick, "the world declared this robot dead; asking to rejoin"
+            );
+        }
+        let mut command = protocol::Command::drive(id, [0.0; 2]);
+        command.stamp = Stamp {
+            tick,
+            monotonic_ns: 0,
+        };
+        link.send_command(command).map_err(TurnError::Link)?;
+        self.asked_to_rejoin = Some(tick);
+        Ok(Turn::AskedToRejoin { tick })
     }
 
     fn say<L: RobotLink>(

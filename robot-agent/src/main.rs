@@ -21,6 +21,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 use protocol::bounds::within;
+use protocol::faults::{LinkFaults, SensationFaults};
 use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US, TEAM_SLICE_LEN};
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
@@ -75,6 +76,11 @@ struct Cli {
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
     profile: Option<std::path::PathBuf>,
+    /// Lossy links: the sensation half (`drop=0.2,delay=0.1,…,seed=7`, as world-server's
+    /// --link-faults, which takes the commands' half): a lost or late sensation leaves the
+    /// robot acting on its last view.
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    link_faults: Option<String>,
     /// Only check the flags, and exit (0 if they are valid) without joining a team.
     #[arg(long)]
     check: bool,
@@ -152,6 +158,15 @@ fn main() -> ExitCode {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("--policy: {e}")),
     };
+    let link_faults = match cli
+        .link_faults
+        .as_deref()
+        .map(LinkFaults::parse)
+        .transpose()
+    {
+        Ok(faults) => faults.filter(|f| !f.is_none()),
+        Err(message) => return bad_input(&message),
+    };
     let secret = match robot_secret() {
         Ok(secret) => secret,
         Err(message) => return bad_input(&message),
@@ -160,7 +175,7 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     let policy_name = policy.name();
-    let outcome = run(&cli, &namespace, policy, secret);
+    let outcome = run(&cli, &namespace, policy, secret, link_faults);
     if let Some(profiled) = profiled {
         let meta = RunMeta::default().with(&format!("robot {}", cli.id), policy_name);
         if let Err(e) = profiled.finish(meta) {
@@ -243,6 +258,9 @@ struct IpcRobotLink {
     secret: RobotSecret,
     /// The newest sensation taken: its tick, its stamp and when it was taken.
     taken: Option<(u64, u64, u64)>,
+    /// Lossy links' sensation half, if asked for.
+    faults: Option<SensationFaults>,
+    id: usize,
 }
 
 impl RobotLink for IpcRobotLink {
@@ -261,7 +279,10 @@ impl RobotLink for IpcRobotLink {
             let stamp = sensation.stamp;
             self.taken = Some((stamp.tick, stamp.monotonic_ns, clock::monotonic_ns()));
         }
-        Ok(newest)
+        Ok(match (&mut self.faults, newest) {
+            (Some(faults), Some(sensation)) => Some(faults.apply(self.id, sensation).sensation),
+            (_, newest) => newest,
+        })
     }
 
     fn team_messages(&mut self) -> Result<Vec<Result<TeamMessage, String>>, IpcError> {
@@ -300,10 +321,13 @@ fn open_link(
     namespace: &Namespace,
     id: usize,
     secret: RobotSecret,
+    faults: Option<LinkFaults>,
 ) -> Result<IpcRobotLink, IpcError> {
     Ok(IpcRobotLink {
         secret,
         taken: None,
+        faults: faults.map(SensationFaults::new),
+        id,
         sensations: services::sensation_service(node, namespace)?
             .subscriber_builder()
             .create()
@@ -337,10 +361,11 @@ fn run(
     namespace: &Namespace,
     policy: Box<dyn Policy>,
     secret: RobotSecret,
+    faults: Option<LinkFaults>,
 ) -> Result<Exit, IpcError> {
     let id = cli.id;
     let node = services::node(namespace, &namespace.robot_node(id))?;
-    let mut link = open_link(&node, namespace, id, secret)?;
+    let mut link = open_link(&node, namespace, id, secret, faults)?;
     let wake = services::sensation_event(&node, namespace)?
         .listener_builder()
         .create()
@@ -415,7 +440,9 @@ fn run(
                     }
                 }
             }
-            Turn::AlreadyAnswered | Turn::Rejected(_) => last_heard = Instant::now(),
+            Turn::AskedToRejoin { .. } | Turn::AlreadyAnswered | Turn::Rejected(_) => {
+                last_heard = Instant::now()
+            }
             Turn::Leave(Leave::EpisodeOver) => return Ok(Exit::EpisodeOver),
             Turn::Leave(Leave::DeclaredDead) => return Ok(Exit::DeclaredDead),
         }

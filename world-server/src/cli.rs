@@ -9,6 +9,7 @@ use protocol::bounds::within;
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
 use protocol::Namespace;
+use world_server::referee::{Pace, Referee};
 use world_server::scenario::{Scenario, ScenarioSpec, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
 
 /// The default scenario, built in so that the binary runs from anywhere.
@@ -66,6 +67,24 @@ pub struct Cli {
     /// many µs (yielding the core between looks) before sleeping until they wake it.
     #[arg(long, default_value_t = protocol::ipc::DEFAULT_SPIN_US)]
     spin_us: u64,
+    /// Write the world's snapshot to FILE (atomically: a temporary file, synced, renamed)
+    /// at the start, every --snapshot-every ticks and at the end, for a restarted
+    /// world-server to --resume from.
+    #[arg(long, value_name = "FILE")]
+    snapshot: Option<PathBuf>,
+    /// With --snapshot: ticks between two snapshots.
+    #[arg(long, default_value_t = 100)]
+    snapshot_every: u64,
+    /// Resume the episode from this snapshot (written by --snapshot): the world goes on
+    /// from the snapshot's tick, one epoch on. The scenario, seed and clock must be the
+    /// snapshot's.
+    #[arg(long, value_name = "FILE")]
+    resume: Option<PathBuf>,
+    /// Lossy links: drop, delay, duplicate or reorder the robots' commands at these rates
+    /// (`drop=0.2,delay=0.1,delay-ticks=1-3,duplicate=0.05,reorder=0.05,seed=7`; give the
+    /// robots the same, for their sensations). Every draw is seeded: runs repeat.
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    link_faults: Option<String>,
     /// Profile the run: write this process's spans and latencies to DIR/parts/ (see
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
@@ -91,6 +110,7 @@ pub fn flag_range(flag: &str) -> Option<String> {
     match flag {
         "--speedup" => Some(range_text(&SPEEDUP)),
         "--spin-us" => Some(range_text(&protocol::ipc::SPIN_US)),
+        "--snapshot-every" => Some(range_text(&SNAPSHOT_EVERY)),
         "--team-size" | "--expect-robots" => Some(range_text(&TEAM_SIZE)),
         "--lockstep-timeout-s" => Some(range_text(&LOCKSTEP_TIMEOUT_S)),
         "--startup-timeout-s" => Some(range_text(&STARTUP_TIMEOUT_S)),
@@ -106,6 +126,14 @@ pub enum Clock {
 }
 
 impl Clock {
+    /// The referee's pace for this clock.
+    pub fn pace(self) -> Pace {
+        match self {
+            Clock::Lockstep => Pace::Lockstep,
+            Clock::Realtime { speedup } => Pace::Realtime { speedup },
+        }
+    }
+
     pub fn label(self) -> &'static str {
         match self {
             Clock::Lockstep => "lockstep",
@@ -128,7 +156,16 @@ pub struct Setup {
     pub secrets: Option<Vec<RobotSecret>>,
     /// `--spin-us`: how long a lockstep world looks for commands before it sleeps.
     pub spin: Duration,
+    /// `--snapshot FILE` and `--snapshot-every`: where and how often snapshots go.
+    pub snapshots: Option<(PathBuf, u64)>,
+    /// `--resume FILE`: the checked snapshot bytes the episode resumes from.
+    pub resume: Option<Vec<u8>>,
+    /// `--link-faults`: the command half of lossy links.
+    pub link_faults: protocol::faults::LinkFaults,
 }
+
+/// `--snapshot-every`: from every tick to a day's worth at 20 Hz.
+pub const SNAPSHOT_EVERY: RangeInclusive<u64> = 1..=1_728_000;
 
 /// A team goal switch from tick `from_tick` on (`--switch-goal TICK:GOAL`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -245,18 +282,75 @@ impl Cli {
         }
         let seed = self.seed.unwrap_or(spec.seed);
         let secrets = robot_secrets(spec.robots.len())?;
+        let link_faults = match &self.link_faults {
+            Some(spec) => protocol::faults::LinkFaults::parse(spec)?,
+            None => protocol::faults::LinkFaults::default(),
+        };
+        let snapshot_every = within("--snapshot-every", self.snapshot_every, SNAPSHOT_EVERY)
+            .map_err(|e| e.to_string())?;
+        if let Some(path) = &self.snapshot {
+            check_snapshot_file(path)?;
+        }
         let spin_us =
             within("--spin-us", self.spin_us, protocol::ipc::SPIN_US).map_err(|e| e.to_string())?;
+        let scenario = spec.build(seed);
+        let resume = match &self.resume {
+            Some(path) => Some(resumable(path, &scenario, clock)?),
+            None => None,
+        };
         Ok(Setup {
+            snapshots: self.snapshot.clone().map(|path| (path, snapshot_every)),
+            resume,
             spin: Duration::from_micros(spin_us),
             secrets,
             namespace,
-            scenario: spec.build(seed),
+            scenario,
             clock,
             summary_file: self.summary_file.clone(),
             switch_goal: self.switch_goal,
+            link_faults,
         })
     }
+}
+
+/// Whether `--snapshot`'s directory takes files, before the episode starts.
+fn check_snapshot_file(path: &Path) -> Result<(), String> {
+    let temp = beside(path, "check")
+        .ok_or_else(|| format!("--snapshot {}: names no file", path.display()))?;
+    std::fs::write(&temp, b"")
+        .and_then(|()| std::fs::remove_file(&temp))
+        .map_err(|e| format!("--snapshot {}: cannot write there: {e}", path.display()))
+}
+
+/// The snapshot at `path`, checked: it decodes, and it is of this scenario (and seed) and
+/// clock, so that a restarted world resumes its own episode.
+fn resumable(path: &Path, scenario: &Scenario, clock: Clock) -> Result<Vec<u8>, String> {
+    let what = |problem: String| format!("--resume {}: {problem}", path.display());
+    let bytes = std::fs::read(path).map_err(|e| what(format!("cannot read it: {e}")))?;
+    let referee = Referee::resume(&bytes).map_err(|e| what(e.to_string()))?;
+    let theirs = referee.world().scenario();
+    if theirs != scenario {
+        return Err(what(format!(
+            "the snapshot is of scenario `{}`, seed {}, {} robots, {} objects: not the one \
+             these flags describe (`{}`, seed {}, {} robots, {} objects)",
+            theirs.name,
+            theirs.seed,
+            theirs.robots.len(),
+            theirs.objects.len(),
+            scenario.name,
+            scenario.seed,
+            scenario.robots.len(),
+            scenario.objects.len()
+        )));
+    }
+    if referee.pace() != clock.pace() {
+        return Err(what(format!(
+            "the snapshot's clock is {:?}, not {}",
+            referee.pace(),
+            clock.label()
+        )));
+    }
+    Ok(bytes)
 }
 
 /// The robots' secrets from `$THINKALIKE_ROBOT_SECRETS`, or `None` if it is not set.

@@ -5,7 +5,8 @@
 //! commands to sensation; [`liveness`] decides which robots are dead; [`summary`] is the
 //! episode's report, and [`team_record`] what it keeps of the team channel. [`referee`]
 //! runs an episode on them: it admits commands and team messages, steps the world and
-//! writes the summary. The world-server binary is a thin IPC shell around a referee, and
+//! writes the summary; [`snapshot`] turns a referee into bytes and back, so that a
+//! restarted world-server resumes. The world-server binary is a thin IPC shell around a referee, and
 //! the experiments drive the same referee in-process.
 
 pub mod liveness;
@@ -13,6 +14,7 @@ pub mod physics;
 pub mod referee;
 pub mod rules;
 pub mod scenario;
+pub mod snapshot;
 pub mod summary;
 pub mod team_record;
 pub mod world;

@@ -28,6 +28,8 @@ pub enum DeathCause {
     NeverStarted,
     /// It stopped answering past the lockstep timeout.
     StoppedAnswering,
+    /// Robot K's commands came from a new process (a new pid): the old one is gone.
+    Replaced,
 }
 
 impl fmt::Display for DeathCause {
@@ -36,6 +38,7 @@ impl fmt::Display for DeathCause {
             DeathCause::ProcessDied => "process died (dead iceoryx2 node)",
             DeathCause::NeverStarted => "never started within the start-up timeout",
             DeathCause::StoppedAnswering => "stopped answering within the lockstep timeout",
+            DeathCause::Replaced => "replaced by a new process (a restart)",
         })
     }
 }
@@ -152,6 +155,49 @@ impl<P: PartialEq + Clone> Liveness<P> {
                 Ok(())
             }
         }
+    }
+
+    /// Whether a command on `robot`'s channel is robot K's own (its secret; without
+    /// secrets, its bound publisher), without binding anything.
+    pub fn is_robot(&self, robot: usize, publisher: &P, secret: &RobotSecret) -> bool {
+        match &self.secrets {
+            Some(secrets) => secrets[robot].matches(secret),
+            None => self.links[robot].publisher.as_ref() == Some(publisher),
+        }
+    }
+
+    /// Whether a command from a dead `robot`'s channel is robot K again, asking to rejoin:
+    /// with secrets, it carries robot K's; without, the robot's dead process can no longer
+    /// speak, so the first publisher to ask takes robot K's place (anyone may: see
+    /// docs/ARCHITECTURE.md, Identity).
+    pub fn may_rejoin(&mut self, robot: usize, publisher: &P, secret: &RobotSecret) -> bool {
+        let link = &self.links[robot];
+        if !link.dead {
+            return false;
+        }
+        match &self.secrets {
+            Some(secrets) => secrets[robot].matches(secret),
+            None => {
+                let taken =
+                    self.links.iter().enumerate().any(|(other, l)| {
+                        other != robot && l.publisher.as_ref() == Some(publisher)
+                    });
+                if !taken {
+                    self.links[robot].publisher = Some(publisher.clone());
+                }
+                !taken
+            }
+        }
+    }
+
+    /// Robot `robot` is alive again from tick `tick` on (it rejoined at wall time `now_s`):
+    /// it must answer `tick` and the ticks after.
+    pub fn revive(&mut self, robot: usize, now_s: f64) {
+        let link = &mut self.links[robot];
+        link.dead = false;
+        link.started = true;
+        link.answered_tick = None;
+        link.last_heard_s = Some(now_s);
     }
 
     /// Records that `robot` answered `tick` at wall time `now_s`: a command of its for

@@ -164,7 +164,7 @@ fn report(setup: &cli::Setup, outcome: &server::Outcome) -> ExitCode {
     let json = outcome.summary.to_json();
     let mut failure = None;
     let printed = match &setup.summary_file {
-        Some(path) => match write_atomically(path, &format!("{json}\n")) {
+        Some(path) => match write_atomically(path, format!("{json}\n").as_bytes(), false) {
             Ok(()) => json,
             Err(e) => {
                 let error = format!(
@@ -194,18 +194,26 @@ fn report(setup: &cli::Setup, outcome: &server::Outcome) -> ExitCode {
     }
 }
 
-/// Writes `text` to `path` atomically: to a temporary file in the same directory, synced,
-/// then renamed onto `path`. The temporary file does not outlive a failure.
-fn write_atomically(path: &Path, text: &str) -> io::Result<()> {
+/// Writes `bytes` to `path` atomically: to a temporary file in the same directory, synced,
+/// then renamed onto `path`. The temporary file does not outlive a failure. With
+/// `replace_stale`, a temporary file left by a process killed mid-write is removed first
+/// (snapshots: the world-server that left it is gone); otherwise it is an error.
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8], replace_stale: bool) -> io::Result<()> {
     let temp = cli::beside(path, "tmp")
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "names no file"))?;
+    if replace_stale {
+        match std::fs::remove_file(&temp) {
+            Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    }
     // A new file only: never through a link or a file someone put there.
     let written = std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&temp)
         .and_then(|mut file| {
-            file.write_all(text.as_bytes())?;
+            file.write_all(bytes)?;
             file.sync_all()
         })
         .and_then(|()| std::fs::rename(&temp, path));

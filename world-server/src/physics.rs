@@ -15,7 +15,7 @@ use crate::scenario::{PhysicsSpec, Scenario};
 const WALL_THICKNESS: f32 = 0.2;
 
 /// What a robot's servos track during a tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Drive {
     /// Desired velocity, m/s.
     pub velocity: [f32; 2],
@@ -46,12 +46,16 @@ impl Drive {
     }
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 struct RobotBody {
     body: RigidBodyHandle,
     plow: ColliderHandle,
 }
 
-/// The physics of one arena.
+/// The physics of one arena. It serializes whole (rapier's `PhysicsWorld` with its
+/// bodies, colliders, islands, broad and narrow phase: the contacts' impulses that warm
+/// the next step's solver too), so that a snapshot resumes bit for bit.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Physics {
     world: PhysicsWorld,
     robots: Vec<RobotBody>,
@@ -153,6 +157,16 @@ impl Physics {
     /// Takes a dead robot's body out of the field.
     pub fn remove_robot(&mut self, robot: usize) {
         self.world.bodies[self.robots[robot].body].set_enabled(false);
+    }
+
+    /// Puts a robot that rejoins back on the field at `position`, at rest, facing +x.
+    pub fn restore_robot(&mut self, robot: usize, position: [f32; 2]) {
+        let body = &mut self.world.bodies[self.robots[robot].body];
+        body.set_translation(vec2(position), true);
+        body.set_rotation(Rotation::IDENTITY, true);
+        body.set_linvel(Vector::ZERO, true);
+        body.set_angvel(0.0, true);
+        body.set_enabled(true);
     }
 }
 

@@ -26,12 +26,13 @@
 
 use std::fmt;
 
+use protocol::faults::{CommandSchedule, LinkFaults};
 use protocol::team::{TeamBody, TeamGoal, TeamMessage, WORLD_SENDER};
 use protocol::validate::{validate_command, Rejection, ValidCommand};
 use protocol::{Command, EpisodeStatus, Sensation, Stamp};
 
 use crate::scenario::Scenario;
-use crate::summary::{CommandRejections, Summary};
+use crate::summary::{CommandRejections, LinkFaultRecord, Summary};
 use crate::team_record::TeamRecord;
 use crate::world::{RefusedAction, World};
 
@@ -39,7 +40,7 @@ use crate::world::{RefusedAction, World};
 pub const ANNOUNCE_LEAD_S: f64 = 1.0;
 
 /// How the world steps, and so which stamps it accepts.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Pace {
     /// Each tick waits for every live robot's answer to it: a command must carry the
     /// current tick.
@@ -118,6 +119,8 @@ impl fmt::Display for Rejected {
 }
 
 /// One episode's world, its team record, its pending commands and its rejection counts.
+/// It serializes whole: a snapshot ([`crate::snapshot`]) is a referee.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Referee {
     world: World,
     pace: Pace,
@@ -132,6 +135,19 @@ pub struct Referee {
     goal_switch: Option<(TeamGoal, u64, u64)>,
     /// Team messages the world announced: the next one's sequence number.
     announced: u64,
+    /// The world processes before this one in the episode: each restart from a snapshot
+    /// adds one, and every sensation carries it.
+    epoch: u16,
+    /// Lossy links' command half (`--link-faults`): which admitted command applies when.
+    link_faults: Option<CommandSchedule>,
+}
+
+/// What the shell learns of an admitted command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Admitted {
+    pub pid: u32,
+    /// The tick the command answers.
+    pub tick: u64,
 }
 
 impl Referee {
@@ -147,7 +163,20 @@ impl Referee {
             rejected: CommandRejections::default(),
             goal_switch: None,
             announced: 0,
+            epoch: 0,
+            link_faults: None,
         }
+    }
+
+    /// Makes the links lossy, as `faults` says (`--link-faults`): each admitted command is
+    /// dropped (the robot's last drive holds: no change), delayed, duplicated or
+    /// reordered by a draw from (seed, robot, tick) alone, the same in every process and
+    /// in-process. The sensations' half is the robots' (`protocol::faults::FaultyRobotLink`).
+    pub fn with_link_faults(mut self, faults: LinkFaults) -> Self {
+        if !faults.is_none() {
+            self.link_faults = Some(CommandSchedule::new(self.world.robot_count(), faults));
+        }
+        self
     }
 
     /// Schedules a team goal switch from tick `from_tick` on (at least 2: announced at
@@ -203,19 +232,37 @@ impl Referee {
         self.world.tick()
     }
 
+    pub fn pace(&self) -> Pace {
+        self.pace
+    }
+
     pub fn status(&self) -> EpisodeStatus {
         self.world.status()
     }
 
     /// What every robot senses now. The shell fills in `stamp.monotonic_ns`.
     pub fn sensation(&self) -> Sensation {
-        self.world.sensation()
+        Sensation {
+            epoch: self.epoch,
+            ..self.world.sensation()
+        }
+    }
+
+    /// The world processes before this one in the episode ([`Self::restored`] adds one).
+    pub fn epoch(&self) -> u16 {
+        self.epoch
+    }
+
+    /// This referee as a restarted world resumes it: the same state, one epoch on.
+    pub(crate) fn restored(mut self) -> Self {
+        self.epoch = self.epoch.saturating_add(1);
+        self
     }
 
     /// Admits a command that arrived on robot `robot`'s channel (see the module's
     /// order of checks): it becomes the robot's pending command (replacing an older
     /// one). A rejected command is counted by its reason.
-    pub fn admit(&mut self, robot: usize, command: &Command) -> Result<&ValidCommand, Rejected> {
+    pub fn admit(&mut self, robot: usize, command: &Command) -> Result<Admitted, Rejected> {
         self.admit_if(robot, command, |_| Ok::<(), String>(()))
     }
 
@@ -227,9 +274,21 @@ impl Referee {
         robot: usize,
         command: &Command,
         check: impl FnOnce(&ValidCommand) -> Result<(), E>,
-    ) -> Result<&ValidCommand, Rejected> {
+    ) -> Result<Admitted, Rejected> {
         match self.verdict(robot, command, check) {
-            Ok(valid) => Ok(self.pending[robot].insert(valid)),
+            Ok(valid) => {
+                let admitted = Admitted {
+                    pid: valid.pid,
+                    tick: valid.stamp.tick,
+                };
+                match &mut self.link_faults {
+                    Some(schedule) => {
+                        schedule.admit(robot, self.world.tick(), valid);
+                    }
+                    None => self.pending[robot] = Some(valid),
+                }
+                Ok(admitted)
+            }
             Err(rejected) => {
                 let count = match rejected {
                     Rejected::Invalid(_) => &mut self.rejected.invalid,
@@ -290,8 +349,23 @@ impl Referee {
         let declared = self.world.declare_dead(robot, reason);
         if declared {
             self.pending[robot] = None;
+            if let Some(schedule) = &mut self.link_faults {
+                schedule.forget(robot);
+            }
         }
         declared
+    }
+
+    /// Brings robot `robot`, declared dead, back (see [`World::rejoin`]): the shell calls
+    /// it between two ticks, once the robot's process proved to be robot K again, so that
+    /// every robot sees it alive from the next sensation on. Returns false if it was alive
+    /// or the episode is over.
+    pub fn rejoin(&mut self, robot: usize) -> bool {
+        let rejoined = robot < self.pending.len() && self.world.rejoin(robot);
+        if rejoined {
+            self.pending[robot] = None;
+        }
+        rejoined
     }
 
     /// Steps the world: every pending command applies (in lockstep each carries the
@@ -305,6 +379,10 @@ impl Referee {
                     .flatten()
                     .all(|c| c.stamp.tick == self.world.tick())
         );
+        if let Some(schedule) = &mut self.link_faults {
+            // What the lossy links deliver for this tick (nothing: the last drive holds).
+            self.pending = schedule.due(self.world.tick());
+        }
         let refused = self.world.step(&self.pending);
         // Used up; the same slots wait for the next tick's (no allocation per tick).
         self.pending.fill(None);
@@ -331,6 +409,13 @@ impl Referee {
             &self.team_record.policy_label(),
             self.invalid_messages(),
         );
+        summary.world_restarts = u64::from(self.epoch);
+        if let Some(schedule) = &self.link_faults {
+            summary.link_faults = Some(LinkFaultRecord {
+                faults: schedule.faults().to_string(),
+                commands: schedule.counts(),
+            });
+        }
         summary.rejected_commands = self.rejected;
         summary.rejected_team_messages = self.team_record.rejections().clone();
         summary.team_messages_lost = self.team_record.lost();

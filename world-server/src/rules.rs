@@ -12,7 +12,7 @@ use protocol::{Capability, EpisodeStatus, Role};
 use geometry::distance;
 
 /// Where an object is, as the rules see it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ObjectStatus {
     Free,
     Carried(usize),
@@ -20,7 +20,7 @@ pub enum ObjectStatus {
 }
 
 /// A robot, as the rules see it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RobotState {
     pub capability: Capability,
     pub role: Role,
@@ -33,6 +33,8 @@ pub struct RobotState {
     /// Every role the robot has held, in the order first taken.
     pub roles_taken: Vec<Role>,
     pub objects_deposited: usize,
+    /// Times it rejoined after being declared dead.
+    pub incarnation: u8,
 }
 
 impl RobotState {
@@ -47,7 +49,27 @@ impl RobotState {
             alive: true,
             roles_taken: vec![role],
             objects_deposited: 0,
+            incarnation: 0,
         }
+    }
+
+    /// The robot as it rejoins after being declared dead: alive, in its initial role,
+    /// carrying nothing, one incarnation on; what it did before stays counted.
+    pub fn rejoined(&self) -> Self {
+        let mut fresh = Self::new(self.capability);
+        if !fresh
+            .roles_taken
+            .iter()
+            .all(|r| self.roles_taken.contains(r))
+        {
+            fresh.roles_taken = self.roles_taken.clone();
+            fresh.roles_taken.push(fresh.role);
+        } else {
+            fresh.roles_taken = self.roles_taken.clone();
+        }
+        fresh.objects_deposited = self.objects_deposited;
+        fresh.incarnation = self.incarnation.wrapping_add(1);
+        fresh
     }
 
     pub fn is_busy(&self) -> bool {

@@ -34,7 +34,7 @@ use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use telemetry::profile::{self, Deadline};
 use tracing::{debug, info, warn};
 use world_server::liveness::{DeathCause, Liveness};
-use world_server::referee::{Pace, Referee};
+use world_server::referee::Referee;
 use world_server::summary::Summary;
 use world_server::world::RefusedAction;
 
@@ -147,6 +147,23 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
     })
 }
 
+/// Cleans up every dead node of `namespace` (a crashed process's), waiting a moment for
+/// each.
+fn sweep_dead_nodes_of(namespace: &Namespace) {
+    let Ok(config) = services::config(namespace) else {
+        return;
+    };
+    let listed = Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Dead(view) = state {
+            report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
+        }
+        CallbackProgression::Continue
+    });
+    if let Err(e) = listed {
+        warn!("listing nodes failed: {e:?}");
+    }
+}
+
 /// The referee and everything the shell tracks around it.
 struct Session<'a> {
     setup: &'a Setup,
@@ -161,6 +178,12 @@ struct Session<'a> {
     tick_published_ns: Option<u64>,
     /// The tick whose sensation was published last.
     published_tick: Option<u64>,
+    /// The tick this process started at: 0, or a resumed snapshot's.
+    first_tick: u64,
+    /// Dead robots whose process asked to rejoin during this tick.
+    rejoining: Vec<usize>,
+    /// The pid of each robot's process, as its accepted commands say.
+    pids: Vec<Option<u32>>,
     /// When the first and the last step were taken.
     steps: Option<(Instant, Instant, u64)>,
     deadlines: Vec<Deadline>,
@@ -169,6 +192,9 @@ struct Session<'a> {
 pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     let robots = setup.scenario.robots.len();
     let secrets = setup.secrets.clone();
+    // A world-server restarted after a crash finds its predecessor's node dead, holding
+    // the sensation service's one publisher: clear it away first.
+    sweep_dead_nodes_of(&setup.namespace);
     let ports = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
     let timing = &setup.scenario.timing;
     let mut liveness = Liveness::new(
@@ -184,14 +210,28 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
             RobotSecret::WORLD_ENV
         ),
     }
-    let pace = match setup.clock {
-        Clock::Lockstep => Pace::Lockstep,
-        Clock::Realtime { speedup } => Pace::Realtime { speedup },
+    let referee = match &setup.resume {
+        // Checked by the setup already; a snapshot knows its goal switch.
+        Some(bytes) => Referee::resume(bytes).map_err(|e| IpcError {
+            what: "--resume".into(),
+            detail: e.to_string(),
+        })?,
+        None => {
+            let mut referee = Referee::new(setup.scenario.clone(), setup.clock.pace())
+                .with_link_faults(setup.link_faults.clone());
+            if let Some(switch) = setup.switch_goal {
+                referee.switch_goal(switch.goal, switch.from_tick);
+            }
+            referee
+        }
     };
-    let mut referee = Referee::new(setup.scenario.clone(), pace);
-    if let Some(switch) = setup.switch_goal {
-        referee.switch_goal(switch.goal, switch.from_tick);
+    // The robots the snapshot's world had declared dead stay dead: nobody waits for them.
+    for robot in 0..robots {
+        if !referee.world().is_alive(robot) {
+            liveness.mark_dead(robot);
+        }
     }
+    let first_tick = referee.tick();
     let mut session = Session {
         ports,
         referee,
@@ -201,6 +241,9 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         interrupted: false,
         tick_published_ns: None,
         published_tick: None,
+        first_tick,
+        rejoining: Vec::new(),
+        pids: vec![None; robots],
         steps: None,
         deadlines: (0..robots)
             .map(|robot| Deadline {
@@ -213,8 +256,10 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     info!(
         namespace = %setup.namespace, scenario = %setup.scenario.name, seed = setup.scenario.seed,
         robots, objects = setup.scenario.objects.len(), clock = setup.clock.label(),
-        secrets = session.liveness.uses_secrets(), "world-server up"
+        secrets = session.liveness.uses_secrets(), tick = first_tick,
+        epoch = session.referee.epoch(), "world-server up"
     );
+    session.write_snapshot();
     match setup.clock {
         Clock::Lockstep => session.run_lockstep()?,
         Clock::Realtime { speedup } => session.run_realtime(speedup)?,
@@ -233,13 +278,16 @@ impl Session<'_> {
             self.announce_goal_if_due()?;
             self.publish_sensation()?;
             let tick = self.referee.tick();
-            let since = if tick == 0 { 0.0 } else { self.now_s() };
+            let starting = tick == self.first_tick;
+            let since = if starting { 0.0 } else { self.now_s() };
             let waiting = profile::span("wait");
-            self.spin_for_commands(tick);
+            if !starting {
+                self.spin_for_commands(tick);
+            }
             while self.liveness.awaits(tick) && !self.interrupted {
-                let poll = if tick == 0 { STARTUP_RESEND } else { POLL };
+                let poll = if starting { STARTUP_RESEND } else { POLL };
                 self.wait_for_commands(poll)?;
-                if tick == 0 {
+                if starting {
                     self.publish_sensation()?;
                 }
                 self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
@@ -257,10 +305,11 @@ impl Session<'_> {
         let period = Duration::from_secs_f64(self.setup.scenario.physics.tick_s as f64 / speedup);
         // Start once every robot has answered (or was declared dead), as in lockstep.
         self.publish_sensation()?;
-        while self.liveness.awaits(0) && !self.interrupted {
+        let first = self.first_tick;
+        while self.liveness.awaits(first) && !self.interrupted {
             self.wait_for_commands(STARTUP_RESEND)?;
             self.publish_sensation()?;
-            self.housekeeping(|live, now| live.overdue_for_tick(0, 0.0, now))?;
+            self.housekeeping(|live, now| live.overdue_for_tick(first, 0.0, now))?;
         }
         let start = self.now_s();
         let mut next = Instant::now() + period;
@@ -269,12 +318,7 @@ impl Session<'_> {
             // world that falls behind must not stop hearing its robots (it declared every
             // robot of an overloaded team silent, then dead).
             let waiting = profile::span("wait");
-            loop {
-                self.wait_for_commands(next.saturating_duration_since(Instant::now()).min(POLL))?;
-                if Instant::now() >= next || self.interrupted {
-                    break;
-                }
-            }
+            self.wait_until(next)?;
             drop(waiting);
             next += period;
             self.housekeeping(|live, now| live.overdue_silent(start, now))?;
@@ -283,6 +327,34 @@ impl Session<'_> {
             self.publish_sensation()?;
         }
         Ok(())
+    }
+
+    /// Realtime: takes in commands until the clock reaches `deadline`, at least once.
+    /// Commands apply at the tick anyway, so it need not wake for them: it sleeps
+    /// (`nanosleep`, to the microsecond; a wait on the command event's socket would
+    /// wake up to a whole kernel tick late, 4 ms here, a tick period at speedup 12) until
+    /// `--spin-us` before the deadline, then looks (yielding the core between looks).
+    fn wait_until(&mut self, deadline: Instant) -> Result<(), IpcError> {
+        let spin = self.setup.spin;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left > spin {
+                std::thread::sleep((left - spin).min(POLL));
+                self.check_termination();
+                self.receive_commands();
+                self.receive_team_messages();
+            } else {
+                let _ = self.ports.command_ready.try_wait(|_| {});
+                self.receive_commands();
+                self.receive_team_messages();
+                if !left.is_zero() {
+                    std::thread::yield_now();
+                }
+            }
+            if Instant::now() >= deadline || self.interrupted {
+                return Ok(());
+            }
+        }
     }
 
     /// Steps the referee; a live robot whose command for the tick is not in missed it.
@@ -299,11 +371,40 @@ impl Session<'_> {
             self.referee.step()
         };
         self.log_refused(&refused);
+        self.rejoin_waiting();
+        if let Some((_, every)) = self.setup.snapshots {
+            if self.referee.tick().is_multiple_of(every) {
+                self.write_snapshot();
+            }
+        }
         let now = Instant::now();
         self.steps = Some(match self.steps {
             None => (now, now, 1),
             Some((first, _, steps)) => (first, now, steps + 1),
         });
+    }
+
+    /// Writes the referee's snapshot to `--snapshot`, if asked for, atomically. A failure
+    /// is logged, not fatal: the episode goes on, and a restart resumes an older one.
+    fn write_snapshot(&self) {
+        let Some((path, _)) = &self.setup.snapshots else {
+            return;
+        };
+        let _span = profile::span("snapshot");
+        let written = self
+            .referee
+            .snapshot()
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| {
+                crate::write_atomically(path, &bytes, true).map_err(|e| e.to_string())
+            });
+        if let Err(e) = written {
+            warn!(
+                tick = self.referee.tick(),
+                "--snapshot {}: {e}",
+                path.display()
+            );
+        }
     }
 
     /// Ticks per second between the first and the last step.
@@ -375,7 +476,7 @@ impl Session<'_> {
     /// core between looks (a robot on it runs at once): a sleeping world is woken once per
     /// robot, and each wake-up is a trip through the scheduler.
     fn spin_for_commands(&mut self, tick: u64) {
-        if self.setup.spin.is_zero() || tick == 0 {
+        if self.setup.spin.is_zero() {
             return;
         }
         services::spin_until(self.setup.spin, || {
@@ -436,16 +537,21 @@ impl Session<'_> {
                 let origin = sample.origin();
                 let command = *sample.payload();
                 drop(sample);
+                self.notice_a_new_process(robot, &origin, &command);
+                if self.asks_to_rejoin(robot, &origin, &command) {
+                    continue;
+                }
                 let liveness = &mut self.liveness;
                 let verdict = self
                     .referee
                     .admit_if(robot, &command, |_| {
                         liveness.admit(robot, &origin, &command.secret)
                     })
-                    .map(|valid| (valid.pid, valid.stamp.tick));
+                    .map(|admitted| (admitted.pid, admitted.tick));
                 match verdict {
                     Ok((pid, tick)) => {
                         self.referee.record_pid(robot, pid);
+                        self.pids[robot] = Some(pid);
                         self.liveness.answered(robot, tick, now);
                         self.note_answer(robot, tick, command.stamp.monotonic_ns);
                     }
@@ -462,6 +568,60 @@ impl Session<'_> {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    /// Robot K's command from another process than the one it heard so far (a restart,
+    /// sooner than its dead node was noticed): the old process is dead, so that what it
+    /// carried falls and every brain sees the robot rejoin.
+    fn notice_a_new_process(
+        &mut self,
+        robot: usize,
+        origin: &UniquePublisherId,
+        command: &Command,
+    ) {
+        let replaced = self.pids[robot].is_some_and(|pid| pid != command.pid)
+            && self.referee.world().is_alive(robot)
+            && self.liveness.is_robot(robot, origin, &command.secret);
+        if replaced {
+            self.pids[robot] = None;
+            self.declare_dead(robot, DeathCause::Replaced);
+        }
+    }
+
+    /// Whether a command on dead robot `robot`'s channel asks to rejoin: robot K's process
+    /// (by its secret) answering while dead, a respawned one or one that resumed after a
+    /// stop. It rejoins between this tick and the next ([`Self::step`]), so that every
+    /// robot sees it alive at the same tick.
+    fn asks_to_rejoin(
+        &mut self,
+        robot: usize,
+        origin: &UniquePublisherId,
+        command: &Command,
+    ) -> bool {
+        if self.referee.world().is_alive(robot) || self.referee.status().is_over() {
+            return false;
+        }
+        if self.rejoining.contains(&robot) {
+            return true;
+        }
+        if self.liveness.may_rejoin(robot, origin, &command.secret) {
+            info!(robot, tick = self.referee.tick(), "robot asks to rejoin");
+            self.rejoining.push(robot);
+            self.pids[robot] = Some(command.pid);
+            return true;
+        }
+        false
+    }
+
+    /// Brings back the robots that asked to rejoin during the tick just stepped.
+    fn rejoin_waiting(&mut self) {
+        let now = self.now_s();
+        for robot in std::mem::take(&mut self.rejoining) {
+            if self.referee.rejoin(robot) {
+                self.liveness.revive(robot, now);
+                warn!(robot, tick = self.referee.tick(), "robot rejoined");
             }
         }
     }
@@ -530,7 +690,17 @@ impl Session<'_> {
                         r < self.referee.world().robot_count() && self.liveness.has_started(r)
                     });
                 if let Some(robot) = robot {
-                    dead.push(robot);
+                    // A node of a process robot K no longer runs in (it was replaced by a
+                    // restart, and rejoined) is only cleaned up.
+                    let pid = view
+                        .id()
+                        .pid::<ipc::Service>()
+                        .ok()
+                        .map(|p| p.value() as u32);
+                    let current = self.pids[robot];
+                    if current.is_none() || pid.is_none() || pid == current {
+                        dead.push(robot);
+                    }
                     report_cleanup(view.try_remove_stale_resources());
                 }
             }
@@ -545,15 +715,7 @@ impl Session<'_> {
     /// At the end: cleans up every dead node of the namespace, started or not, waiting a
     /// moment for each (a first attempt during the episode may have been interrupted).
     fn sweep_dead_nodes(&self) {
-        let listed = Node::<ipc::Service>::list(self.ports.node.config(), |state| {
-            if let NodeState::Dead(view) = state {
-                report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
-            }
-            CallbackProgression::Continue
-        });
-        if let Err(e) = listed {
-            warn!("listing nodes failed: {e:?}");
-        }
+        sweep_dead_nodes_of(&self.setup.namespace);
     }
 
     fn declare_dead(&mut self, robot: usize, cause: DeathCause) {
@@ -572,6 +734,7 @@ impl Session<'_> {
         }
         // Tell the robots the episode is over; they exit when they see it.
         self.publish_sensation()?;
+        self.write_snapshot();
         self.sweep_dead_nodes();
         let status = self.referee.status();
         self.receive_team_messages();

@@ -82,6 +82,24 @@ pub struct GoalSwitchRecord {
     pub heard_tick: u64,
 }
 
+/// The lossy links an episode ran with (`--link-faults`), and the command faults the
+/// world injected (the sensations' are the robots').
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkFaultRecord {
+    /// The fault specification, as `--link-faults` takes it.
+    pub faults: String,
+    pub commands: protocol::faults::FaultCounts,
+}
+
+/// A robot declared dead that came back (a respawned process, or one that resumed after
+/// a stop), from the tick's next on.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RejoinRecord {
+    pub robot: usize,
+    /// The tick it rejoined after: every robot sees it alive from tick + 1 on.
+    pub tick: u64,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
@@ -97,12 +115,21 @@ pub struct Summary {
     /// the world-server's rate (not written in-process).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ticks_per_s: Option<f64>,
+    /// World-server processes restarted from a snapshot during the episode.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub world_restarts: u64,
     pub seed: u64,
     /// "lockstep", "realtime" or "in-process".
     pub clock: String,
     pub policy: String,
     pub robots: Vec<RobotSummary>,
     pub deaths: Vec<DeathRecord>,
+    /// The lossy links, if the episode had them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_faults: Option<LinkFaultRecord>,
+    /// Robots declared dead that rejoined, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rejoins: Vec<RejoinRecord>,
     /// Actions the rules refused (out of reach, not free, busy, …).
     pub refused_actions: u64,
     /// Received messages dropped, every reason together: the sum of
@@ -127,6 +154,10 @@ pub struct Summary {
     /// Every plan digest the robots announced (think-alike robots announce equal ones).
     #[serde(default)]
     pub plans: Vec<PlanRecord>,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 impl Summary {

@@ -14,7 +14,7 @@ use crate::summary::{GoalSwitchRecord, PlanRecord, TeamRejections};
 /// team could send between two reads of the world (robots send a few per plan).
 const MAX_GAP: u64 = 1 << 16;
 
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TeamRecord {
     policies: Vec<String>,
     plans: Vec<PlanRecord>,

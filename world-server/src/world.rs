@@ -15,7 +15,7 @@ use protocol::{EpisodeStatus, ObjectState, ObjectView, RobotView, Sensation, Sta
 use crate::physics::{Drive, Physics};
 use crate::rules::{self, DropOutcome, ObjectStatus, Refusal, RobotState};
 use crate::scenario::Scenario;
-use crate::summary::{DeathRecord, RobotSummary, Summary};
+use crate::summary::{DeathRecord, RejoinRecord, RobotSummary, Summary};
 
 /// An action the rules refused, for logging.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,6 +24,7 @@ pub struct RefusedAction {
     pub refusal: Refusal,
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct World {
     scenario: Scenario,
     physics: Physics,
@@ -38,6 +39,7 @@ pub struct World {
     deposited: usize,
     refused_actions: u64,
     deaths: Vec<DeathRecord>,
+    rejoins: Vec<RejoinRecord>,
 }
 
 impl World {
@@ -62,6 +64,7 @@ impl World {
             deposited: 0,
             refused_actions: 0,
             deaths: Vec::new(),
+            rejoins: Vec::new(),
             scenario,
         };
         world.sync_plows();
@@ -285,6 +288,25 @@ impl World {
         true
     }
 
+    /// Brings a robot declared dead back at its start: alive, carrying nothing (what it
+    /// carried fell where it died and is free), in its initial role, one incarnation on.
+    /// Returns false if it is alive, or the episode is over.
+    pub fn rejoin(&mut self, robot: usize) -> bool {
+        if self.robots[robot].alive || self.status.is_over() {
+            return false;
+        }
+        self.robots[robot] = self.robots[robot].rejoined();
+        self.commanded[robot] = Drive::STOP;
+        self.physics
+            .restore_robot(robot, self.scenario.robots[robot].start);
+        self.sync_plows();
+        self.rejoins.push(RejoinRecord {
+            robot,
+            tick: self.tick,
+        });
+        true
+    }
+
     /// Ends the episode as timed out (a wall-clock safety net of the shells).
     pub fn time_out(&mut self) {
         if !self.status.is_over() {
@@ -328,7 +350,8 @@ impl World {
             alive: robot.alive as u8,
             carrying: robot.carrying.len() as u8,
             target_role: robot.switching_to.unwrap_or(robot.role) as u8,
-            _reserved: [0; 3],
+            incarnation: robot.incarnation,
+            _reserved: [0; 2],
         }
     }
 
@@ -412,11 +435,14 @@ impl World {
             ticks: self.tick,
             wall_time_s,
             ticks_per_s: None,
+            world_restarts: 0,
             seed: self.scenario.seed,
             clock: clock.to_owned(),
             policy: policy.to_owned(),
             robots,
             deaths: self.deaths.clone(),
+            rejoins: self.rejoins.clone(),
+            link_faults: None,
             refused_actions: self.refused_actions,
             invalid_messages,
             // The referee fills in what it counted of the messages.

@@ -70,6 +70,8 @@ pub struct HybridQ {
     /// A goal switch announced for a future tick.
     goal_switch: Option<(TeamGoal, u64)>,
     replan_requested: bool,
+    /// Each robot's (alive, incarnation) in the last sensation decided on.
+    membership: Vec<(u8, u8)>,
 }
 
 impl HybridQ {
@@ -110,6 +112,7 @@ impl HybridQ {
             replans: 0,
             goal_switch: None,
             replan_requested: false,
+            membership: Vec::new(),
             config,
         }
     }
@@ -170,6 +173,32 @@ impl HybridQ {
             view,
             at_time_s: start_s,
         });
+    }
+
+    /// A robot that rejoined (alive again, or one incarnation on) changes the team: every
+    /// brain drops the plan under way and its learned table and plans anew, from scratch,
+    /// at this tick. Its own brain (fresh after a respawn, or stale after a stop) starts
+    /// from nothing too, so the team still thinks alike.
+    fn follow_membership(&mut self, sensation: &Sensation) {
+        let now: Vec<(u8, u8)> = sensation
+            .robots()
+            .iter()
+            .map(|r| (r.alive, r.incarnation))
+            .collect();
+        let rejoined = self.membership.len() == now.len()
+            && self
+                .membership
+                .iter()
+                .zip(&now)
+                .any(|(&(was_alive, was), &(alive, is))| {
+                    alive == 1 && (was_alive == 0 || was != is)
+                });
+        if rejoined {
+            self.table = Some(Table::default());
+            self.adopt_at = None;
+            self.replan_requested = true;
+        }
+        self.membership = now;
     }
 
     fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
@@ -282,6 +311,7 @@ impl Policy for HybridQ {
                 .recall(sense(sensation, &self.config.noise, &mut self.noise_rng))
         };
         self.settling.observe(&view, sensation.sim_time_s);
+        self.follow_membership(sensation);
         self.adopt_if_due(sensation, me);
         if let Some((goal, from_tick)) = self.goal_switch {
             if sensation.stamp.tick >= from_tick {
@@ -300,6 +330,13 @@ impl Policy for HybridQ {
             command,
             plan_digest: self.adopted.as_ref().map_or(0, |a| a.team.plan.digest),
         }
+    }
+
+    fn world_rewound(&mut self) {
+        // The views since the snapshot never happened: no comparison with them.
+        self.previous = None;
+        self.settling = Settling::default();
+        self.replan_requested = true;
     }
 
     fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {
