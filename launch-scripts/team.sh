@@ -4,6 +4,8 @@
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
 #                              [--switch-goal TICK:GOAL] [--profile DIR]
+#                              [--respawn never|on-failure|always] [--max-restarts K]
+#                              [--restart-world [--snapshot-every T]] [--link-faults SPEC]
 #
 # It builds the workspace (release; `cargo build --release`, as the README does, so that a
 # build made by hand is reused), checks every flag and the scenario before it starts any
@@ -16,13 +18,17 @@
 # ended by pid on exit, on Ctrl-C and on failure, and the namespace's shared-memory files
 # are removed. With --profile DIR every process records its spans and latencies, and at
 # the end DIR holds trace.json (open it in https://ui.perfetto.dev), latency.csv and
-# latency.md (`forage-lab profile DIR` merges them).
+# latency.md (`forage-lab profile DIR` merges them). The team runs under `supervisor`:
+# a robot that fails is restarted (--respawn, default on-failure, at most --max-restarts
+# times, default 3, with doubling backoff) and rejoins; with --restart-world a failed
+# world-server resumes from its last snapshot (every --snapshot-every ticks, default 100).
+# --link-faults SPEC makes the links lossy (docs/RELIABILITY.md).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -49,6 +55,8 @@ namespace="team-$$"
 summary_file=""
 switch_goal=()
 profile=""
+link_faults=""
+supervisor_args=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seed) [[ $# -ge 2 ]] || die "--seed needs a value"; seed="$2"; shift 2 ;;
@@ -63,6 +71,11 @@ while [[ $# -gt 0 ]]; do
     --profile)
       [[ $# -ge 2 && -n "$2" ]] || die "--profile needs a directory"
       profile="$2"; shift 2 ;;
+    --respawn) [[ $# -ge 2 ]] || die "--respawn needs never, on-failure or always"; supervisor_args+=(--respawn "$2"); shift 2 ;;
+    --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; supervisor_args+=(--max-restarts "$2"); shift 2 ;;
+    --restart-world) supervisor_args+=(--restart-world); shift ;;
+    --snapshot-every) [[ $# -ge 2 ]] || die "--snapshot-every needs a number of ticks"; supervisor_args+=(--snapshot-every "$2"); shift 2 ;;
+    --link-faults) [[ $# -ge 2 ]] || die "--link-faults needs a spec"; link_faults="$2"; shift 2 ;;
     -h | --help) usage 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -86,19 +99,22 @@ echo "team.sh: building (release)..." >&2
 (cd "$here" && cargo build --release --quiet) || die "build failed"
 bin="${CARGO_TARGET_DIR:-$here/target}/release"
 
-world_args=(--namespace "$namespace" "${realtime[@]}")
-[[ -n "$seed" ]] && world_args+=(--seed "$seed")
+world_own=("${realtime[@]}")
+[[ -n "$seed" ]] && world_own+=(--seed "$seed")
 if [[ -n "$scenario" ]]; then
-  world_args+=(--scenario "$scenario" --expect-robots "$team_size")
+  world_own+=(--scenario "$scenario" --expect-robots "$team_size")
 else
-  world_args+=(--scenario "$here/scenarios/default.toml" --team-size "$team_size")
+  world_own+=(--scenario "$here/scenarios/default.toml" --team-size "$team_size")
 fi
-[[ -n "$summary_file" ]] && world_args+=(--summary-file "$summary_file")
-world_args+=("${switch_goal[@]}")
-robot_args=(--namespace "$namespace" --policy "$policy")
+world_own+=("${switch_goal[@]}")
+robot_own=(--policy "$policy")
 if [[ -n "$profile" ]]; then
-  world_args+=(--profile "$profile")
-  robot_args+=(--profile "$profile")
+  world_own+=(--profile "$profile")
+  robot_own+=(--profile "$profile")
+fi
+if [[ -n "$link_faults" ]]; then
+  world_own+=(--link-faults "$link_faults")
+  robot_own+=(--link-faults "$link_faults")
 fi
 
 # Secrets come from this script alone: a stale exported one must not fail the checks.
@@ -108,82 +124,57 @@ unset THINKALIKE_ROBOT_SECRETS THINKALIKE_ROBOT_SECRET
 # the scenario and the world's flags, with the very arguments of the run. Each binary
 # prints its one-line error; exiting at once keeps it the last line. Neither creates an
 # iceoryx2 node or shared memory, so there is nothing to clean up yet.
-"$bin/robot-agent" --id "$((team_size - 1))" "${robot_args[@]}" --check ||
+"$bin/robot-agent" --id "$((team_size - 1))" --namespace "$namespace" "${robot_own[@]}" --check ||
   exit 2
-"$bin/world-server" "${world_args[@]}" --check || exit 2
+"$bin/world-server" --namespace "$namespace" "${world_own[@]}" --check || exit 2
+"$bin/supervisor" --robots "$team_size" --namespace "$namespace" "${supervisor_args[@]}" --check || exit 2
 
-# Who is robot K: a per-episode secret per robot, 128 bits from the OS, handed out of band
-# in the environment of one process each (never exported): every secret to the
-# world-server, robot K's to robot K alone. The world accepts robot K's commands only with
-# robot K's secret (see docs/ARCHITECTURE.md, Identity).
-secrets=()
-for ((id = 0; id < team_size; id++)); do
-  secret="$(od -An -tx1 -N16 /dev/urandom | tr -d ' \n')"
-  [[ "$secret" =~ ^[0-9a-f]{32}$ ]] || die "cannot read 16 random bytes from /dev/urandom"
-  secrets+=("$secret")
-done
-all_secrets="$(IFS=,; echo "${secrets[*]}")"
-
-pids=()
-summary="$(mktemp)"
-
-# Waits up to 2 s for every child to be gone.
-wait_for_children() {
-  for _ in $(seq 1 40); do
-    local alive=0
-    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-    ((alive)) || return 0
-    sleep 0.05
-  done
-}
+status=0
+summary_args=()
+[[ -n "$summary_file" ]] && summary_args=(--summary-file "$summary_file")
+supervisor_pid=""
 
 cleanup() {
   trap - EXIT INT TERM
-  # Robots leave by themselves once the episode is over; give them a moment, then
-  # SIGTERM (they shut down cleanly), then SIGKILL whatever is left.
-  wait_for_children
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  wait_for_children
-  for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+  # The supervisor ends its children and removes the namespace's files itself; if it is
+  # somehow still here, end it by pid (SIGTERM: it stops the team), then SIGKILL (its
+  # children die with it: PR_SET_PDEATHSIG).
+  if [[ -n "$supervisor_pid" ]] && kill -0 "$supervisor_pid" 2>/dev/null; then
+    kill -TERM "$supervisor_pid" 2>/dev/null || true
+    for _ in $(seq 1 100); do kill -0 "$supervisor_pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$supervisor_pid" 2>/dev/null || true
+  fi
   wait 2>/dev/null || true
   # Every process of the namespace is gone: its iceoryx2 files can go too (protocol knows
   # where they are).
   "$bin/world-server" --namespace "$namespace" --remove-namespace-files || true
-  rm -f "$summary"
 }
 trap cleanup EXIT
 interrupted=0
-# On Ctrl-C or SIGTERM: stop the episode, but still print what the world-server reports.
-trap 'interrupted=1' INT TERM
+# On Ctrl-C or SIGTERM: the supervisor stops the team, and still prints the summary.
+trap 'interrupted=1; [[ -n "$supervisor_pid" ]] && kill -TERM "$supervisor_pid" 2>/dev/null' INT TERM
 
-THINKALIKE_ROBOT_SECRETS="$all_secrets" "$bin/world-server" "${world_args[@]}" >"$summary" &
-world_pid=$!
-pids+=("$world_pid")
-for ((id = 0; id < team_size; id++)); do
-  THINKALIKE_ROBOT_SECRET="${secrets[$id]}" \
-    "$bin/robot-agent" --id "$id" "${robot_args[@]}" &
-  pids+=("$!")
-done
-
+# The supervisor starts the world-server and the robots (with a fresh per-robot secret
+# each: docs/ARCHITECTURE.md, Identity), restarts them as --respawn and --restart-world
+# say, prints the world's JSON summary and exits with the world's code.
+"$bin/supervisor" --robots "$team_size" --namespace "$namespace" "${supervisor_args[@]}" \
+  "${summary_args[@]}" --world "${world_own[@]}" ";" --robot "${robot_own[@]}" ";" &
+supervisor_pid=$!
 set +e
-wait "$world_pid"
+wait "$supervisor_pid"
 status=$?
 if ((interrupted)); then
   echo "team.sh: interrupted; stopping the team" >&2
-  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-  wait "$world_pid"
+  wait "$supervisor_pid"
   status=130
 fi
 set -e
-cat "$summary"
 if [[ -n "$profile" ]]; then
-  # Every process writes its part as it ends: wait for the robots before merging.
-  wait_for_children
   "$bin/forage-lab" profile "$profile" >&2 || echo "team.sh: merging the profile failed" >&2
 fi
 if ((status == 0)); then
   echo "team.sh: episode completed" >&2
 else
-  echo "team.sh: episode did not complete (world-server exit $status)" >&2
+  echo "team.sh: episode did not complete (exit $status)" >&2
 fi
 exit "$status"

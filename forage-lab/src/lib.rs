@@ -19,6 +19,7 @@
 pub mod allocation;
 pub mod anytime;
 pub mod brain_report;
+pub mod chaos;
 pub mod cluster;
 pub mod episode;
 pub mod fig5;

@@ -53,6 +53,9 @@ pub struct Cli {
     /// Where world-server and robot-agent are (default: beside this executable).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Only check the flags and exit (0 if they are valid), starting nothing.
+    #[arg(long)]
+    pub check: bool,
     /// The world-server's own arguments, ended by ';'.
     #[arg(long, num_args = 0.., value_terminator = ";", allow_hyphen_values = true)]
     world: Vec<String>,

@@ -36,6 +36,9 @@ fn main() -> ExitCode {
         Ok(plan) => plan,
         Err(message) => return fail(&message),
     };
+    if cli.check {
+        return ExitCode::SUCCESS;
+    }
     // One thread: every child is spawned from it, so PR_SET_PDEATHSIG holds until it ends.
     let runtime = match tokio::runtime::Builder::new_current_thread()
         .enable_all()

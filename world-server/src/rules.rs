@@ -35,6 +35,8 @@ pub struct RobotState {
     pub objects_deposited: usize,
     /// Times it rejoined after being declared dead.
     pub incarnation: u8,
+    /// `objects_deposited` when it last rejoined, if it did.
+    pub deposited_before_rejoin: Option<usize>,
 }
 
 impl RobotState {
@@ -50,6 +52,7 @@ impl RobotState {
             roles_taken: vec![role],
             objects_deposited: 0,
             incarnation: 0,
+            deposited_before_rejoin: None,
         }
     }
 
@@ -57,17 +60,12 @@ impl RobotState {
     /// carrying nothing, one incarnation on; what it did before stays counted.
     pub fn rejoined(&self) -> Self {
         let mut fresh = Self::new(self.capability);
-        if !fresh
-            .roles_taken
-            .iter()
-            .all(|r| self.roles_taken.contains(r))
-        {
-            fresh.roles_taken = self.roles_taken.clone();
+        fresh.roles_taken = self.roles_taken.clone();
+        if !fresh.roles_taken.contains(&fresh.role) {
             fresh.roles_taken.push(fresh.role);
-        } else {
-            fresh.roles_taken = self.roles_taken.clone();
         }
         fresh.objects_deposited = self.objects_deposited;
+        fresh.deposited_before_rejoin = Some(self.objects_deposited);
         fresh.incarnation = self.incarnation.wrapping_add(1);
         fresh
     }

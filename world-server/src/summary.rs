@@ -12,8 +12,19 @@ pub struct RobotSummary {
     pub capability: String,
     pub roles_taken: Vec<String>,
     pub objects_deposited: usize,
+    /// Objects it deposited since it last rejoined, if it ever did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deposits_since_rejoin: Option<usize>,
     pub alive: bool,
     pub final_position: [f32; 2],
+}
+
+/// Where the objects are at the end, by their state: every object is in exactly one.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObjectCensus {
+    pub free: usize,
+    pub carried: usize,
+    pub deposited: usize,
 }
 
 /// A plan digest a robot announced on the team channel, and the tick it was made for.
@@ -107,7 +118,12 @@ pub struct Summary {
     /// "completed", "timed_out", "team_lost" or "interrupted".
     pub status: String,
     pub objects_total: usize,
+    /// Deposits counted (each object once, unless something went wrong).
     pub objects_deposited: usize,
+    /// The objects' states at the end (a deposit counted twice, or an object lost,
+    /// shows against `objects_deposited` and `objects_total`).
+    #[serde(default)]
+    pub object_census: ObjectCensus,
     pub sim_time_s: f64,
     pub ticks: u64,
     pub wall_time_s: f64,

@@ -15,7 +15,7 @@ use protocol::{EpisodeStatus, ObjectState, ObjectView, RobotView, Sensation, Sta
 use crate::physics::{Drive, Physics};
 use crate::rules::{self, DropOutcome, ObjectStatus, Refusal, RobotState};
 use crate::scenario::Scenario;
-use crate::summary::{DeathRecord, RejoinRecord, RobotSummary, Summary};
+use crate::summary::{DeathRecord, ObjectCensus, RejoinRecord, RobotSummary, Summary};
 
 /// An action the rules refused, for logging.
 #[derive(Debug, Clone, PartialEq)]
@@ -421,6 +421,9 @@ impl World {
                     .map(|r| r.label().to_owned())
                     .collect(),
                 objects_deposited: robot.objects_deposited,
+                deposits_since_rejoin: robot
+                    .deposited_before_rejoin
+                    .map(|before| robot.objects_deposited - before),
                 alive: robot.alive,
                 final_position: self.physics.robot_pose(id).position,
             })
@@ -431,6 +434,14 @@ impl World {
             status: status_label(self.status).to_owned(),
             objects_total: self.objects.len(),
             objects_deposited: self.deposited,
+            object_census: {
+                let (free, carried, deposited) = self.object_census();
+                ObjectCensus {
+                    free,
+                    carried,
+                    deposited,
+                }
+            },
             sim_time_s: self.sim_time_s(),
             ticks: self.tick,
             wall_time_s,

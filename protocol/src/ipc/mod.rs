@@ -19,6 +19,7 @@
 //! the namespace has ended.
 
 pub mod floor;
+pub mod watch;
 
 use std::ffi::OsStr;
 use std::io;
