@@ -4,7 +4,7 @@
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
 #                              [--switch-goal TICK:GOAL] [--profile DIR]
-#                              [--respawn never|on-failure|always] [--max-restarts K]
+#                              [--respawn never|on-failure] [--max-restarts K]
 #                              [--restart-world [--snapshot-every T]] [--link-faults SPEC]
 #
 # It builds the workspace (release; `cargo build --release`, as the README does, so that a
@@ -71,7 +71,7 @@ while [[ $# -gt 0 ]]; do
     --profile)
       [[ $# -ge 2 && -n "$2" ]] || die "--profile needs a directory"
       profile="$2"; shift 2 ;;
-    --respawn) [[ $# -ge 2 ]] || die "--respawn needs never, on-failure or always"; supervisor_args+=(--respawn "$2"); shift 2 ;;
+    --respawn) [[ $# -ge 2 ]] || die "--respawn needs never or on-failure"; supervisor_args+=(--respawn "$2"); shift 2 ;;
     --max-restarts) [[ $# -ge 2 ]] || die "--max-restarts needs a count"; supervisor_args+=(--max-restarts "$2"); shift 2 ;;
     --restart-world) supervisor_args+=(--restart-world); shift ;;
     --snapshot-every) [[ $# -ge 2 ]] || die "--snapshot-every needs a number of ticks"; supervisor_args+=(--snapshot-every "$2"); shift 2 ;;

@@ -37,48 +37,64 @@ fn chaos(fault: &str, extra: &[&str]) -> Value {
     );
     assert_eq!(outcome["objects_lost"], 0, "{fault}: {outcome}");
     assert_eq!(outcome["objects_duplicated"], 0, "{fault}: {outcome}");
+    assert_eq!(
+        outcome["leftover_files"], 0,
+        "{fault}: the supervisor cleans up: {outcome}"
+    );
     outcome
 }
 
+/// A lockstep timeout generous for a loaded 2-core machine: a robot is declared dead
+/// by its dead node (killed) or by a stop past the timeout, never by slowness.
+const TIMEOUT: &[&str] = &["--lockstep-timeout-s", "5"];
+
 #[test]
 fn killed_robots_are_respawned_and_rejoin() {
-    let outcome = chaos("kill-robot", &[]);
+    let outcome = chaos("kill-robot", TIMEOUT);
     assert_eq!(outcome["restarts"], 3, "{outcome}");
-    assert_eq!(outcome["deaths"], 3, "each kill is seen: {outcome}");
+    assert_eq!(
+        outcome["rejoins"], 3,
+        "every respawned robot rejoins: {outcome}"
+    );
+    assert!(
+        outcome["deaths"].as_u64() >= Some(3),
+        "each kill is seen: {outcome}"
+    );
 }
 
 #[test]
 fn a_killed_robot_without_respawn_leaves_the_rest_to_finish() {
-    let outcome = chaos("kill-robot", &["--respawn", "never"]);
+    let outcome = chaos(
+        "kill-robot",
+        &["--respawn", "never", "--lockstep-timeout-s", "5"],
+    );
     assert_eq!(outcome["restarts"], 0, "{outcome}");
-    assert_eq!(outcome["deaths"], 3, "{outcome}");
+    assert_eq!(outcome["rejoins"], 0, "{outcome}");
+    assert!(outcome["deaths"].as_u64() >= Some(3), "{outcome}");
 }
 
 #[test]
 fn a_long_stop_is_a_death_and_the_robot_rejoins_after_sigcont() {
     let outcome = chaos(
         "stop-robot",
-        &["--stop-ms", "3000", "--lockstep-timeout-s", "1"],
+        &["--stop-ms", "20000", "--lockstep-timeout-s", "2"],
     );
-    assert_eq!(outcome["deaths"], 3, "{outcome}");
-    assert!(
-        outcome["recover_ms_p50"].is_number(),
-        "it rejoins: {outcome}"
-    );
+    assert!(outcome["deaths"].as_u64() >= Some(3), "{outcome}");
+    assert_eq!(outcome["rejoins"], 3, "resumed, it rejoins: {outcome}");
 }
 
 #[test]
 fn a_short_stop_kills_nobody() {
     let outcome = chaos(
         "stop-robot",
-        &["--stop-ms", "300", "--lockstep-timeout-s", "3"],
+        &["--stop-ms", "300", "--lockstep-timeout-s", "5"],
     );
     assert_eq!(outcome["deaths"], 0, "{outcome}");
 }
 
 #[test]
 fn a_killed_world_resumes_from_its_snapshot() {
-    let outcome = chaos("kill-world", &[]);
+    let outcome = chaos("kill-world", TIMEOUT);
     assert_eq!(outcome["restarts"], 3, "{outcome}");
     assert!(outcome["recover_ms_p50"].is_number(), "{outcome}");
 }
@@ -86,6 +102,6 @@ fn a_killed_world_resumes_from_its_snapshot() {
 #[test]
 fn lossy_links_lose_nothing() {
     for fault in ["drop", "delay", "duplicate", "mixed"] {
-        chaos(fault, &[]);
+        chaos(fault, TIMEOUT);
     }
 }

@@ -60,7 +60,8 @@ fn a_profiled_lockstep_team_traces_every_process_and_counts_every_message() {
     assert_eq!(count("sensation"), ticks * 3);
     assert_eq!(count("command"), ticks * 3);
     assert_eq!(count("decide"), ticks * 3);
-    assert_eq!(count("tick"), ticks);
+    // The first tick's reaction is the robots' start-up, and is left out.
+    assert_eq!(count("tick"), ticks - 1);
     assert_eq!(count("step"), ticks);
     assert_eq!(count("physics"), ticks);
     assert!(count("plan") >= 3, "every brain planned at least once");

@@ -319,11 +319,12 @@ struct ChaosArgs {
     /// Realtime at this speedup instead of lockstep.
     #[arg(long)]
     speedup: Option<f64>,
-    /// The supervisor's --respawn: never, on-failure or always.
+    /// The supervisor's --respawn: never or on-failure.
     #[arg(long, default_value = "on-failure")]
     respawn: String,
-    /// How long stop-robot stops a robot, ms (longer than --lockstep-timeout-s: it is
-    /// declared dead, and rejoins after SIGCONT).
+    /// How long stop-robot stops a robot, ms: shorter than --lockstep-timeout-s, nobody
+    /// dies; longer, it is declared dead, and it is resumed (SIGCONT) as soon as it is, or
+    /// after this long if sooner, and rejoins.
     #[arg(long, default_value_t = 1500)]
     stop_ms: u64,
     /// The world's lockstep timeout, s.
@@ -358,9 +359,9 @@ fn run_chaos(args: &ChaosArgs) -> Result<(), String> {
         .speedup
         .map(|s| bounded("--speedup", s, SPEEDUP))
         .transpose()?;
-    if !["never", "on-failure", "always"].contains(&args.respawn.as_str()) {
+    if !["never", "on-failure"].contains(&args.respawn.as_str()) {
         return Err(format!(
-            "--respawn: `{}` is not never, on-failure or always",
+            "--respawn: `{}` is not never or on-failure",
             args.respawn
         ));
     }
@@ -425,8 +426,8 @@ struct LatencyArgs {
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
-    /// The robots' policy, as robot-agent's --policy.
-    #[arg(long, default_value = "greedy")]
+    /// The robots' policy, as robot-agent's --policy (greedy measures the transport alone).
+    #[arg(long, default_value = "hybrid-q")]
     policy: String,
     /// Learning budget T_b, in episodes per plan (hybrid-q).
     #[arg(long, default_value_t = 400)]

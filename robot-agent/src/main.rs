@@ -4,7 +4,8 @@
 //! the world's sensation event wakes it, validates the newest sensation, asks its policy
 //! for a command, and publishes the command on its own command service. It exits 0 when
 //! the episode is over, 2 on bad input, 3 when the world-server goes silent, 4 when the
-//! world declared it dead (it stopped answering in time). Bad input is one line on stderr
+//! world declared it dead and the episode is over (while it goes on, a robot declared
+//! dead asks to rejoin), 5 when the run fails (iceoryx2, or no such robot in the arena). Bad input is one line on stderr
 //! naming the flag, the value and the allowed range (a malformed command line too);
 //! `--check` checks every flag as a run would and exits, joining no team.
 
@@ -190,7 +191,7 @@ fn main() -> ExitCode {
         Ok(Exit::EpisodeOver | Exit::Terminated) => ExitCode::SUCCESS,
         Ok(Exit::WorldSilent) => ExitCode::from(3),
         Ok(Exit::DeclaredDead) => ExitCode::from(4),
-        Err(e) => bad_input(&format!("robot {}: {e}", cli.id)),
+        Err(e) => runtime_failure(&format!("robot {}: {e}", cli.id)),
     }
 }
 
@@ -226,6 +227,13 @@ fn flag_range(flag: &str) -> Option<String> {
         "--brain-seed" => Some(range_text(&(0..=u64::MAX))),
         _ => None,
     }
+}
+
+/// One line on stderr and exit code 5: the run failed (iceoryx2, the arena), not its
+/// input, so a supervisor may try again.
+fn runtime_failure(message: &str) -> ExitCode {
+    let _ = writeln!(std::io::stderr(), "robot-agent: {message}");
+    ExitCode::from(5)
 }
 
 fn bad_input(message: &str) -> ExitCode {

@@ -20,12 +20,12 @@ pub trait Policy: Send {
     /// Decides robot `me`'s command for `sensation`, which has been validated.
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision;
 
-    /// Switches the team objective from tick `from_tick` on. Policies without an
-    /// objective ignore it.
     /// The world restarted from a snapshot older than the last tick answered: what the
     /// policy expected next may never come (the default ignores it).
     fn world_rewound(&mut self) {}
 
+    /// Switches the team objective from tick `from_tick` on. Policies without an
+    /// objective ignore it.
     fn switch_goal(&mut self, _goal: protocol::team::TeamGoal, _from_tick: u64) {}
 
     /// What the robot intends right now, for the experiments' conflict measures. It is

@@ -197,7 +197,7 @@ fn spin_us_and_profile_are_refused_naming_flag_value_and_range() {
         ),
         (
             vec!["--id", "0", "--profile", "/dev/null/x"],
-            "--profile /dev/null/x: cannot create it: Not a directory (os error 20)",
+            "--profile /dev/null/x: cannot create it: /dev/null is not a directory",
         ),
     ] {
         refused(&args, error);

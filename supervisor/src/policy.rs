@@ -8,11 +8,9 @@ use std::time::Duration;
 pub enum Respawn {
     /// Never: a robot that ends stays gone (the world declares it dead).
     Never,
-    /// When it fails: killed by a signal, or an exit code but 0 (done) and 2 (bad input,
-    /// which would fail again).
+    /// When it fails: killed by a signal, or an exit code but 0 (done), 2 (bad input,
+    /// which would fail again) and 4 (it left, declared dead, at the episode's end).
     OnFailure,
-    /// Whenever it ends while the episode goes on, unless its input was bad.
-    Always,
 }
 
 /// How a process ended.
@@ -67,22 +65,17 @@ pub struct RestartPolicy {
 
 /// Exit code of a process refused its input: restarting it would fail the same way.
 const BAD_INPUT: i32 = 2;
+/// A robot's exit code when it leaves declared dead once the episode is over.
+const LEFT_DEAD: i32 = 4;
 
 impl RestartPolicy {
     /// What to do about robot process that ended `ending`, restarted `restarts` times
     /// already.
     pub fn robot(&self, ending: Ending, restarts: u32) -> Verdict {
-        let failed = !matches!(ending, Ending::Code(0));
-        let wanted = match self.respawn {
-            Respawn::Never => false,
-            Respawn::OnFailure => failed,
-            Respawn::Always => true,
-        };
-        match ending {
-            Ending::Code(BAD_INPUT) => Verdict::GiveUp,
-            Ending::Code(0) if !wanted => Verdict::Done,
-            _ if wanted => self.within_limit(restarts),
-            _ => Verdict::GiveUp,
+        match (ending, self.respawn) {
+            (Ending::Code(0 | LEFT_DEAD), _) => Verdict::Done,
+            (Ending::Code(BAD_INPUT), _) | (_, Respawn::Never) => Verdict::GiveUp,
+            (_, Respawn::OnFailure) => self.within_limit(restarts),
         }
     }
 
@@ -147,10 +140,10 @@ mod tests {
             policy(Respawn::Never).robot(Ending::Code(0), 0),
             Verdict::Done
         );
-        let always = policy(Respawn::Always);
         assert_eq!(
-            always.robot(Ending::Code(0), 1),
-            Verdict::Restart(Duration::from_millis(200))
+            on_failure.robot(Ending::Code(4), 0),
+            Verdict::Done,
+            "left, declared dead, at the end"
         );
     }
 

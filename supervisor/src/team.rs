@@ -88,6 +88,8 @@ pub struct Team {
     snapshot_file: PathBuf,
     world_code: Option<i32>,
     interrupted: bool,
+    /// A process could not be started.
+    failed: bool,
 }
 
 /// 128 random bits from the OS per robot: who is robot K (docs/ARCHITECTURE.md, Identity).
@@ -133,6 +135,7 @@ impl Team {
             events,
             world_code: None,
             interrupted: false,
+            failed: false,
         })
     }
 
@@ -141,9 +144,19 @@ impl Team {
         let mut interrupt = signal(SignalKind::interrupt()).map_err(|e| e.to_string())?;
         let mut terminate = signal(SignalKind::terminate()).map_err(|e| e.to_string())?;
         let _ = std::fs::remove_file(&self.snapshot_file);
-        self.start(Who::World)?;
-        for id in 0..self.plan.robots {
-            self.start(Who::Robot(id))?;
+        // An earlier run's summary must not pass for this one's.
+        let _ = std::fs::remove_file(&self.summary_file);
+        let everyone: Vec<Who> = std::iter::once(Who::World)
+            .chain((0..self.plan.robots).map(Who::Robot))
+            .collect();
+        for who in everyone {
+            if let Err(e) = self.start(who) {
+                // Whoever started is ended in order, and cleaned up after.
+                warn!("{e}");
+                self.failed = true;
+                self.stop("a process could not start");
+                break;
+            }
         }
         while !self.finished() {
             let wake = self.next_wake();
@@ -157,8 +170,9 @@ impl Team {
         Ok(self.finish())
     }
 
+    /// Done once nobody runs and nobody will be started again.
     fn finished(&self) -> bool {
-        self.phase != Phase::Running && self.running.is_empty()
+        self.running.is_empty() && (self.phase != Phase::Running || self.pending.is_empty())
     }
 
     fn next_wake(&self) -> Instant {
@@ -177,14 +191,20 @@ impl Team {
     /// Starts `who`; a world that restarts resumes from its snapshot, if it wrote one.
     fn start(&mut self, who: Who) -> Result<(), String> {
         let mut command = self.command(who);
-        // SAFETY: prctl is async-signal-safe and touches only the child being spawned.
+        // SAFETY: getpid cannot fail.
+        let supervisor = unsafe { libc::getpid() };
+        // SAFETY: prctl and getppid are async-signal-safe and touch only the child being
+        // spawned.
         unsafe {
-            command.pre_exec(|| {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 {
-                    Ok(())
-                } else {
-                    Err(std::io::Error::last_os_error())
+            command.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                    return Err(std::io::Error::last_os_error());
                 }
+                // The supervisor died before prctl took effect: nobody would end us.
+                if libc::getppid() != supervisor {
+                    return Err(std::io::Error::other("the supervisor is gone"));
+                }
+                Ok(())
             });
         }
         let mut child = command
@@ -319,6 +339,11 @@ impl Team {
             *self.restarts.entry(who).or_insert(0) += 1;
             if let Err(e) = self.start(who) {
                 warn!("{e}");
+                if who == Who::World {
+                    // No world, no episode: end it.
+                    self.failed = true;
+                    self.phase = Phase::Ending(Instant::now());
+                }
             } else {
                 let pid = self.running.get(&who).map_or(0, |r| r.pid);
                 self.event(who, "restarted", pid, None);
@@ -331,23 +356,20 @@ impl Team {
         }
     }
 
-    /// A SIGINT or SIGTERM for the supervisor: the world ends its episode (and writes its
-    /// summary), the robots shut down, and after each deadline the next signal goes out.
-    fn stop(&mut self, signal_name: &str) {
+    /// A SIGINT or SIGTERM for the supervisor (or a process that could not start): every
+    /// child gets SIGINT (the world ends its episode and writes its summary), and after
+    /// each deadline the next signal goes out.
+    fn stop(&mut self, why: &str) {
         if matches!(self.phase, Phase::Stopping { .. }) {
             return;
         }
-        info!("{signal_name}: stopping the team");
+        info!("{why}: stopping the team");
         self.interrupted = true;
         self.pending.clear();
-        for (who, running) in &self.running {
-            let signal = if *who == Who::World {
-                libc::SIGINT
-            } else {
-                libc::SIGTERM
-            };
+        for running in self.running.values() {
+            // The world ends its episode and writes its summary; robots shut down.
             let _ = running.signals.send(libc::SIGCONT);
-            let _ = running.signals.send(signal);
+            let _ = running.signals.send(libc::SIGINT);
         }
         self.phase = Phase::Stopping {
             stage: 0,
@@ -401,7 +423,9 @@ impl Team {
         if let Err(e) = protocol::ipc::remove_namespace_files(&self.plan.namespace) {
             warn!("removing the namespace's files: {e}");
         }
-        let exit_code = if self.interrupted {
+        let exit_code = if self.failed {
+            2
+        } else if self.interrupted {
             130
         } else {
             match self.world_code {

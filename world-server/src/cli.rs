@@ -11,6 +11,7 @@ use protocol::messages::RobotSecret;
 use protocol::Namespace;
 use world_server::referee::{Pace, Referee};
 use world_server::scenario::{Scenario, ScenarioSpec, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
+use world_server::snapshot::MAX_BYTES;
 
 /// The default scenario, built in so that the binary runs from anywhere.
 const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
@@ -295,7 +296,7 @@ impl Cli {
             within("--spin-us", self.spin_us, protocol::ipc::SPIN_US).map_err(|e| e.to_string())?;
         let scenario = spec.build(seed);
         let resume = match &self.resume {
-            Some(path) => Some(resumable(path, &scenario, clock)?),
+            Some(path) => Some(resumable(path, &scenario, clock, &link_faults)?),
             None => None,
         };
         Ok(Setup {
@@ -324,8 +325,21 @@ fn check_snapshot_file(path: &Path) -> Result<(), String> {
 
 /// The snapshot at `path`, checked: it decodes, and it is of this scenario (and seed) and
 /// clock, so that a restarted world resumes its own episode.
-fn resumable(path: &Path, scenario: &Scenario, clock: Clock) -> Result<Vec<u8>, String> {
+fn resumable(
+    path: &Path,
+    scenario: &Scenario,
+    clock: Clock,
+    link_faults: &protocol::faults::LinkFaults,
+) -> Result<Vec<u8>, String> {
     let what = |problem: String| format!("--resume {}: {problem}", path.display());
+    let size = std::fs::metadata(path)
+        .map_err(|e| what(format!("cannot read it: {e}")))?
+        .len();
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) || size > MAX_BYTES as u64 {
+        return Err(what(format!(
+            "not a snapshot file of at most {MAX_BYTES} bytes ({size} bytes)"
+        )));
+    }
     let bytes = std::fs::read(path).map_err(|e| what(format!("cannot read it: {e}")))?;
     let referee = Referee::resume(&bytes).map_err(|e| what(e.to_string()))?;
     let theirs = referee.world().scenario();
@@ -348,6 +362,12 @@ fn resumable(path: &Path, scenario: &Scenario, clock: Clock) -> Result<Vec<u8>, 
             "the snapshot's clock is {:?}, not {}",
             referee.pace(),
             clock.label()
+        )));
+    }
+    let theirs = referee.link_faults().cloned().unwrap_or_default();
+    if &theirs != link_faults {
+        return Err(what(format!(
+            "the snapshot's --link-faults is `{theirs}`, not `{link_faults}`"
         )));
     }
     Ok(bytes)
@@ -386,6 +406,16 @@ pub fn beside(path: &Path, suffix: &str) -> Option<PathBuf> {
     };
     let pid = std::process::id();
     Some(dir.join(format!(".{}.{pid}.{suffix}", name.to_string_lossy())))
+}
+
+/// As [`beside`], without the pid: the same name for every process (`.<name>.<suffix>`).
+pub fn beside_shared(path: &Path, suffix: &str) -> Option<PathBuf> {
+    let name = path.file_name()?;
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    Some(dir.join(format!(".{}.{suffix}", name.to_string_lossy())))
 }
 
 /// Whether the summary can be written to `path` at the end of the episode, checked before

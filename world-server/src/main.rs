@@ -5,8 +5,8 @@
 //! summary as JSON on stdout. Logs go to stderr.
 //!
 //! Exit codes: 0 completed, 1 the episode failed (time limit, or no robot left),
-//! 2 bad input (a flag, the scenario), an IPC failure, or a summary that could not be
-//! written, 130 interrupted. Every failure is one line on stderr, `world-server: …`,
+//! 2 bad input (a flag, the scenario) or a summary that could not be written, 5 an IPC
+//! failure during the run, 130 interrupted. Every failure is one line on stderr, `world-server: …`,
 //! naming the flag or key, the value and what is allowed (a malformed command line too:
 //! `--help` gives the usage).
 //!
@@ -85,7 +85,11 @@ fn main() -> ExitCode {
     }
     match result {
         Ok(outcome) => report(&setup, &outcome),
-        Err(error) => fail(&error.to_string()),
+        // Not bad input: the run failed, and a supervisor may try again.
+        Err(error) => {
+            let _ = writeln!(io::stderr(), "world-server: {error}");
+            ExitCode::from(5)
+        }
     }
 }
 
@@ -196,11 +200,16 @@ fn report(setup: &cli::Setup, outcome: &server::Outcome) -> ExitCode {
 
 /// Writes `bytes` to `path` atomically: to a temporary file in the same directory, synced,
 /// then renamed onto `path`. The temporary file does not outlive a failure. With
-/// `replace_stale`, a temporary file left by a process killed mid-write is removed first
-/// (snapshots: the world-server that left it is gone); otherwise it is an error.
+/// `replace_stale` (snapshots: one writer at a time), the temporary file's name holds no
+/// pid, so that one left by a world-server killed mid-write is found and removed first;
+/// otherwise it is this process's own, and a file there already is an error.
 pub(crate) fn write_atomically(path: &Path, bytes: &[u8], replace_stale: bool) -> io::Result<()> {
-    let temp = cli::beside(path, "tmp")
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "names no file"))?;
+    let temp = if replace_stale {
+        cli::beside_shared(path, "tmp")
+    } else {
+        cli::beside(path, "tmp")
+    }
+    .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "names no file"))?;
     if replace_stale {
         match std::fs::remove_file(&temp) {
             Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(e),

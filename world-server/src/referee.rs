@@ -236,6 +236,11 @@ impl Referee {
         self.pace
     }
 
+    /// The lossy links' specification, if the links are lossy.
+    pub fn link_faults(&self) -> Option<&LinkFaults> {
+        self.link_faults.as_ref().map(CommandSchedule::faults)
+    }
+
     pub fn status(&self) -> EpisodeStatus {
         self.world.status()
     }

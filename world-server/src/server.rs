@@ -147,15 +147,21 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
     })
 }
 
-/// Cleans up every dead node of `namespace` (a crashed process's), waiting a moment for
-/// each.
-fn sweep_dead_nodes_of(namespace: &Namespace) {
+/// Cleans up every dead node of `namespace` (a crashed process's), or only those named
+/// `only`, waiting a moment for each.
+fn sweep_dead_nodes_of(namespace: &Namespace, only: Option<&str>) {
     let Ok(config) = services::config(namespace) else {
         return;
     };
     let listed = Node::<ipc::Service>::list(&config, |state| {
         if let NodeState::Dead(view) = state {
-            report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
+            let named = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_owned());
+            if only.is_none() || named.as_deref() == only {
+                report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
+            }
         }
         CallbackProgression::Continue
     });
@@ -180,10 +186,14 @@ struct Session<'a> {
     published_tick: Option<u64>,
     /// The tick this process started at: 0, or a resumed snapshot's.
     first_tick: u64,
+    /// When the published tick first went out.
+    first_published_ns: u64,
     /// Dead robots whose process asked to rejoin during this tick.
     rejoining: Vec<usize>,
     /// The pid of each robot's process, as its accepted commands say.
     pids: Vec<Option<u32>>,
+    /// Deposits when the last snapshot was written.
+    snapshot_deposits: usize,
     /// When the first and the last step were taken.
     steps: Option<(Instant, Instant, u64)>,
     deadlines: Vec<Deadline>,
@@ -193,8 +203,9 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
     let robots = setup.scenario.robots.len();
     let secrets = setup.secrets.clone();
     // A world-server restarted after a crash finds its predecessor's node dead, holding
-    // the sensation service's one publisher: clear it away first.
-    sweep_dead_nodes_of(&setup.namespace);
+    // the sensation service's one publisher: clear it away first (only the world's:
+    // robots' dead nodes are its to find during the episode).
+    sweep_dead_nodes_of(&setup.namespace, Some(&setup.namespace.world_node()));
     let ports = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
     let timing = &setup.scenario.timing;
     let mut liveness = Liveness::new(
@@ -232,6 +243,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         }
     }
     let first_tick = referee.tick();
+    let first_deposits = referee.world().deposited();
     let mut session = Session {
         ports,
         referee,
@@ -242,8 +254,10 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
         tick_published_ns: None,
         published_tick: None,
         first_tick,
+        first_published_ns: 0,
         rejoining: Vec::new(),
         pids: vec![None; robots],
+        snapshot_deposits: first_deposits,
         steps: None,
         deadlines: (0..robots)
             .map(|robot| Deadline {
@@ -373,7 +387,11 @@ impl Session<'_> {
         self.log_refused(&refused);
         self.rejoin_waiting();
         if let Some((_, every)) = self.setup.snapshots {
-            if self.referee.tick().is_multiple_of(every) {
+            // Also at every deposit: a restart must never undo one (the team would
+            // deposit that object again, and a real one cannot be).
+            let deposited = self.referee.world().deposited();
+            if self.referee.tick().is_multiple_of(every) || deposited != self.snapshot_deposits {
+                self.snapshot_deposits = deposited;
                 self.write_snapshot();
             }
         }
@@ -428,12 +446,16 @@ impl Session<'_> {
     fn publish_sensation(&mut self) -> Result<(), IpcError> {
         let _span = profile::span("publish");
         let mut sensation = self.referee.sensation();
-        sensation.stamp.monotonic_ns = clock::monotonic_ns();
-        // A re-send (housekeeping) is not the tick's publication.
-        if self.published_tick != Some(sensation.stamp.tick) {
-            self.published_tick = Some(sensation.stamp.tick);
-            self.tick_published_ns = Some(sensation.stamp.monotonic_ns);
+        // A re-send (housekeeping, start-up) keeps the tick's first publication as its
+        // stamp: a robot that takes it late shows its whole wait.
+        let tick = sensation.stamp.tick;
+        if self.published_tick != Some(tick) {
+            self.published_tick = Some(tick);
+            self.first_published_ns = clock::monotonic_ns();
+            // The first tick's reaction is the robots' start-up: not a tick's.
+            self.tick_published_ns = (tick != self.first_tick).then_some(self.first_published_ns);
         }
+        sensation.stamp.monotonic_ns = self.first_published_ns;
         let sample = self
             .ports
             .sensation
@@ -715,7 +737,7 @@ impl Session<'_> {
     /// At the end: cleans up every dead node of the namespace, started or not, waiting a
     /// moment for each (a first attempt during the episode may have been interrupted).
     fn sweep_dead_nodes(&self) {
-        sweep_dead_nodes_of(&self.setup.namespace);
+        sweep_dead_nodes_of(&self.setup.namespace, None);
     }
 
     fn declare_dead(&mut self, robot: usize, cause: DeathCause) {

@@ -83,6 +83,11 @@ impl World {
         self.status
     }
 
+    /// Deposits so far.
+    pub fn deposited(&self) -> usize {
+        self.deposited
+    }
+
     pub fn robot_count(&self) -> usize {
         self.robots.len()
     }

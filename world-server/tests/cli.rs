@@ -248,7 +248,7 @@ fn spin_us_is_refused_outside_its_range_naming_flag_value_and_range() {
 
 #[test]
 fn a_profile_directory_that_cannot_be_created_is_refused_before_anything_starts() {
-    let error = "--profile /dev/null/x: cannot create it: Not a directory (os error 20)";
+    let error = "--profile /dev/null/x: cannot create it: /dev/null is not a directory";
     refused(&["--profile", "/dev/null/x"], error);
     refused(&["--profile", "/dev/null/x", "--check"], error);
     refused(
@@ -433,7 +433,7 @@ fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
     wait_until_up(&namespace);
     let output = command(&namespace, &["--team-size", "1"]).output().unwrap();
     let (code, stdout, stderr) = decode(output);
-    assert_eq!(code, Some(2), "{stderr}");
+    assert_eq!(code, Some(5), "an IPC failure, not bad input: {stderr}");
     assert!(stdout.is_empty());
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(

@@ -47,6 +47,12 @@ impl SensationFaults {
     /// Only a new tick draws a fault: a re-send of a tick already seen shows the robot's
     /// current view (for the newest tick, exactly its first delivery) with no fault.
     pub fn apply(&mut self, robot: usize, received: Sensation) -> Delivered {
+        if self.view.is_some_and(|view| view.epoch != received.epoch) {
+            // A restarted world (a new epoch) may be back at an older tick: what was
+            // received from its predecessor is no view of it.
+            self.view = None;
+            self.received.clear();
+        }
         if received.status().is_over() {
             return self.deliver(received, Fault::None);
         }
@@ -111,14 +117,22 @@ impl SensationFaults {
     }
 }
 
-/// `content`'s perception under `received`'s stamp, simulated time and episode status.
+/// `content`'s perception under `received`'s header: its stamp, simulated time, episode
+/// status and epoch, and who is in the team (each robot's `alive` and `incarnation`: the
+/// world's word on membership, which every brain must see at the same tick).
 fn restamped(content: &Sensation, received: &Sensation) -> Sensation {
-    Sensation {
+    let mut delivered = Sensation {
         stamp: received.stamp,
         sim_time_s: received.sim_time_s,
         episode: received.episode,
+        epoch: received.epoch,
         ..*content
+    };
+    for (view, now) in delivered.robots.iter_mut().zip(&received.robots) {
+        view.alive = now.alive;
+        view.incarnation = now.incarnation;
     }
+    delivered
 }
 
 /// A robot's link with sensation faults: sensations go through [`SensationFaults`];

@@ -78,8 +78,8 @@ pub fn ping(
             .map_err(|e| ipc_error("notify the echo")(&e))?;
         Ok(sent_ns)
     };
-    let started = Instant::now();
     for tick in 0..=rounds {
+        let started = Instant::now();
         let sent_ns = send(tick)?;
         if tick > 0 {
             spin_until(spin, || answers.has_samples().unwrap_or(true));
@@ -102,10 +102,10 @@ pub fn ping(
                 }
                 break;
             }
-            if started.elapsed() > PATIENCE && tick == 0 {
+            if started.elapsed() > PATIENCE {
                 return Err(IpcError {
                     what: "wait for the echo".into(),
-                    detail: format!("no answer in {PATIENCE:?}"),
+                    detail: format!("no answer to round {tick} in {PATIENCE:?}"),
                 });
             }
             if tick == 0 {

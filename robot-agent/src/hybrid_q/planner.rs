@@ -10,6 +10,7 @@
 //! computes at the start, in the calling thread (for in-process use, where the episodes
 //! already run in parallel).
 
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use brain::hybrid_state::StateKey;
@@ -46,21 +47,51 @@ fn plan_profiled(view: &View, config: &BrainConfig, table: &mut Table) -> TeamPl
 #[derive(Default)]
 pub struct ThreadPlanner {
     worker: Option<JoinHandle<Planned>>,
+    /// A plan made inline, when no thread could be started.
+    done: Option<Planned>,
 }
 
 impl Planner for ThreadPlanner {
-    fn start(&mut self, view: View, config: BrainConfig, mut table: Table) {
-        let worker = std::thread::Builder::new()
+    fn start(&mut self, view: View, config: BrainConfig, table: Table) {
+        // A plan abandoned (the team changed) still ends before the next starts: no
+        // stray worker keeps a core.
+        if let Some(abandoned) = self.worker.take() {
+            let _ = abandoned.join();
+        }
+        self.done = None;
+        // The inputs wait in a slot the worker takes them from: if no thread can be
+        // started, they are still here to plan with.
+        let inputs = Arc::new(Mutex::new(Some((view, config, table))));
+        let for_worker = Arc::clone(&inputs);
+        let spawned = std::thread::Builder::new()
             .name("planner".into())
             .spawn(move || {
+                let taken = for_worker.lock().map(|mut slot| slot.take());
+                let (view, config, mut table) = taken
+                    .ok()
+                    .flatten()
+                    .expect("the inputs wait for the worker");
                 let team = plan_profiled(&view, &config, &mut table);
                 (team, table, view)
-            })
-            .expect("the system can start the planner's thread");
-        self.worker = Some(worker);
+            });
+        match spawned {
+            Ok(worker) => self.worker = Some(worker),
+            // No thread to be had (a loaded machine): plan here, as in-process.
+            Err(e) => {
+                tracing::warn!("cannot start the planner's thread ({e}); planning inline");
+                let taken = inputs.lock().map(|mut slot| slot.take());
+                if let Ok(Some((view, config, mut table))) = taken {
+                    let team = plan_profiled(&view, &config, &mut table);
+                    self.done = Some((team, table, view));
+                }
+            }
+        }
     }
 
     fn take(&mut self) -> Option<Planned> {
+        if let Some(done) = self.done.take() {
+            return Some(done);
+        }
         let worker = self.worker.take()?;
         Some(worker.join().expect("the planner does not panic"))
     }

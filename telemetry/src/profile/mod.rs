@@ -89,13 +89,28 @@ pub struct Profile {
 }
 
 impl Profile {
-    /// The profile of `process` into directory `dir`, which is created if need be (with
-    /// its `parts/`). The error names the directory and why it cannot be used.
+    /// The profile of `process` into directory `dir`, checked but not created: the part
+    /// is written (and `dir/parts/` created) only when the process ends, so a run that
+    /// only checks its flags leaves nothing. The file is named after the process and its
+    /// pid: a restarted process adds its part beside its predecessor's. The error names
+    /// the directory and why it cannot be used.
     pub fn new(dir: &Path, process: Process) -> Result<Self, String> {
-        let parts = dir.join(PARTS_DIR);
-        std::fs::create_dir_all(&parts)
-            .map_err(|e| format!("--profile {}: cannot create it: {e}", dir.display()))?;
-        let part = parts.join(format!("{}.json", process.file_stem()));
+        let unusable =
+            |why: String| format!("--profile {}: cannot create it: {why}", dir.display());
+        // The nearest part of the path that exists must be a directory.
+        let existing = dir
+            .ancestors()
+            .find(|a| a.as_os_str().is_empty() || a.exists());
+        if let Some(existing) = existing.filter(|a| !a.as_os_str().is_empty()) {
+            if !existing.is_dir() {
+                return Err(unusable(format!(
+                    "{} is not a directory",
+                    existing.display()
+                )));
+            }
+        }
+        let name = format!("{}.{}.json", process.file_stem(), std::process::id());
+        let part = dir.join(PARTS_DIR).join(name);
         Ok(Self { part, process })
     }
 

@@ -104,6 +104,10 @@ impl Part {
     /// Writes the part to `path` whole or not at all (a temporary file, renamed).
     pub fn write(&self, path: &Path) -> Result<(), String> {
         let text = serde_json::to_vec(self).map_err(|e| format!("encoding the profile: {e}"))?;
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
         let temporary = path.with_extension("json.partial");
         std::fs::write(&temporary, text)
             .and_then(|()| std::fs::rename(&temporary, path))

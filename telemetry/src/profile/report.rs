@@ -19,7 +19,7 @@ use super::PARTS_DIR;
 pub const STAGES: &[(&str, &str, &str)] = &[
     ("sensation", "robot", "flight: the world's stamp of tick t → the robot takes the sensation of t"),
     ("command", "world", "flight: the robot's stamp → the world takes its command"),
-    ("tick", "world", "reaction: the world publishes tick t → the last live robot's command for t is in"),
+    ("tick", "world", "reaction: the world publishes tick t → the last live robot's command for t is in (not the first tick: start-up)"),
     ("decide", "robot", "the policy's decision for one tick (perceive included)"),
     ("perceive", "robot", "ES: the sensation as the robot perceives it (noise, memory)"),
     ("plan", "robot", "one plan on the planner's worker: NP, DP and rescheduling"),
