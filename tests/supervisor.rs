@@ -3,16 +3,16 @@
 
 use std::time::{Duration, Instant};
 
+use protocol::supervision::{EventKind, SupervisorEvent};
 use protocol::Namespace;
 use serde_json::Value;
 use thinkalike::harness::{binaries, unique_namespace};
 
 fn started_pids(events: &str) -> Vec<i32> {
-    events
-        .lines()
-        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-        .filter(|e| e["event"] == "started")
-        .filter_map(|e| e["pid"].as_i64().map(|p| p as i32))
+    SupervisorEvent::parse_all(events)
+        .into_iter()
+        .filter(|e| e.event == EventKind::Started)
+        .map(|e| e.pid as i32)
         .collect()
 }
 

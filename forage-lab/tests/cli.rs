@@ -375,3 +375,43 @@ fn profile_without_parts_is_refused_naming_the_parts_directory() {
     assert!(!dir.join("trace.json").exists(), "nothing was merged");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn chaos_refuses_bad_flags_before_starting_anything() {
+    let dir = out_dir("chaos");
+    let out = dir.to_str().unwrap();
+    for (args, error) in [
+        (
+            vec!["--fault", "bogus"],
+            "--fault: unknown fault `bogus`; expected one of: kill-robot, stop-robot, kill-world, drop, delay, duplicate, mixed",
+        ),
+        (
+            vec!["--fault", "drop", "--episodes", "0"],
+            "--episodes: 0 is outside the allowed range [1, 10000]",
+        ),
+        (
+            vec!["--fault", "drop", "--rate", "1.5"],
+            "--rate: 1.5 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["--fault", "drop", "--respawn", "always"],
+            "--respawn: `always` is not never or on-failure",
+        ),
+        (
+            vec!["--fault", "drop", "--ticks", "5-2"],
+            "--ticks: `5-2` is not A-B with 1 <= A <= B <= 1000000",
+        ),
+        (
+            vec!["--fault", "drop", "--stop-ms", "0"],
+            "--stop-ms: 0 is outside the allowed range [1, 60000]",
+        ),
+    ] {
+        let mut all = vec!["chaos", "--out", out];
+        all.extend(args);
+        let (code, stdout, stderr) = forage_lab(&all);
+        assert_eq!(code, Some(2), "{all:?}: {stderr}");
+        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{all:?}");
+        assert!(stdout.is_empty(), "{all:?}: {stdout}");
+    }
+    assert!(!dir.exists(), "nothing started, nothing written");
+}

@@ -11,6 +11,7 @@ use std::process::{ExitStatus, Stdio};
 use std::time::Duration;
 
 use protocol::messages::RobotSecret;
+use protocol::supervision::{EventKind, SupervisorEvent};
 use rand::RngCore;
 use tokio::process::Command;
 use tokio::signal::unix::{signal, SignalKind};
@@ -231,7 +232,7 @@ impl Team {
             }
         });
         self.running.insert(who, Running { pid, signals });
-        self.event(who, "started", pid, None);
+        self.event(who, EventKind::Started, pid, None);
         Ok(())
     }
 
@@ -290,7 +291,7 @@ impl Team {
                 Ending::Code(-1)
             }
         };
-        self.event(who, "exited", pid, Some(ending));
+        self.event(who, EventKind::Exited, pid, Some(ending));
         if self.phase != Phase::Running {
             if who == Who::World {
                 self.record_world_code(ending);
@@ -346,7 +347,7 @@ impl Team {
                 }
             } else {
                 let pid = self.running.get(&who).map_or(0, |r| r.pid);
-                self.event(who, "restarted", pid, None);
+                self.event(who, EventKind::Restarted, pid, None);
             }
         }
         match self.phase {
@@ -395,19 +396,18 @@ impl Team {
         };
     }
 
-    fn event(&mut self, who: Who, event: &str, pid: u32, ending: Option<Ending>) {
+    fn event(&mut self, who: Who, event: EventKind, pid: u32, ending: Option<Ending>) {
         let Some(file) = &mut self.events else {
             return;
         };
-        let mut line = serde_json::json!({
-            "t_ns": protocol::clock::monotonic_ns(),
-            "process": who.to_string(),
-            "event": event,
-            "pid": pid,
-        });
-        if let Some(ending) = ending {
-            line["ending"] = ending.to_string().into();
+        let line = SupervisorEvent {
+            t_ns: protocol::clock::monotonic_ns(),
+            process: who.to_string(),
+            event,
+            pid,
+            ending: ending.map(|e| e.to_string()),
         }
+        .to_line();
         if let Err(e) = writeln!(file, "{line}") {
             warn!("--events: {e}");
         }

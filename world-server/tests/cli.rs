@@ -452,3 +452,69 @@ fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
     assert_eq!(code, Some(1), "the first world ran its episode: {stderr}");
     assert!(left.is_empty(), "{left:?}");
 }
+
+#[test]
+fn snapshot_resume_and_link_fault_flags_are_checked_before_anything_starts() {
+    refused(
+        &["--snapshot-every", "0", "--check"],
+        "--snapshot-every: 0 is outside the allowed range [1, 1728000]",
+    );
+    refused(
+        &["--snapshot", "/dev/null/x", "--check"],
+        "--snapshot /dev/null/x: cannot write there: Not a directory (os error 20)",
+    );
+    refused(
+        &["--resume", "/nonexistent-snapshot", "--check"],
+        "--resume /nonexistent-snapshot: cannot read it: No such file or directory (os error 2)",
+    );
+    refused(
+        &["--link-faults", "drop=1.5", "--check"],
+        "--link-faults: drop=1.5 is outside the allowed range [0, 1]",
+    );
+    refused(
+        &["--link-faults", "drop=0.6,delay=0.6"],
+        "--link-faults: the rates drop + delay + duplicate + reorder sum to 1.2, more than 1 (a message suffers at most one fault)",
+    );
+}
+
+#[test]
+fn a_snapshot_resumes_only_its_own_episode() {
+    let dir = scratch_dir("resume");
+    let snapshot = dir.join("world.snapshot");
+    // A lone world writes its first snapshot at the start, then waits for its robots.
+    let namespace = unique_namespace();
+    let snapshot_arg = snapshot.to_str().unwrap();
+    let args = [
+        "--team-size",
+        "1",
+        "--seed",
+        "5",
+        "--startup-timeout-s",
+        "0.5",
+        "--snapshot",
+        snapshot_arg,
+    ];
+    let (_code, _stdout, _stderr, left) = run_in(&namespace, &args);
+    assert!(left.is_empty(), "{left:?}");
+    assert!(snapshot.is_file(), "the snapshot was written");
+    let resume = |extra: &[&str]| {
+        let mut all = vec!["--team-size", "1", "--resume", snapshot_arg, "--check"];
+        all.extend(extra);
+        world_server(&all)
+    };
+    let (code, stderr) = resume(&["--seed", "5", "--startup-timeout-s", "0.5"]);
+    assert_eq!(code, Some(0), "its own episode: {stderr}");
+    let (code, stderr) = resume(&["--seed", "6", "--startup-timeout-s", "0.5"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("the snapshot is of scenario `default`, seed 5"),
+        "{stderr}"
+    );
+    let (code, stderr) = resume(&["--seed", "5", "--startup-timeout-s", "0.5", "--realtime"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("the snapshot's clock is Lockstep"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

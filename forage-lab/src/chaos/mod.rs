@@ -277,10 +277,9 @@ fn run_episode(chaos: &Chaos, plan: &EpisodePlan, bin: &Path) -> Result<Row, Str
     let summary: Option<Summary> = std::fs::read_to_string(&files.summary)
         .ok()
         .and_then(|text| serde_json::from_str(&text).ok());
-    let events = std::fs::read_to_string(&files.events).unwrap_or_default();
-    let restarts = events
-        .lines()
-        .filter(|l| l.contains("\"restarted\""))
+    let restarts = observe::events_of(&files.events)
+        .iter()
+        .filter(|e| e.event == protocol::supervision::EventKind::Restarted)
         .count();
     let world_exit = observed
         .fault_ns

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use protocol::clock::monotonic_ns;
 use protocol::ipc::watch::Watcher;
+use protocol::supervision::{EventKind, SupervisorEvent};
 use protocol::{EpisodeStatus, ObjectState, Sensation};
 
 use super::{Chaos, EpisodePlan, Supervised, EPISODE_TIMEOUT};
@@ -75,25 +76,26 @@ pub(super) fn watch_until_up(
     Ok(None)
 }
 
-/// The pid the supervisor last started `process` with, from its `--events` log.
-pub(super) fn pid_of(events: &Path, process: &str) -> Option<i32> {
-    let text = std::fs::read_to_string(events).ok()?;
-    text.lines()
-        .rev()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter(|e| e["process"] == process && e["event"] == "started")
-        .find_map(|e| e["pid"].as_i64())
-        .map(|pid| pid as i32)
+/// The supervisor's events so far (its `--events` file).
+pub(super) fn events_of(events: &Path) -> Vec<SupervisorEvent> {
+    SupervisorEvent::parse_all(&std::fs::read_to_string(events).unwrap_or_default())
 }
 
-/// When the supervisor saw `process` exit after `since_ns`, from its `--events` log.
+/// The pid the supervisor last started `process` with.
+fn pid_of(events: &Path, process: &str) -> Option<i32> {
+    events_of(events)
+        .into_iter()
+        .rev()
+        .find(|e| e.process == process && e.event == EventKind::Started)
+        .map(|e| e.pid as i32)
+}
+
+/// When the supervisor saw `process` exit at or after `since_ns`.
 pub(super) fn exited_after(events: &Path, process: &str, since_ns: u64) -> Option<u64> {
-    let text = std::fs::read_to_string(events).ok()?;
-    text.lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter(|e| e["process"] == process && e["event"] == "exited")
-        .filter_map(|e| e["t_ns"].as_u64())
-        .find(|&t| t >= since_ns)
+    events_of(events)
+        .into_iter()
+        .find(|e| e.process == process && e.event == EventKind::Exited && e.t_ns >= since_ns)
+        .map(|e| e.t_ns)
 }
 
 fn signal(pid: i32, signal: i32) {
@@ -238,11 +240,13 @@ fn recovered(
         return false;
     }
     let me = sensation.robots[plan.robot];
-    if me.alive == 0 && observed.detect_ms.is_none() {
+    let back = me.alive == 1 && me.incarnation != before.robots[plan.robot].incarnation;
+    // A robot respawned sooner than its dead node was seen is declared dead and rejoins
+    // within one tick: the team never sees it dead, only one incarnation on.
+    if (me.alive == 0 || back) && observed.detect_ms.is_none() {
         observed.detect_ms = Some(ms(now));
     }
-    let back = me.alive == 1 && me.incarnation != before.robots[plan.robot].incarnation;
-    if back && observed.detect_ms.is_some() && observed.recover_ms.is_none() {
+    if back && observed.recover_ms.is_none() {
         observed.recover_ms = Some(ms(now));
     }
     observed.recover_ms.is_some()
