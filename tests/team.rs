@@ -464,3 +464,35 @@ fn team_messages_lost_to_a_full_channel_are_counted() {
         "{received} received + {lost} lost"
     );
 }
+
+#[test]
+fn a_late_joiner_is_declared_dead_then_rejoins_and_works() {
+    let args = [
+        "--team-size",
+        "3",
+        "--startup-timeout-s",
+        "1",
+        "--realtime",
+        "--speedup",
+        "10",
+    ];
+    let mut team = Team::start("latejoin", &args, &[0, 1]);
+    let observer = Observer::new(&team.namespace);
+    // Robot 2 never started: it is declared dead after the start-up timeout...
+    observer.wait_for(Duration::from_secs(120), |s| {
+        s.robots[2].alive == 0 && s.stamp.tick > 0
+    });
+    // ...and starts now: it asks to rejoin, and every robot sees it back one incarnation on.
+    team.start_robot(2, &[]);
+    observer.wait_for(Duration::from_secs(120), |s| {
+        s.robots[2].alive == 1 && s.robots[2].incarnation == 1
+    });
+    drop(observer);
+    let (status, summary) = team.wait_summary();
+    assert!(status.success(), "{summary:#}");
+    assert_every_object_deposited_once(&summary);
+    assert_eq!(summary["rejoins"][0]["robot"], 2, "{summary:#}");
+    let reason = summary["deaths"][0]["reason"].as_str().unwrap();
+    assert!(reason.contains("never started"), "{reason}");
+    assert_clean(team);
+}

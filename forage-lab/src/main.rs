@@ -11,22 +11,24 @@
 //! and loads its scenario before it runs a single episode or starts a process; a
 //! malformed command line is one line too (`--help` gives the usage).
 
-use std::fmt::Display;
 use std::ops::RangeInclusive;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use commands::chaos::{run_chaos, ChaosArgs};
+use commands::latency::{run_latency, LatencyArgs};
+use commands::{bounded, each, policy_name};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
 use forage_lab::{
     allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule, sweep,
 };
-use protocol::bounds::within;
 use protocol::limits::MAX_OBJECTS;
 use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, PROBABILITY, SIGMA_M};
-use robot_agent::registry::POLICY_NAMES;
 use world_server::scenario::ScenarioSpec;
+
+mod commands;
 
 /// `--trials`, `--small-trials`: layouts or problems per cell of an experiment.
 const TRIALS: RangeInclusive<usize> = 1..=10_000;
@@ -34,46 +36,6 @@ const TRIALS: RangeInclusive<usize> = 1..=10_000;
 const JOBS: RangeInclusive<usize> = 1..=1024;
 /// `brain-report --seeds`.
 const SEEDS: RangeInclusive<u64> = 1..=100;
-/// How many values a list flag (`--budgets`, `--sigmas`, `--misses`) may hold.
-const LIST_LEN: RangeInclusive<usize> = 1..=32;
-
-/// `value` if it lies in `range`, else the error naming `flag`, the value and the range.
-fn bounded<T: PartialOrd + Display>(
-    flag: &str,
-    value: T,
-    range: RangeInclusive<T>,
-) -> Result<T, String> {
-    within(flag, value, range).map_err(|e| e.to_string())
-}
-
-/// A list flag: 1–32 values, each within `range`.
-fn each<T: PartialOrd + Display + Copy>(
-    flag: &str,
-    values: &[T],
-    range: RangeInclusive<T>,
-) -> Result<(), String> {
-    bounded(
-        &format!("{flag} (number of values)"),
-        values.len(),
-        LIST_LEN,
-    )?;
-    for &value in values {
-        bounded(flag, value, range.clone())?;
-    }
-    Ok(())
-}
-
-/// A policy name robot-agent's `--policy` takes.
-fn policy_name(name: &str) -> Result<(), String> {
-    if POLICY_NAMES.contains(&name) {
-        Ok(())
-    } else {
-        Err(format!(
-            "--policy: unknown policy `{name}`; expected one of: {}",
-            POLICY_NAMES.join(", ")
-        ))
-    }
-}
 
 #[derive(Debug, Parser)]
 #[command(version, about = "thinkalike experiments")]
@@ -293,209 +255,6 @@ enum Command {
         #[arg(long)]
         profile: PathBuf,
     },
-}
-
-#[derive(Debug, Args)]
-struct ChaosArgs {
-    /// Episodes, each on a layout and fault tick of its own.
-    #[arg(long, default_value_t = 10)]
-    episodes: usize,
-    /// kill-robot, stop-robot, kill-world, drop, delay, duplicate or mixed.
-    #[arg(long)]
-    fault: String,
-    /// Link-fault rate (drop, delay, duplicate).
-    #[arg(long, default_value_t = 0.2)]
-    rate: f64,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    #[arg(long)]
-    out: PathBuf,
-    /// Robots in the team (the default mix on the field).
-    #[arg(long, default_value_t = 3)]
-    robots: usize,
-    /// The robots' policy.
-    #[arg(long, default_value = "hybrid-q")]
-    policy: String,
-    /// Realtime at this speedup instead of lockstep.
-    #[arg(long)]
-    speedup: Option<f64>,
-    /// The supervisor's --respawn: never or on-failure.
-    #[arg(long, default_value = "on-failure")]
-    respawn: String,
-    /// How long stop-robot stops a robot, ms: shorter than --lockstep-timeout-s, nobody
-    /// dies; longer, it is declared dead, and it is resumed (SIGCONT) as soon as it is, or
-    /// after this long if sooner, and rejoins.
-    #[arg(long, default_value_t = 1500)]
-    stop_ms: u64,
-    /// The world's lockstep timeout, s.
-    #[arg(long, default_value_t = 1.0)]
-    lockstep_timeout_s: f32,
-    /// The earliest and latest tick a fault lands at, `A-B`.
-    #[arg(long, default_value = "20-600")]
-    ticks: String,
-    /// The field (default: the shipped scenarios/default.toml), with the default team.
-    #[arg(long)]
-    scenario: Option<PathBuf>,
-}
-
-/// `chaos --episodes`.
-const EPISODES: RangeInclusive<usize> = 1..=10_000;
-/// `chaos --stop-ms`: up to a minute.
-const STOP_MS: RangeInclusive<u64> = 1..=60_000;
-
-fn run_chaos(args: &ChaosArgs) -> Result<(), String> {
-    let episodes = bounded("--episodes", args.episodes, EPISODES)?;
-    if !forage_lab::chaos::FAULTS.contains(&args.fault.as_str()) {
-        return Err(format!(
-            "--fault: unknown fault `{}`; expected one of: {}",
-            args.fault,
-            forage_lab::chaos::FAULTS.join(", ")
-        ));
-    }
-    let rate = bounded("--rate", args.rate, 0.0..=1.0)?;
-    let robots = bounded("--robots", args.robots, 1..=protocol::limits::MAX_ROBOTS)?;
-    policy_name(&args.policy)?;
-    let speedup = args
-        .speedup
-        .map(|s| bounded("--speedup", s, SPEEDUP))
-        .transpose()?;
-    if !["never", "on-failure"].contains(&args.respawn.as_str()) {
-        return Err(format!(
-            "--respawn: `{}` is not never or on-failure",
-            args.respawn
-        ));
-    }
-    let stop_ms = bounded("--stop-ms", args.stop_ms, STOP_MS)?;
-    let lockstep_timeout_s = bounded(
-        "--lockstep-timeout-s",
-        args.lockstep_timeout_s,
-        world_server::scenario::LOCKSTEP_TIMEOUT_S,
-    )?;
-    let ticks = parse_tick_range(&args.ticks)?;
-    let field = match &args.scenario {
-        Some(path) => ScenarioSpec::from_file(path)
-            .map_err(|e| format!("--scenario {}: {e}", path.display()))?,
-        None => default_field(),
-    }
-    .with_default_team(robots)
-    .map_err(|e| format!("--robots {robots}: {e}"))?;
-    let chaos = forage_lab::chaos::Chaos {
-        episodes,
-        fault: args.fault.clone(),
-        rate,
-        seed: args.seed,
-        field,
-        policy: args.policy.clone(),
-        speedup,
-        respawn: args.respawn.clone(),
-        stop_ms,
-        lockstep_timeout_s,
-        ticks,
-    };
-    let outcome = forage_lab::chaos::run(&chaos, &args.out)?;
-    println!(
-        "{}",
-        serde_json::to_string(&outcome).map_err(|e| e.to_string())?
-    );
-    Ok(())
-}
-
-/// `--ticks A-B`: 1 ≤ A ≤ B ≤ 10⁶.
-fn parse_tick_range(text: &str) -> Result<(u64, u64), String> {
-    let bad = || format!("--ticks: `{text}` is not A-B with 1 <= A <= B <= 1000000");
-    let (a, b) = text.split_once('-').ok_or_else(bad)?;
-    let (a, b): (u64, u64) = (
-        a.trim().parse().map_err(|_| bad())?,
-        b.trim().parse().map_err(|_| bad())?,
-    );
-    if a < 1 || a > b || b > 1_000_000 {
-        return Err(bad());
-    }
-    Ok((a, b))
-}
-
-#[derive(Debug, Args)]
-struct LatencyArgs {
-    /// Robot processes in the team (the default mix for N robots on the field).
-    #[arg(long, default_value_t = 3)]
-    robots: usize,
-    /// At most this many ticks per team episode, and this many raw exchanges (the
-    /// episode may complete earlier).
-    #[arg(long, default_value_t = 2000)]
-    ticks: u64,
-    /// Output directory.
-    #[arg(long)]
-    out: PathBuf,
-    /// The robots' policy, as robot-agent's --policy (greedy measures the transport alone).
-    #[arg(long, default_value = "hybrid-q")]
-    policy: String,
-    /// Learning budget T_b, in episodes per plan (hybrid-q).
-    #[arg(long, default_value_t = 400)]
-    budget: u32,
-    /// Run the team in realtime at this speedup instead of lockstep (deadlines).
-    #[arg(long)]
-    speedup: Option<f64>,
-    /// Repeats; figures are their medians.
-    #[arg(long, default_value_t = 3)]
-    repeats: usize,
-    /// Episode seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// The field (default: the shipped scenarios/default.toml); its robots are replaced by
-    /// the default mix for --robots.
-    #[arg(long)]
-    scenario: Option<PathBuf>,
-}
-
-/// `latency --ticks`: from a handful to a million.
-const LATENCY_TICKS: RangeInclusive<u64> = 20..=1_000_000;
-/// `latency --repeats`.
-const REPEATS: RangeInclusive<usize> = 1..=100;
-/// `latency --speedup`, as world-server's.
-const SPEEDUP: RangeInclusive<f64> = 0.01..=1000.0;
-
-fn run_latency(args: &LatencyArgs) -> Result<(), String> {
-    let robots = bounded("--robots", args.robots, 1..=protocol::limits::MAX_ROBOTS)?;
-    let ticks = bounded("--ticks", args.ticks, LATENCY_TICKS)?;
-    let repeats = bounded("--repeats", args.repeats, REPEATS)?;
-    policy_name(&args.policy)?;
-    let budget = bounded("--budget", args.budget, BUDGET_EPISODES)?;
-    let speedup = args
-        .speedup
-        .map(|s| bounded("--speedup", s, SPEEDUP))
-        .transpose()?;
-    let mut field = match &args.scenario {
-        Some(path) => ScenarioSpec::from_file(path)
-            .map_err(|e| format!("--scenario {}: {e}", path.display()))?,
-        None => default_field(),
-    };
-    field = field
-        .with_default_team(robots)
-        .map_err(|e| format!("--robots {robots}: {e}"))?;
-    // The episode's time limit is --ticks ticks: within the scenario's limits, which for
-    // this field's tick narrows --ticks' range.
-    let tick_s = field.physics.tick_s as f64;
-    let limits = world_server::scenario::TIME_LIMIT_S;
-    let fewest = ((*limits.start() as f64 / tick_s).ceil() as u64).max(*LATENCY_TICKS.start());
-    let most = ((*limits.end() as f64 / tick_s).floor() as u64).min(*LATENCY_TICKS.end());
-    let ticks = bounded("--ticks", ticks, fewest..=most)?;
-    field.timing.time_limit_s = (ticks as f64 * tick_s) as f32;
-    field.check().map_err(|e| format!("--ticks {ticks}: {e}"))?;
-    let study = forage_lab::latency::LatencyStudy {
-        field,
-        seed: args.seed,
-        ticks,
-        policy: args.policy.clone(),
-        budget,
-        speedup,
-        repeats,
-    };
-    let outcome = forage_lab::latency::run(&study, &args.out)?;
-    println!(
-        "{}",
-        serde_json::to_string(&outcome).map_err(|e| e.to_string())?
-    );
-    Ok(())
 }
 
 #[derive(Debug, Args)]
@@ -746,11 +505,11 @@ fn flag_range(flag: &str) -> Option<String> {
         "--budgets" => Some(range_text(&BUDGET_EPISODES)),
         "--seed" => Some(range_text(&(0..=u64::MAX))),
         "--robots" => Some(range_text(&(1..=protocol::limits::MAX_ROBOTS))),
-        "--episodes" => Some(range_text(&EPISODES)),
-        "--stop-ms" => Some(range_text(&STOP_MS)),
-        "--ticks" => Some(range_text(&LATENCY_TICKS)),
-        "--repeats" => Some(range_text(&REPEATS)),
-        "--speedup" => Some(range_text(&SPEEDUP)),
+        "--episodes" => Some(range_text(&commands::chaos::EPISODES)),
+        "--stop-ms" => Some(range_text(&commands::chaos::STOP_MS)),
+        "--ticks" => Some(range_text(&commands::latency::LATENCY_TICKS)),
+        "--repeats" => Some(range_text(&commands::latency::REPEATS)),
+        "--speedup" => Some(range_text(&commands::SPEEDUP)),
         _ => None,
     }
 }

@@ -21,50 +21,40 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView, NodeWaitFailure};
+use iceoryx2::node::{Node, NodeWaitFailure};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, CallbackProgression};
+use iceoryx2::prelude::ipc;
 use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
 use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
 use telemetry::profile::{self, Deadline};
 use tracing::{debug, info, warn};
-use world_server::liveness::{DeathCause, Liveness};
+use world_server::liveness::Liveness;
 use world_server::referee::Referee;
 use world_server::summary::Summary;
 use world_server::world::RefusedAction;
 
 use crate::cli::{Clock, Setup};
 
+mod deaths;
+mod rejoin;
+
+use deaths::sweep_dead_nodes_of;
+
 /// How long one wait on the WaitSet may last before the loop looks around again.
 const POLL: Duration = Duration::from_millis(20);
 /// Shorter waits only poll: see `wait_for_commands`.
 const MIN_WAIT: Duration = Duration::from_millis(1);
-/// How often a waiting world re-sends its wake-up event and looks for dead nodes.
-const RECHECK: Duration = Duration::from_millis(200);
 
 /// How often the world re-sends tick 0 while its robots start: a subscriber that connects
 /// after a sample was sent gets it only with the publisher's next one (iceoryx2 delivers
 /// history when the publisher updates its connections), and a robot that subscribed in
-/// that gap would wait for the next `RECHECK`.
+/// that gap would wait for the next recheck (`deaths::RECHECK`).
 const STARTUP_RESEND: Duration = Duration::from_millis(5);
-
-/// How long the final sweep waits for one dead node's resources.
-const CLEANUP_WAIT: Duration = Duration::from_secs(1);
-
-fn report_cleanup(result: Result<(), NodeCleanupFailure>) {
-    match result {
-        Ok(()) => {}
-        Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => {
-            debug!("dead node already cleaned up")
-        }
-        Err(e) => warn!("cleaning up a dead node failed: {e:?}"),
-    }
-}
 
 pub struct Outcome {
     pub summary: Summary,
@@ -145,29 +135,6 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
         team,
         team_out,
     })
-}
-
-/// Cleans up every dead node of `namespace` (a crashed process's), or only those named
-/// `only`, waiting a moment for each.
-fn sweep_dead_nodes_of(namespace: &Namespace, only: Option<&str>) {
-    let Ok(config) = services::config(namespace) else {
-        return;
-    };
-    let listed = Node::<ipc::Service>::list(&config, |state| {
-        if let NodeState::Dead(view) = state {
-            let named = view
-                .details()
-                .as_ref()
-                .map(|d| d.name().as_str().to_owned());
-            if only.is_none() || named.as_deref() == only {
-                report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
-            }
-        }
-        CallbackProgression::Continue
-    });
-    if let Err(e) = listed {
-        warn!("listing nodes failed: {e:?}");
-    }
 }
 
 /// The referee and everything the shell tracks around it.
@@ -594,60 +561,6 @@ impl Session<'_> {
         }
     }
 
-    /// Robot K's command from another process than the one it heard so far (a restart,
-    /// sooner than its dead node was noticed): the old process is dead, so that what it
-    /// carried falls and every brain sees the robot rejoin.
-    fn notice_a_new_process(
-        &mut self,
-        robot: usize,
-        origin: &UniquePublisherId,
-        command: &Command,
-    ) {
-        let replaced = self.pids[robot].is_some_and(|pid| pid != command.pid)
-            && self.referee.world().is_alive(robot)
-            && self.liveness.is_robot(robot, origin, &command.secret);
-        if replaced {
-            self.pids[robot] = None;
-            self.declare_dead(robot, DeathCause::Replaced);
-        }
-    }
-
-    /// Whether a command on dead robot `robot`'s channel asks to rejoin: robot K's process
-    /// (by its secret) answering while dead, a respawned one or one that resumed after a
-    /// stop. It rejoins between this tick and the next ([`Self::step`]), so that every
-    /// robot sees it alive at the same tick.
-    fn asks_to_rejoin(
-        &mut self,
-        robot: usize,
-        origin: &UniquePublisherId,
-        command: &Command,
-    ) -> bool {
-        if self.referee.world().is_alive(robot) || self.referee.status().is_over() {
-            return false;
-        }
-        if self.rejoining.contains(&robot) {
-            return true;
-        }
-        if self.liveness.may_rejoin(robot, origin, &command.secret) {
-            info!(robot, tick = self.referee.tick(), "robot asks to rejoin");
-            self.rejoining.push(robot);
-            self.pids[robot] = Some(command.pid);
-            return true;
-        }
-        false
-    }
-
-    /// Brings back the robots that asked to rejoin during the tick just stepped.
-    fn rejoin_waiting(&mut self) {
-        let now = self.now_s();
-        for robot in std::mem::take(&mut self.rejoining) {
-            if self.referee.rejoin(robot) {
-                self.liveness.revive(robot, now);
-                warn!(robot, tick = self.referee.tick(), "robot rejoined");
-            }
-        }
-    }
-
     /// Profiles an accepted command: its flight, a late one, and the tick's reaction time
     /// once the last live robot's command for it is in.
     fn note_answer(&mut self, robot: usize, tick: u64, stamp_ns: u64) {
@@ -670,83 +583,6 @@ impl Session<'_> {
         }
         for reason in self.referee.record_team(messages) {
             warn!("dropped a team message: {reason}");
-        }
-    }
-
-    /// Every `RECHECK`: wakes the robots again, finds dead nodes, applies timeouts.
-    fn housekeeping(
-        &mut self,
-        overdue: impl Fn(&Liveness<UniquePublisherId>, f64) -> Vec<(usize, DeathCause)>,
-    ) -> Result<(), IpcError> {
-        if self.last_recheck.elapsed() < RECHECK {
-            return Ok(());
-        }
-        self.last_recheck = Instant::now();
-        self.check_termination();
-        // Re-send the current sensation: a robot that connected late, or missed the
-        // sample, gets it now; robots answer each tick once.
-        self.publish_sensation()?;
-        for robot in self.dead_robot_nodes() {
-            self.declare_dead(robot, DeathCause::ProcessDied);
-        }
-        for (robot, cause) in overdue(&self.liveness, self.now_s()) {
-            self.declare_dead(robot, cause);
-        }
-        Ok(())
-    }
-
-    /// Robots of this namespace whose iceoryx2 node is dead, among those that have
-    /// started; their stale resources are cleaned up on the way. Robots that never sent a
-    /// command are left to the start-up timeout: a node that is still being created can
-    /// look dead for a moment, and must not be swept away.
-    fn dead_robot_nodes(&self) -> Vec<usize> {
-        let namespace = &self.setup.namespace;
-        let mut dead = Vec::new();
-        let listed = Node::<ipc::Service>::list(self.ports.node.config(), |state| {
-            if let NodeState::Dead(view) = state {
-                let robot = view
-                    .details()
-                    .as_ref()
-                    .and_then(|d| namespace.robot_of_node(d.name().as_str()))
-                    .filter(|&r| {
-                        r < self.referee.world().robot_count() && self.liveness.has_started(r)
-                    });
-                if let Some(robot) = robot {
-                    // A node of a process robot K no longer runs in (it was replaced by a
-                    // restart, and rejoined) is only cleaned up.
-                    let pid = view
-                        .id()
-                        .pid::<ipc::Service>()
-                        .ok()
-                        .map(|p| p.value() as u32);
-                    let current = self.pids[robot];
-                    if current.is_none() || pid.is_none() || pid == current {
-                        dead.push(robot);
-                    }
-                    report_cleanup(view.try_remove_stale_resources());
-                }
-            }
-            CallbackProgression::Continue
-        });
-        if let Err(e) = listed {
-            warn!("listing nodes failed: {e:?}");
-        }
-        dead
-    }
-
-    /// At the end: cleans up every dead node of the namespace, started or not, waiting a
-    /// moment for each (a first attempt during the episode may have been interrupted).
-    fn sweep_dead_nodes(&self) {
-        sweep_dead_nodes_of(&self.setup.namespace, None);
-    }
-
-    fn declare_dead(&mut self, robot: usize, cause: DeathCause) {
-        if self.liveness.mark_dead(robot) && self.referee.declare_dead(robot, &cause.to_string()) {
-            warn!(
-                robot,
-                tick = self.referee.tick(),
-                "robot declared dead: {cause}"
-            );
         }
     }
 
