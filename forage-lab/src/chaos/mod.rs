@@ -20,104 +20,25 @@
 //! simulated completion time.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
+use std::time::Instant;
 
 use protocol::ipc::watch::Watcher;
 use protocol::{EpisodeStatus, Namespace, ObjectState, Sensation};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
-use world_server::scenario::ScenarioSpec;
 use world_server::summary::Summary;
 
 use crate::launcher;
 use crate::output;
 
 mod observe;
+mod plan;
 mod report;
 
+pub use plan::{Chaos, Outcome, Row, FAULTS};
+use plan::{EpisodePlan, Supervised, EPISODE_TIMEOUT};
 use report::{summarize, write_reports};
-
-/// The faults `--fault` takes.
-pub const FAULTS: &[&str] = &[
-    "kill-robot",
-    "stop-robot",
-    "kill-world",
-    "drop",
-    "delay",
-    "duplicate",
-    "mixed",
-];
-
-/// How long one episode may take before it is abandoned (and counted as not completed).
-const EPISODE_TIMEOUT: Duration = Duration::from_secs(180);
-
-/// A campaign.
-#[derive(Debug, Clone)]
-pub struct Chaos {
-    pub episodes: usize,
-    pub fault: String,
-    /// Link-fault rate for drop, delay and duplicate.
-    pub rate: f64,
-    pub seed: u64,
-    /// The field, with its team.
-    pub field: ScenarioSpec,
-    pub policy: String,
-    /// Realtime at this speedup, or lockstep.
-    pub speedup: Option<f64>,
-    /// The supervisor's --respawn for robots.
-    pub respawn: String,
-    /// How long a stopped robot stays stopped, ms.
-    pub stop_ms: u64,
-    /// The world's lockstep timeout, s: how long a silent robot lives.
-    pub lockstep_timeout_s: f32,
-    /// The tick range the fault lands in.
-    pub ticks: (u64, u64),
-}
-
-/// One episode's row of chaos.csv.
-#[derive(Debug, Clone, Serialize)]
-pub struct Row {
-    pub seed: u64,
-    pub fault: String,
-    pub tick: u64,
-    pub completed: bool,
-    pub objects_total: usize,
-    pub objects_deposited: usize,
-    pub objects_lost: usize,
-    pub objects_duplicated: usize,
-    pub deaths: usize,
-    pub rejoins: usize,
-    pub restarts: usize,
-    pub detect_ms: Option<f64>,
-    pub recover_ms: Option<f64>,
-    pub completion_s: f64,
-    /// Whether the robot that was killed or stopped deposited an object after it rejoined.
-    pub rejoined_and_worked: Option<bool>,
-    /// iceoryx2 files of the episode's namespace left once the supervisor ended.
-    pub leftover_files: usize,
-}
-
-/// The JSON line: the campaign's counts, and detection and recovery percentiles.
-#[derive(Debug, Clone, Serialize)]
-pub struct Outcome {
-    pub fault: String,
-    pub episodes: usize,
-    pub completed: usize,
-    pub objects_lost: usize,
-    pub objects_duplicated: usize,
-    pub deaths: usize,
-    pub rejoins: usize,
-    pub restarts: usize,
-    pub rejoined_and_worked: usize,
-    pub leftover_files: usize,
-    pub detect_ms_p50: Option<f64>,
-    pub detect_ms_p99: Option<f64>,
-    pub recover_ms_p50: Option<f64>,
-    pub recover_ms_p99: Option<f64>,
-    pub completion_s_mean: f64,
-}
 
 /// Runs the campaign into `out` (chaos.csv, chaos.md, chaos.json).
 pub fn run(chaos: &Chaos, out: &Path) -> Result<Outcome, String> {
@@ -153,14 +74,6 @@ pub fn run(chaos: &Chaos, out: &Path) -> Result<Outcome, String> {
     let outcome = summarize(chaos, &rows);
     write_reports(chaos, &rows, &outcome, &out)?;
     Ok(outcome)
-}
-
-struct EpisodePlan {
-    seed: u64,
-    fault: String,
-    tick: u64,
-    robot: usize,
-    tag: String,
 }
 
 /// The supervisor's command for one episode.
@@ -230,22 +143,6 @@ impl Drop for Files {
         for file in [&self.scenario, &self.summary, &self.events] {
             let _ = std::fs::remove_file(file);
         }
-    }
-}
-
-/// The supervisor of one episode: killed and reaped if the episode is abandoned.
-struct Supervised(Child);
-
-impl Drop for Supervised {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            // SIGTERM first: it ends its children and cleans up after them.
-            // SAFETY: plain kill(2) on our own, unreaped child.
-            unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
-            let _ = launcher::wait_until(&mut self.0, Instant::now() + Duration::from_secs(8));
-            let _ = self.0.kill();
-        }
-        let _ = self.0.wait();
     }
 }
 

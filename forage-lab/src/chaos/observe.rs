@@ -11,7 +11,7 @@ use protocol::ipc::watch::Watcher;
 use protocol::supervision::{EventKind, SupervisorEvent};
 use protocol::{EpisodeStatus, ObjectState, Sensation};
 
-use super::{Chaos, EpisodePlan, Supervised, EPISODE_TIMEOUT};
+use super::plan::{Chaos, EpisodePlan, Supervised, EPISODE_TIMEOUT};
 
 /// How often the watcher looks at the sensation.
 const LOOK: Duration = Duration::from_micros(500);

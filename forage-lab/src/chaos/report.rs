@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{Chaos, Outcome, Row};
+use super::plan::{Chaos, Outcome, Row};
 use crate::output::{self, markdown_table, Csv};
 
 fn percentile(values: &[f64], p: f64) -> Option<f64> {

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Direction, Fault, FaultCounts, LinkFaults, HISTORY_TICKS};
+use super::spec::{Direction, Fault, FaultCounts, LinkFaults, HISTORY_TICKS};
 use crate::validate::ValidCommand;
 
 /// Which of several commands due for a robot at one tick applies: the higher precedence,
@@ -173,7 +173,7 @@ fn take_due(slot: &mut Option<Pending>, tick: u64) -> Option<ValidCommand> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::hash_words;
+    use crate::faults::spec::hash_words;
     use crate::validate::validate_command;
     use crate::Command;
 

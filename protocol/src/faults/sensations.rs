@@ -5,7 +5,7 @@
 
 use std::collections::VecDeque;
 
-use super::{Direction, Fault, FaultCounts, LinkFaults, HISTORY_TICKS};
+use super::spec::{Direction, Fault, FaultCounts, LinkFaults, HISTORY_TICKS};
 use crate::transport::RobotLink;
 use crate::{Command, Sensation};
 
@@ -183,7 +183,7 @@ impl<L: RobotLink> RobotLink for FaultyRobotLink<L> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::tests::FULL;
+    use crate::faults::spec::tests::FULL;
     use crate::transport::memory::bus;
     use crate::transport::WorldLink;
     use crate::EpisodeStatus;

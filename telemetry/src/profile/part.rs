@@ -7,7 +7,7 @@ use std::path::Path;
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
-use super::Process;
+use super::process::Process;
 
 /// One span or flight on a thread's track.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]

@@ -14,7 +14,7 @@ use tracing_subscriber::registry::LookupSpan;
 use tracing_subscriber::Layer;
 
 use super::part::{Part, RunMeta, SpanRecord};
-use super::Process;
+use super::process::Process;
 
 /// Spans kept for the trace, per process; beyond it they still count in the histograms.
 /// At about 10 spans a tick per process it holds the longest episodes (100 k ticks).

@@ -12,7 +12,7 @@ use hdrhistogram::Histogram;
 use serde_json::json;
 
 use super::part::{Deadline, Part};
-use super::PARTS_DIR;
+use super::process::PARTS_DIR;
 
 /// The stages a team's profile has, in the order they are reported: (name, process,
 /// what it measures). Any other span name is reported after them, by name.

@@ -1,57 +1,20 @@
-//! How the world-server finds dead robots and cleans up after dead nodes: the periodic
-//! housekeeping (re-sends, dead iceoryx2 nodes, liveness timeouts) and the sweeps at the
-//! start (a crashed predecessor's node) and at the end.
+//! How the world-server finds dead robots: the periodic housekeeping (re-sends, dead
+//! iceoryx2 nodes, liveness timeouts), and the declaration of a death.
 
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::{Node, NodeCleanupFailure, NodeState, NodeView};
+use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::{ipc, CallbackProgression};
-use protocol::ipc::{self as services, IpcError};
-use protocol::Namespace;
-use tracing::{debug, warn};
+use protocol::ipc::IpcError;
+use tracing::warn;
 use world_server::liveness::{DeathCause, Liveness};
 
+use super::nodes::{report_cleanup, sweep_dead_nodes_of};
 use super::Session;
 
 /// How often a waiting world re-sends its wake-up event and looks for dead nodes.
 pub(super) const RECHECK: Duration = Duration::from_millis(200);
-
-/// How long a sweep waits for one dead node's resources.
-const CLEANUP_WAIT: Duration = Duration::from_secs(1);
-
-fn report_cleanup(result: Result<(), NodeCleanupFailure>) {
-    match result {
-        Ok(()) => {}
-        Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => {
-            debug!("dead node already cleaned up")
-        }
-        Err(e) => warn!("cleaning up a dead node failed: {e:?}"),
-    }
-}
-
-/// Cleans up every dead node of `namespace` (a crashed process's), or only those named
-/// `only`, waiting a moment for each.
-pub(super) fn sweep_dead_nodes_of(namespace: &Namespace, only: Option<&str>) {
-    let Ok(config) = services::config(namespace) else {
-        return;
-    };
-    let listed = Node::<ipc::Service>::list(&config, |state| {
-        if let NodeState::Dead(view) = state {
-            let named = view
-                .details()
-                .as_ref()
-                .map(|d| d.name().as_str().to_owned());
-            if only.is_none() || named.as_deref() == only {
-                report_cleanup(view.blocking_remove_stale_resources(CLEANUP_WAIT));
-            }
-        }
-        CallbackProgression::Continue
-    });
-    if let Err(e) = listed {
-        warn!("listing nodes failed: {e:?}");
-    }
-}
 
 impl Session<'_> {
     /// Every `RECHECK`: wakes the robots again, finds dead nodes, applies timeouts.

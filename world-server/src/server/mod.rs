@@ -41,9 +41,10 @@ use world_server::world::RefusedAction;
 use crate::cli::{Clock, Setup};
 
 mod deaths;
+mod nodes;
 mod rejoin;
 
-use deaths::sweep_dead_nodes_of;
+use nodes::sweep_dead_nodes_of;
 
 /// How long one wait on the WaitSet may last before the loop looks around again.
 const POLL: Duration = Duration::from_millis(20);
