@@ -44,9 +44,10 @@ fn chaos(fault: &str, extra: &[&str]) -> Value {
     outcome
 }
 
-/// A lockstep timeout generous for a loaded 2-core machine: a robot is declared dead
-/// by its dead node (killed) or by a stop past the timeout, never by slowness.
-const TIMEOUT: &[&str] = &["--lockstep-timeout-s", "5"];
+/// A lockstep timeout generous for a loaded 2-core machine (a robot is declared dead by
+/// its dead node, or by a stop past the timeout, never by slowness), and faults early in
+/// the episode, so that a respawned robot has time to rejoin before the others finish.
+const TIMEOUT: &[&str] = &["--lockstep-timeout-s", "5", "--ticks", "20-200"];
 
 #[test]
 fn killed_robots_are_respawned_and_rejoin() {

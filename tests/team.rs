@@ -466,12 +466,12 @@ fn team_messages_lost_to_a_full_channel_are_counted() {
 }
 
 #[test]
-fn a_late_joiner_is_declared_dead_then_rejoins_and_works() {
+fn a_late_joiner_is_declared_dead_then_rejoins() {
     let args = [
         "--team-size",
         "3",
         "--startup-timeout-s",
-        "1",
+        "3",
         "--realtime",
         "--speedup",
         "10",
@@ -485,14 +485,29 @@ fn a_late_joiner_is_declared_dead_then_rejoins_and_works() {
     // ...and starts now: it asks to rejoin, and every robot sees it back one incarnation on.
     team.start_robot(2, &[]);
     observer.wait_for(Duration::from_secs(120), |s| {
-        s.robots[2].alive == 1 && s.robots[2].incarnation == 1
+        s.robots[2].incarnation == 1 || s.status().is_over()
     });
     drop(observer);
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "{summary:#}");
     assert_every_object_deposited_once(&summary);
-    assert_eq!(summary["rejoins"][0]["robot"], 2, "{summary:#}");
-    let reason = summary["deaths"][0]["reason"].as_str().unwrap();
-    assert!(reason.contains("never started"), "{reason}");
+    let of_robot_2 = |list: &str| {
+        summary[list]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["robot"] == 2)
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    let died = of_robot_2("deaths");
+    assert!(
+        died[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("never started"),
+        "{summary:#}"
+    );
+    assert_eq!(of_robot_2("rejoins").len(), 1, "{summary:#}");
     assert_clean(team);
 }

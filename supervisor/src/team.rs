@@ -365,7 +365,8 @@ impl Team {
             return;
         }
         info!("{why}: stopping the team");
-        self.interrupted = true;
+        // An episode the world already ended keeps its outcome.
+        self.interrupted = self.world_code.is_none();
         self.pending.clear();
         for running in self.running.values() {
             // The world ends its episode and writes its summary; robots shut down.

@@ -4,8 +4,21 @@
 
 use std::process::Command;
 
+/// A `--bin-dir` with files of the team's binaries' names: `--check` looks for them, and
+/// `cargo test -p supervisor` alone builds no other package's binary.
+fn bin_dir() -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("supervisor-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["world-server", "robot-agent"] {
+        std::fs::write(dir.join(name), b"").unwrap();
+    }
+    dir
+}
+
 fn supervisor(args: &[&str]) -> (Option<i32>, String) {
     let output = Command::new(env!("CARGO_BIN_EXE_supervisor"))
+        .arg("--bin-dir")
+        .arg(bin_dir())
         .args(args)
         .output()
         .expect("run the supervisor");

@@ -1,7 +1,7 @@
 //! world-server: the foraging field as a process.
 //!
 //! A thin shell around the `world_server` library: it parses the command line and the
-//! scenario, then runs the world over iceoryx2 (see `server.rs`) and prints the episode
+//! scenario, then runs the world over iceoryx2 (see `server/`) and prints the episode
 //! summary as JSON on stdout. Logs go to stderr.
 //!
 //! Exit codes: 0 completed, 1 the episode failed (time limit, or no robot left),

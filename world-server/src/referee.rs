@@ -4,7 +4,7 @@
 //! robot not yet applied, and the counts of dropped commands by reason. A shell hands it
 //! what arrives (commands, team messages) and tells it when to step; the referee
 //! validates, keeps, filters and applies, and at the end writes the [`Summary`]. The
-//! world-server's iceoryx2 loop (`server.rs`) and the in-process episodes
+//! world-server's iceoryx2 loop (`server/`) and the in-process episodes
 //! (`forage_lab::episode`) both drive one, so the two cannot disagree on what is admitted,
 //! applied or counted; they differ only in how they wait and what they listen to.
 //!

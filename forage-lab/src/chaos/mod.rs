@@ -164,7 +164,14 @@ fn run_episode(chaos: &Chaos, plan: &EpisodePlan, bin: &Path) -> Result<Row, Str
     let mut supervised = Supervised(child);
     let started = Instant::now();
     let observed = match observe::watch_until_up(watcher, &mut supervised, started)? {
-        Some(watcher) => observe::observe(chaos, plan, &files.events, &watcher, &mut supervised),
+        Some(watcher) => observe::observe(
+            chaos,
+            plan,
+            &files.events,
+            &watcher,
+            &mut supervised,
+            started + EPISODE_TIMEOUT,
+        ),
         // Gone before the supervisor removes the namespace's files at its end.
         None => observe::Observed::default(),
     };

@@ -99,6 +99,10 @@ pub(super) fn exited_after(events: &Path, process: &str, since_ns: u64) -> Optio
 }
 
 fn signal(pid: i32, signal: i32) {
+    // Never 0, 1 or a negative number: those are process groups, or init.
+    if pid <= 1 {
+        return;
+    }
     // SAFETY: plain kill(2) on a process of this campaign's supervisor.
     unsafe { libc::kill(pid, signal) };
 }
@@ -124,6 +128,7 @@ pub(super) fn observe(
     events: &Path,
     watcher: &Watcher,
     supervised: &mut Supervised,
+    deadline: Instant,
 ) -> Observed {
     let process_fault = matches!(
         plan.fault.as_str(),
@@ -136,7 +141,6 @@ pub(super) fn observe(
     };
     let mut observed = Observed::default();
     let mut ledger = Ledger::default();
-    let deadline = Instant::now() + EPISODE_TIMEOUT;
     while Instant::now() < deadline {
         resume_if_due(&mut stage, &observed);
         let seen = watcher.newest().ok().flatten();
