@@ -334,17 +334,10 @@ pub fn probe(role: &str, namespace: &str, rounds: u64, spin_us: u64) -> Result<(
     }
 }
 
-fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut values: Vec<f64> = values.filter(|v| v.is_finite()).collect();
-    values.sort_by(f64::total_cmp);
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    crate::stats::quantile(&values, 0.5)
-}
-
 fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
-    let m = |f: fn(&Repeat) -> f64| median(repeats.iter().map(f));
+    let m = |f: fn(&Repeat) -> f64| {
+        crate::stats::finite_quantile(repeats.iter().map(f), 0.5).unwrap_or(f64::NAN)
+    };
     let robots = study.field.robots.len();
     let profiling_us = m(Repeat::profiling_us_per_tick);
     let tps = m(|r| r.ticks_per_s);

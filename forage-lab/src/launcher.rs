@@ -24,7 +24,6 @@ use std::time::{Duration, Instant, SystemTime};
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
 use protocol::Namespace;
-use rand::RngCore;
 
 /// How long a child has to leave after SIGTERM before it is sent SIGKILL.
 pub const TERM_DEADLINE: Duration = Duration::from_secs(2);
@@ -194,18 +193,6 @@ pub struct Team {
     secrets: Vec<RobotSecret>,
 }
 
-/// A fresh secret for every possible robot id, from the OS's random source. Security,
-/// not behaviour: never seeded, never the same twice.
-fn fresh_secrets() -> Vec<RobotSecret> {
-    (0..MAX_ROBOTS)
-        .map(|_| {
-            let mut secret = RobotSecret::NONE;
-            rand::rngs::OsRng.fill_bytes(&mut secret.0);
-            secret
-        })
-        .collect()
-}
-
 impl Team {
     pub fn new(binaries: Binaries, namespace: Namespace, output: Output) -> Self {
         Self {
@@ -214,7 +201,7 @@ impl Team {
             output,
             world: None,
             robots: Vec::new(),
-            secrets: fresh_secrets(),
+            secrets: RobotSecret::fresh(MAX_ROBOTS),
         }
     }
 

@@ -23,6 +23,17 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
 }
 
+/// The `p`-quantile of the finite ones among `values`, in any order; `None` if there is
+/// none (a figure a repeat or an episode could not give is left out, not counted as 0).
+pub fn finite_quantile(values: impl IntoIterator<Item = f64>, p: f64) -> Option<f64> {
+    let mut sorted: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return None;
+    }
+    sorted.sort_by(f64::total_cmp);
+    Some(quantile(&sorted, p))
+}
+
 pub fn mean(values: &[f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;

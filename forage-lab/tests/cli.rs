@@ -226,11 +226,16 @@ fn the_brain_tools_refuse_flags_outside_their_range() {
             "--seeds: 101 is outside the allowed range [1, 100]",
         ),
     ] {
-        let (code, stdout, stderr) = forage_lab(&args);
-        assert_eq!(code, Some(2), "{args:?}");
-        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{args:?}");
-        assert!(stdout.is_empty());
+        assert_refused(&args, error);
     }
+}
+
+/// `args` exit 2 with exactly `forage-lab: {error}` on stderr and nothing on stdout.
+fn assert_refused(args: &[&str], error: &str) {
+    let (code, stdout, stderr) = forage_lab(args);
+    assert_eq!(code, Some(2), "{args:?}: {stderr}");
+    assert_eq!(stderr, format!("forage-lab: {error}\n"), "{args:?}");
+    assert!(stdout.is_empty(), "{args:?}: {stdout}");
 }
 
 #[test]
@@ -338,10 +343,7 @@ fn latency_refuses_bad_flags_before_starting_anything() {
     ] {
         let mut all = vec!["latency", "--out", out];
         all.extend(args);
-        let (code, stdout, stderr) = forage_lab(&all);
-        assert_eq!(code, Some(2), "{all:?}: {stderr}");
-        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{all:?}");
-        assert!(stdout.is_empty(), "{all:?}: {stdout}");
+        assert_refused(&all, error);
     }
     // --out is created before the first process starts.
     assert!(!dir.exists(), "nothing ran, so --out was never created");
@@ -408,10 +410,7 @@ fn chaos_refuses_bad_flags_before_starting_anything() {
     ] {
         let mut all = vec!["chaos", "--out", out];
         all.extend(args);
-        let (code, stdout, stderr) = forage_lab(&all);
-        assert_eq!(code, Some(2), "{all:?}: {stderr}");
-        assert_eq!(stderr, format!("forage-lab: {error}\n"), "{all:?}");
-        assert!(stdout.is_empty(), "{all:?}: {stdout}");
+        assert_refused(&all, error);
     }
     assert!(!dir.exists(), "nothing started, nothing written");
 }

@@ -401,6 +401,20 @@ pub struct RobotSecret(pub [u8; 16]);
 impl RobotSecret {
     /// No secret: in-process, or a robot started without one.
     pub const NONE: RobotSecret = RobotSecret([0; 16]);
+
+    /// A fresh secret per robot of a team of `robots`: 128 bits each from the OS's random
+    /// source. Security, not behaviour: never seeded, never the same twice (who is robot
+    /// K, docs/ARCHITECTURE.md, Identity). Every launcher makes its secrets here.
+    pub fn fresh(robots: usize) -> Vec<RobotSecret> {
+        use rand::RngCore;
+        (0..robots)
+            .map(|_| {
+                let mut secret = RobotSecret::NONE;
+                rand::rngs::OsRng.fill_bytes(&mut secret.0);
+                secret
+            })
+            .collect()
+    }
     /// The world-server's variable: every robot's secret in hex, comma-separated, robot 0
     /// first (at least as many as the arena has robots).
     pub const WORLD_ENV: &'static str = "THINKALIKE_ROBOT_SECRETS";

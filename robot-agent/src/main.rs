@@ -15,12 +15,11 @@ use std::time::{Duration, Instant};
 
 use brain::q_learning::Budget;
 use clap::Parser;
-use iceoryx2::node::{Node, NodeWaitFailure};
+use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::prelude::{ipc, WaitSetBuilder};
 use protocol::bounds::within;
 use protocol::faults::{LinkFaults, SensationFaults};
 use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US, TEAM_SLICE_LEN};
@@ -392,34 +391,15 @@ fn run(
     loop {
         // A robot that sleeps is woken through the scheduler: on a machine with fewer
         // cores than processes that trip is most of a lockstep tick.
-        let sensed = services::spin_until(spin, || link.sensations.has_samples().unwrap_or(true));
-        let result = if sensed {
-            // Its wake-up came too: drained, so that the next wait sleeps.
-            let _ = wake.try_wait(|_| {});
-            WaitSetRunResult::AllEventsHandled
-        } else {
-            waitset
-                .wait_and_process_once_with_timeout(
-                    |_| {
-                        let _ = wake.try_wait(|_| {});
-                        CallbackProgression::Continue
-                    },
-                    WAKE_CHECK,
-                )
-                .map_err(|e| ipc_error("wait for sensation")(&e))?
-        };
-        // The WaitSet also reports "interrupt" when any signal (a SIGCONT after a SIGSTOP,
-        // say) breaks its wait; only a SIGINT or SIGTERM that iceoryx2 caught ends us.
-        let signalled = matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        );
-        if signalled
-            && matches!(
-                node.wait(Duration::ZERO),
-                Err(NodeWaitFailure::TerminationRequest)
-            )
-        {
+        let terminated = services::wait_for_sensation(
+            &node,
+            &waitset,
+            &wake,
+            &link.sensations,
+            spin,
+            WAKE_CHECK,
+        )?;
+        if terminated {
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);
         }

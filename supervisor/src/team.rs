@@ -12,7 +12,6 @@ use std::time::Duration;
 
 use protocol::messages::RobotSecret;
 use protocol::supervision::{EventKind, SupervisorEvent};
-use rand::RngCore;
 use tokio::process::Command;
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::sync::mpsc;
@@ -93,17 +92,6 @@ pub struct Team {
     failed: bool,
 }
 
-/// 128 random bits from the OS per robot: who is robot K (docs/ARCHITECTURE.md, Identity).
-fn fresh_secrets(robots: usize) -> Vec<RobotSecret> {
-    (0..robots)
-        .map(|_| {
-            let mut secret = RobotSecret::NONE;
-            rand::rngs::OsRng.fill_bytes(&mut secret.0);
-            secret
-        })
-        .collect()
-}
-
 impl Team {
     pub fn new(plan: Plan) -> Result<Self, String> {
         let scratch = std::env::temp_dir();
@@ -120,7 +108,7 @@ impl Team {
         };
         let (exits_tx, exits) = mpsc::unbounded_channel();
         Ok(Self {
-            secrets: fresh_secrets(plan.robots),
+            secrets: RobotSecret::fresh(plan.robots),
             summary_file: plan
                 .summary_file
                 .clone()

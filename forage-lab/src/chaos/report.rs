@@ -5,15 +5,7 @@ use std::path::Path;
 
 use super::plan::{Chaos, Outcome, Row};
 use crate::output::{self, markdown_table, Csv};
-
-fn percentile(values: &[f64], p: f64) -> Option<f64> {
-    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if sorted.is_empty() {
-        return None;
-    }
-    sorted.sort_by(f64::total_cmp);
-    Some(crate::stats::quantile(&sorted, p))
-}
+use crate::stats::finite_quantile;
 
 pub(super) fn summarize(chaos: &Chaos, rows: &[Row]) -> Outcome {
     let detect: Vec<f64> = rows.iter().filter_map(|r| r.detect_ms).collect();
@@ -37,10 +29,10 @@ pub(super) fn summarize(chaos: &Chaos, rows: &[Row]) -> Outcome {
             .iter()
             .filter(|r| r.rejoined_and_worked == Some(true))
             .count(),
-        detect_ms_p50: percentile(&detect, 0.5),
-        detect_ms_p99: percentile(&detect, 0.99),
-        recover_ms_p50: percentile(&recover, 0.5),
-        recover_ms_p99: percentile(&recover, 0.99),
+        detect_ms_p50: finite_quantile(detect.iter().copied(), 0.5),
+        detect_ms_p99: finite_quantile(detect.iter().copied(), 0.99),
+        recover_ms_p50: finite_quantile(recover.iter().copied(), 0.5),
+        recover_ms_p99: finite_quantile(recover.iter().copied(), 0.99),
         completion_s_mean: crate::stats::mean(&completed),
     }
 }

@@ -14,13 +14,11 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeWaitFailure;
-use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::prelude::WaitSetBuilder;
 
 use super::{
     command_event, command_service, ipc_error, node, sensation_event, sensation_service,
-    spin_until, IpcError,
+    spin_until, wait_for_sensation, IpcError,
 };
 use crate::clock::monotonic_ns;
 use crate::messages::{Command, Sensation};
@@ -151,31 +149,9 @@ pub fn echo(
     let mut rounds = 0;
     let mut last_heard = Instant::now();
     loop {
-        let result = if rounds > 0 && spin_until(spin, || sensations.has_samples().unwrap_or(true))
-        {
-            let _ = wake.try_wait(|_| {});
-            WaitSetRunResult::AllEventsHandled
-        } else {
-            waitset
-                .wait_and_process_once_with_timeout(
-                    |_| {
-                        let _ = wake.try_wait(|_| {});
-                        CallbackProgression::Continue
-                    },
-                    RETRY * 5,
-                )
-                .map_err(|e| ipc_error("wait for a ping")(&e))?
-        };
-        let signalled = matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        );
-        if signalled
-            && matches!(
-                node.wait(Duration::ZERO),
-                Err(NodeWaitFailure::TerminationRequest)
-            )
-        {
+        // Round 0 only finds the ping up: no look before it.
+        let look = if rounds > 0 { spin } else { Duration::ZERO };
+        if wait_for_sensation(&node, &waitset, &wake, &sensations, look, RETRY * 5)? {
             return Ok(rounds);
         }
         let mut newest = None;

@@ -28,12 +28,15 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
-use iceoryx2::node::Node;
+use iceoryx2::node::{Node, NodeWaitFailure};
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{
     ipc, CallbackProgression, FileName, NodeBuilder, NodeName, SemanticString, ServiceName,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
 use crate::clock;
 use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
@@ -87,6 +90,45 @@ pub fn spin_until(spin: Duration, mut ready: impl FnMut() -> bool) -> bool {
         std::thread::yield_now();
     }
     false
+}
+
+/// How a robot waits for the next sensation (and the raw floor's echo, which stands where
+/// a robot does): it looks for a sample for up to `spin` ([`spin_until`]), else sleeps on
+/// `waitset`, attached to the sensation event `wake`, for at most `timeout`; either way
+/// the wake-ups that came are drained, so that the next wait sleeps. Returns true when a
+/// SIGINT or SIGTERM that iceoryx2 caught asks the process to end: the WaitSet also
+/// reports an interrupt for any signal (a SIGCONT after a SIGSTOP, say), and only those
+/// two end it.
+pub fn wait_for_sensation(
+    node: &Node<ipc::Service>,
+    waitset: &WaitSet<ipc::Service>,
+    wake: &Listener<ipc::Service>,
+    sensations: &Subscriber<ipc::Service, Sensation, ()>,
+    spin: Duration,
+    timeout: Duration,
+) -> Result<bool, IpcError> {
+    if spin_until(spin, || sensations.has_samples().unwrap_or(true)) {
+        let _ = wake.try_wait(|_| {});
+        return Ok(false);
+    }
+    let result = waitset
+        .wait_and_process_once_with_timeout(
+            |_| {
+                let _ = wake.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            timeout,
+        )
+        .map_err(|e| ipc_error("wait for the sensation")(&e))?;
+    let signalled = matches!(
+        result,
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+    );
+    Ok(signalled
+        && matches!(
+            node.wait(Duration::ZERO),
+            Err(NodeWaitFailure::TerminationRequest)
+        ))
 }
 
 /// Every process of the team, plus room for observers.

@@ -323,20 +323,23 @@ impl Session<'_> {
             if left > spin {
                 std::thread::sleep((left - spin).min(POLL));
                 self.check_termination();
-                self.receive_commands();
-                self.receive_team_messages();
-            } else {
-                let _ = self.ports.command_ready.try_wait(|_| {});
-                self.receive_commands();
-                self.receive_team_messages();
-                if !left.is_zero() {
-                    std::thread::yield_now();
-                }
             }
+            self.take_in();
             if Instant::now() >= deadline || self.interrupted {
                 return Ok(());
             }
+            if left <= spin {
+                std::thread::yield_now();
+            }
         }
+    }
+
+    /// Takes in whatever arrived without waiting: the robots' wake-ups (drained, or their
+    /// socket fills while nobody waits on it), their commands and the team channel.
+    fn take_in(&mut self) {
+        let _ = self.ports.command_ready.try_wait(|_| {});
+        self.receive_commands();
+        self.receive_team_messages();
     }
 
     /// Steps the referee; a live robot whose command for the tick is not in missed it.
