@@ -24,7 +24,7 @@ in_range() { [[ "$2" =~ ^0*([0-9]{1,4})$ ]] && ((10#${BASH_REMATCH[1]} >= $3 && 
   die "$1: '$2' is outside the allowed range [$3, $4]"; }
 in_range R "$runs" 1 1000
 for n in "${sizes[@]}"; do in_range SIZE "$n" 1 32; done
-case "${POLICY:-hybrid-q}" in hybrid-q | greedy) ;; *) die "POLICY: '${POLICY}' is not hybrid-q or greedy" ;; esac
+case "${POLICY:-hybrid-q}" in hybrid-q | greedy | cbba) ;; *) die "POLICY: '${POLICY}' is not hybrid-q, greedy or cbba" ;; esac
 
 # The same build as the README's and team.sh's, so that team.sh rebuilds nothing.
 (cd "$here" && cargo build --release --quiet)

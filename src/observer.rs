@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::node::Node;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use protocol::ipc::{self as services, TEAM_SLICE_LEN};
+use protocol::ipc::{self as services};
 use protocol::team::TeamMessage;
 use protocol::{Namespace, Sensation};
 
@@ -93,11 +93,7 @@ impl Observer {
         meanwhile: impl FnOnce(),
         linger: Duration,
     ) -> usize {
-        let publisher = services::team_service(&self.node, &self.namespace)
-            .unwrap()
-            .publisher_builder()
-            .initial_max_slice_len(TEAM_SLICE_LEN)
-            .create()
+        let publisher = services::team_publisher(&self.node, &self.namespace, "an observer")
             .expect("the team channel has room for an observer's publisher");
         let mut delivered = 0;
         for message in messages {

@@ -61,6 +61,8 @@ fn assert_same_episode(a: &Value, b: &Value) {
         "rejected_team_messages",
         "team_messages_lost",
         "goal_switches",
+        // Every message the robots said, counted and weighed the same way.
+        "team_bytes",
     ] {
         assert_eq!(
             a[field], b[field],
@@ -97,6 +99,7 @@ fn a_process_team_and_an_in_process_episode_agree_under_perception_noise() {
             position_sigma: 0.02,
             miss_probability: 0.02,
             role_misread_probability: 0.0,
+            ..NoiseModel::default()
         },
         ..RobotConfig::default()
     };

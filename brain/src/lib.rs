@@ -6,6 +6,9 @@
 //!   perception noise.
 //! - [`object_memory`]: object permanence, so that a missed detection is not an object
 //!   gone.
+//! - [`tracking`]: perception that holds still under noise — every object tracked by id
+//!   and its position filtered over time, roles held against misreads (the `filter` and
+//!   `leader` consensus modes).
 //! - [`perception`]: NP (eq. 7–8) — a competitive-learning network groups object
 //!   positions into entities; k-means for comparison.
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
@@ -36,3 +39,4 @@ pub mod q_learning;
 pub mod relearn;
 pub mod schedule;
 pub mod sensation;
+pub mod tracking;

@@ -2,8 +2,9 @@
 //!
 //! A view holds the objects still lying out, the other robots' positions, roles and loads,
 //! and the arena's facts. Perception noise is optional, per robot, drawn from the robot's
-//! own seeded RNG, in three kinds: Gaussian position noise (sigma, m), missed detections
-//! (a probability per object) and role misreads (a probability per robot). With noise off
+//! own seeded RNG, in four kinds: Gaussian noise on the objects' positions (sigma, m) and
+//! on the robots' positions, missed detections (a probability per object and tick) and
+//! role misreads (a probability per robot and tick). With noise off
 //! no random number is drawn at all, so every robot's view is identical bit for bit.
 
 use protocol::{Capability, ObjectState, Role, Sensation, WorldInfo};
@@ -12,9 +13,12 @@ use rand_chacha::ChaCha8Rng;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct NoiseModel {
+    /// Of the objects' positions, m.
     pub position_sigma: f64,
     pub miss_probability: f64,
     pub role_misread_probability: f64,
+    /// Of the robots' positions, m (its own included: localization error).
+    pub robot_position_sigma: f64,
 }
 
 impl NoiseModel {
@@ -22,6 +26,7 @@ impl NoiseModel {
         self.position_sigma == 0.0
             && self.miss_probability == 0.0
             && self.role_misread_probability == 0.0
+            && self.robot_position_sigma == 0.0
     }
 }
 
@@ -100,9 +105,14 @@ pub fn sense(sensation: &Sensation, noise: &NoiseModel, rng: &mut ChaCha8Rng) ->
             {
                 seen_role = Role::ALL[(seen_role.index() + 1) % 3];
             }
+            let mut position = [robot.position[0] as f64, robot.position[1] as f64];
+            if noise.robot_position_sigma > 0.0 {
+                position[0] += noise.robot_position_sigma * gaussian(rng);
+                position[1] += noise.robot_position_sigma * gaussian(rng);
+            }
             SeenRobot {
                 id,
-                position: [robot.position[0] as f64, robot.position[1] as f64],
+                position,
                 capability: capability(robot.capability),
                 role: seen_role,
                 alive: robot.alive == 1,
@@ -179,6 +189,7 @@ mod tests {
             position_sigma: 0.1,
             miss_probability: 0.0,
             role_misread_probability: 0.0,
+            ..NoiseModel::default()
         };
         let a = sense(&s, &noise, &mut ChaCha8Rng::seed_from_u64(1));
         let again = sense(&s, &noise, &mut ChaCha8Rng::seed_from_u64(1));
@@ -198,5 +209,20 @@ mod tests {
         };
         let view = sense(&s, &confused, &mut ChaCha8Rng::seed_from_u64(1));
         assert_ne!(view.robots[1].role, Role::S);
+        let lost = NoiseModel {
+            robot_position_sigma: 0.1,
+            ..NoiseModel::default()
+        };
+        let view = sense(&s, &lost, &mut ChaCha8Rng::seed_from_u64(1));
+        let exact = sense(
+            &s,
+            &NoiseModel::default(),
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert_ne!(view.robots[0].position, exact.robots[0].position);
+        assert_eq!(
+            view.objects, exact.objects,
+            "robot noise leaves objects alone"
+        );
     }
 }

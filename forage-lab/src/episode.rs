@@ -22,6 +22,7 @@ use protocol::team::TeamGoal;
 use protocol::transport::{memory, RobotLink, WorldLink};
 use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
+use robot_agent::consensus::Consensus;
 use robot_agent::hybrid_q::PlannerKind;
 use robot_agent::noise_flags::NoiseFlags;
 use robot_agent::policy::{Activity, Intent};
@@ -40,6 +41,8 @@ pub struct RobotConfig {
     /// The team's shared brain seed.
     pub brain_seed: u64,
     pub noise: NoiseModel,
+    /// How the brains agree on a plan under noise (hybrid-q's `--consensus`).
+    pub consensus: Consensus,
 }
 
 impl Default for RobotConfig {
@@ -50,6 +53,7 @@ impl Default for RobotConfig {
             budget: 400,
             brain_seed: 0,
             noise: NoiseModel::default(),
+            consensus: Consensus::default(),
         }
     }
 }
@@ -64,6 +68,7 @@ impl RobotConfig {
         options.brain.learning.budget = Budget::Episodes(self.budget);
         options.brain.learning.seed = self.brain_seed;
         options.brain.noise = self.noise;
+        options.consensus = self.consensus;
         options
     }
 
@@ -73,6 +78,7 @@ impl RobotConfig {
             ("--policy", self.policy.clone()),
             ("--budget", self.budget.to_string()),
             ("--brain-seed", self.brain_seed.to_string()),
+            ("--consensus", self.consensus.label().to_owned()),
         ]
         .into_iter()
         .flat_map(|(flag, value)| [flag.to_owned(), value])
@@ -146,6 +152,9 @@ pub struct EpisodeOptions {
     /// Replace the world by one resumed from its snapshot at this tick, as a world-server
     /// restarted with `--resume` (the robots go on as they were).
     pub resume_world_at: Option<u64>,
+    /// `(robot, tick)`: the robot dies before it answers this tick, and says nothing more
+    /// (a robot-agent killed, and declared dead by the world at once).
+    pub kill: Option<(usize, u64)>,
 }
 
 /// As [`run`], with `options`.
@@ -176,10 +185,17 @@ pub fn run_with(
         })
         .collect::<Result<_, String>>()?;
     let mut observer = ConductObserver::default();
+    let mut killed: Option<usize> = None;
     while !referee.status().is_over() {
         if options.resume_world_at == Some(referee.tick()) {
             let snapshot = referee.snapshot().map_err(|e| e.to_string())?;
             referee = Referee::resume(&snapshot).map_err(|e| e.to_string())?;
+        }
+        if let Some((robot, tick)) = options.kill {
+            if referee.tick() == tick && robot < team {
+                referee.declare_dead(robot, "killed");
+                killed = Some(robot);
+            }
         }
         if let Some(message) = referee.announcement() {
             // Before the tick's sensation, as the world-server announces.
@@ -189,7 +205,7 @@ pub fn run_with(
         world_link
             .publish_sensation(&sensation)
             .map_err(|e| e.to_string())?;
-        take_turns(&mut agents, &mut links)?;
+        take_turns(&mut agents, &mut links, killed)?;
         referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
         for (robot, command) in world_link.receive_commands().map_err(|e| e.to_string())? {
             // A rejected command (an answer to another tick, say) is counted by the
@@ -204,18 +220,26 @@ pub fn run_with(
     world_link
         .publish_sensation(&referee.sensation())
         .map_err(|e| e.to_string())?;
-    take_turns(&mut agents, &mut links)?;
+    take_turns(&mut agents, &mut links, killed)?;
     referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
     let summary = referee.finish(started.elapsed().as_secs_f64(), "in-process");
     let conduct = observer.finish();
     Ok(EpisodeReport { summary, conduct })
 }
 
-fn take_turns<L: RobotLink>(agents: &mut [Agent], links: &mut [L]) -> Result<(), String>
+/// Every robot's turn, but the `killed` one's.
+fn take_turns<L: RobotLink>(
+    agents: &mut [Agent],
+    links: &mut [L],
+    killed: Option<usize>,
+) -> Result<(), String>
 where
     L::Error: std::fmt::Display,
 {
     for (agent, link) in agents.iter_mut().zip(links.iter_mut()) {
+        if killed == Some(agent.id()) {
+            continue;
+        }
         // Without timeouts in-process, a robot only leaves when the episode is over, and
         // its policy stays for the report.
         let _turn: Turn = agent.turn(link).map_err(|e| e.to_string())?;
@@ -366,6 +390,7 @@ mod tests {
                 position_sigma: 0.05,
                 miss_probability: 0.1,
                 role_misread_probability: 0.0,
+                ..NoiseModel::default()
             },
             ..RobotConfig::default()
         };
@@ -383,11 +408,21 @@ mod tests {
         spec.build(seed)
     }
 
-    /// Every field of a summary but the wall-clock ones and the restart count.
+    /// Every field of a summary but the wall-clock ones, the restart count and the
+    /// robots' hellos: each robot says hello again to a resumed world, and that traffic
+    /// is real.
     fn comparable(summary: &Summary) -> serde_json::Value {
         let mut value = serde_json::to_value(summary).unwrap();
         for field in ["wall_time_s", "world_restarts"] {
             value.as_object_mut().unwrap().remove(field);
+        }
+        for robot in value["team_bytes"].as_array_mut().unwrap() {
+            let hello = robot["by_type"].as_object_mut().unwrap().remove("hello");
+            let hello = hello.expect("every robot says hello");
+            for count in ["messages", "bytes"] {
+                let total = robot[count].as_u64().unwrap() - hello[count].as_u64().unwrap();
+                robot[count] = total.into();
+            }
         }
         value
     }

@@ -158,7 +158,7 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         policy: study.policy.clone(),
         budget: study.budget,
         brain_seed: 0,
-        noise: Default::default(),
+        ..RobotConfig::default()
     };
     let mut clock = Vec::new();
     if let Some(speedup) = study.speedup {

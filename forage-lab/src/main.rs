@@ -18,13 +18,14 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use commands::chaos::{run_chaos, ChaosArgs};
 use commands::latency::{run_latency, LatencyArgs};
-use commands::{bounded, each, policy_name};
+use commands::{bounded, combined_level, each, each_if_any, policy_name};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
 use forage_lab::{
     allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule, sweep,
 };
 use protocol::limits::MAX_OBJECTS;
+use robot_agent::consensus::Consensus;
 use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, PROBABILITY, SIGMA_M};
 use world_server::scenario::ScenarioSpec;
 
@@ -208,16 +209,29 @@ enum Command {
     /// HeRe under perception noise: completion, plan disagreement, conflicts, relearning.
     #[command(allow_negative_numbers = true)]
     Noise {
-        /// Position noise levels σ (m), comma-separated.
+        /// Object position noise levels σ (m), comma-separated.
         #[arg(
             long,
             value_delimiter = ',',
             default_value = "0,0.01,0.02,0.05,0.1,0.2"
         )]
         sigmas: Vec<f64>,
+        /// Robot position noise levels σ (m), comma-separated (none by default).
+        #[arg(long, value_delimiter = ',')]
+        robot_sigmas: Vec<f64>,
+        /// Role misread probabilities, comma-separated (none by default).
+        #[arg(long, value_delimiter = ',')]
+        roles: Vec<f64>,
         /// Missed-detection probabilities, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0.01,0.02,0.05,0.1,0.2")]
         misses: Vec<f64>,
+        /// A level with every kind at once, `SIGMA:MISS:ROBOT_SIGMA:ROLE` (repeatable).
+        #[arg(long, value_name = "SIGMA:MISS:ROBOT_SIGMA:ROLE")]
+        combined: Vec<String>,
+        /// The modes to compare, comma-separated: the brain's consensus modes (none,
+        /// filter, leader) and the talk-alike baseline, cbba.
+        #[arg(long, value_delimiter = ',', default_value = "none,filter,leader,cbba")]
+        consensus: Vec<String>,
         /// Layouts per level.
         #[arg(long, default_value_t = 20)]
         trials: usize,
@@ -280,6 +294,9 @@ struct EpisodeArgs {
     brain_seed: u64,
     #[command(flatten)]
     noise: NoiseFlags,
+    /// How the brains agree on a plan under noise, as robot-agent's --consensus.
+    #[arg(long, default_value = Consensus::DEFAULT.label())]
+    consensus: String,
 }
 
 fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
@@ -294,6 +311,7 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     }
     bounded("--budget", args.budget, BUDGET_EPISODES)?;
     let noise = args.noise.model()?;
+    let consensus = Consensus::from_label(&args.consensus)?;
     let mut spec = ScenarioSpec::from_file(&args.scenario)
         .map_err(|e| format!("--scenario {}: {e}", args.scenario.display()))?;
     let mut policy = "hybrid-q".to_owned();
@@ -309,6 +327,7 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
         budget: args.budget,
         brain_seed: args.brain_seed,
         noise,
+        consensus,
     };
     let seed = args.seed.unwrap_or(spec.seed);
     let report = episode::run(spec.build(seed), &robots)?;
@@ -392,20 +411,40 @@ fn dispatch(command: &Command) -> Result<(), String> {
         }
         Command::Noise {
             sigmas,
+            robot_sigmas,
+            roles,
             misses,
+            combined,
+            consensus,
             trials,
             processes,
             experiment,
         } => {
             each("--sigmas", sigmas, SIGMA_M)?;
+            each_if_any("--robot-sigmas", robot_sigmas, SIGMA_M)?;
+            each_if_any("--roles", roles, PROBABILITY)?;
             each("--misses", misses, PROBABILITY)?;
+            let combined = combined
+                .iter()
+                .map(|spec| combined_level(spec))
+                .collect::<Result<Vec<_>, _>>()?;
+            bounded("--combined (number of values)", combined.len(), 0..=32)?;
+            let modes = consensus
+                .iter()
+                .map(|label| noise::Mode::parse(label))
+                .collect::<Result<Vec<_>, _>>()?;
+            bounded("--consensus (number of values)", modes.len(), 1..=4)?;
             let trials = bounded("--trials", *trials, TRIALS)?;
             // The process runs repeat in-process layouts: at most --trials of them.
             let processes = bounded("--processes", *processes, 0..=trials)?;
             let checked = experiment.checked()?;
             let study = noise::NoiseStudy {
                 sigmas: sigmas.clone(),
+                robot_sigmas: robot_sigmas.clone(),
+                roles: roles.clone(),
                 misses: misses.clone(),
+                combined,
+                modes,
                 trials,
                 seed: experiment.seed,
                 budget: checked.budget,

@@ -330,7 +330,7 @@ fn latency_refuses_bad_flags_before_starting_anything() {
         ),
         (
             vec!["--policy", "nope"],
-            "--policy: unknown policy `nope`; expected one of: hybrid-q, greedy",
+            "--policy: unknown policy `nope`; expected one of: hybrid-q, greedy, cbba",
         ),
         (
             vec!["--budget", "0"],

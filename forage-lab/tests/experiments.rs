@@ -177,6 +177,14 @@ fn anytime_and_noise_write_their_reports() {
         "0,0.05",
         "--misses",
         "0.05",
+        "--robot-sigmas",
+        "0.05",
+        "--roles",
+        "0.05",
+        "--combined",
+        "0.02:0.05:0.02:0.01",
+        "--consensus",
+        "none,leader,cbba",
         "--trials",
         "1",
         "--out",
@@ -187,17 +195,54 @@ fn anytime_and_noise_write_their_reports() {
         &[
             "noise.csv",
             "noise_sigma_time.png",
+            "noise_sigma_bytes.svg",
             "noise_miss_conduct.svg",
+            "noise_robot-sigma_time.png",
+            "noise_role_conduct.png",
+            "noise_combined_bytes.png",
             "noise.md",
         ],
     );
     let csv = std::fs::read_to_string(dir.join("noise.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3);
-    let clean = csv.lines().find(|l| l.starts_with("sigma,0,")).unwrap();
-    let disagreement: f64 = clean.split(',').nth(5).unwrap().parse().unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[10..], ["mode", "team_bytes_per_robot"]);
+    // 6 levels (σ 0 and 0.05, a robot σ, a role, a miss, a combined) × 3 modes.
+    assert_eq!(csv.lines().count(), 1 + 6 * 3);
+    for mode in ["none", "leader"] {
+        let clean = csv
+            .lines()
+            .find(|l| l.starts_with("sigma,0,") && l.contains(&format!(",{mode},")))
+            .unwrap();
+        let disagreement: f64 = clean.split(',').nth(5).unwrap().parse().unwrap();
+        assert_eq!(
+            disagreement, 0.0,
+            "zero noise: the robots never disagree: {clean}"
+        );
+    }
+    let bytes = |level: &str, mode: &str| -> f64 {
+        let row = csv
+            .lines()
+            .find(|l| l.starts_with(&format!("sigma,{level},")) && l.contains(&format!(",{mode},")))
+            .unwrap();
+        row.split(',').nth(11).unwrap().parse().unwrap()
+    };
+    // Every robot says hello and announces its plans; under noise the leader sends views
+    // too, and CBBA robots send bid rounds.
+    assert!(bytes("0", "none") > 0.0);
     assert_eq!(
-        disagreement, 0.0,
-        "zero noise: the robots never disagree: {clean}"
+        bytes("0", "leader"),
+        bytes("0", "none"),
+        "no views without noise"
+    );
+    assert!(
+        bytes("0.05", "leader") > bytes("0", "leader"),
+        "views under noise"
+    );
+    assert!(bytes("0.05", "cbba") > bytes("0.05", "leader"));
+    let report = std::fs::read_to_string(dir.join("noise.md")).unwrap();
+    assert!(
+        report.contains("| combined | 0.02/0.05/0.02/0.01 | leader |"),
+        "{report}"
     );
 }
 
@@ -329,6 +374,26 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
             "--misses: 1.5 is outside the allowed range [0, 1]",
         ),
         (
+            vec!["noise", "--robot-sigmas", "11", "--out", out],
+            "--robot-sigmas: 11 is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["noise", "--roles", "-0.5", "--out", out],
+            "--roles: -0.5 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["noise", "--combined", "0.1:2:0:0", "--out", out],
+            "--combined miss: 2 is outside the allowed range [0, 1]",
+        ),
+        (
+            vec!["noise", "--combined", "0.1:0", "--out", out],
+            "--combined: `0.1:0` is not SIGMA:MISS:ROBOT_SIGMA:ROLE (four numbers)",
+        ),
+        (
+            vec!["noise", "--consensus", "none,vote", "--out", out],
+            "--consensus: `vote` is not a mode; expected one of: none, filter, leader, cbba",
+        ),
+        (
             vec!["noise", "--trials", "0", "--out", out],
             "--trials: 0 is outside the allowed range [1, 10000]",
         ),
@@ -346,7 +411,7 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
         ),
         (
             vec!["episode", "--scenario", &here, "--policy", "psychic"],
-            "--policy: unknown policy `psychic`; expected one of: hybrid-q, greedy",
+            "--policy: unknown policy `psychic`; expected one of: hybrid-q, greedy, cbba",
         ),
         (
             vec!["episode", "--scenario", &here, "--budget", "0"],
@@ -359,6 +424,10 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
         (
             vec!["episode", "--scenario", &here, "--noise-sigma", "1e300"],
             "--noise-sigma: 1e300 is outside the allowed range [0, 10]",
+        ),
+        (
+            vec!["episode", "--scenario", &here, "--consensus", "vote"],
+            "--consensus: `vote` is not a mode; expected one of: none, filter, leader",
         ),
         // Flags are checked before the scenario is read.
         (

@@ -12,5 +12,9 @@ pub const MAX_OBJECTS: usize = 256;
 pub const MAX_PICK: usize = 2;
 /// Longest namespace, in bytes.
 pub const MAX_NAMESPACE_LEN: usize = 48;
-/// Largest encoded team message, in bytes.
-pub const MAX_TEAM_MESSAGE_BYTES: usize = 256;
+/// Largest encoded team message, in bytes: a lead robot's view or a CBBA round of a
+/// full arena fits (about 9 bytes per object and 15 per robot). Publishers start at
+/// [`TEAM_MESSAGE_BYTES_USUAL`] and grow their shared memory only if they send more.
+pub const MAX_TEAM_MESSAGE_BYTES: usize = 16 * 1024;
+/// What a team message usually weighs at most: hellos, digests, goal switches.
+pub const TEAM_MESSAGE_BYTES_USUAL: usize = 256;

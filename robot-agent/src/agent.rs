@@ -105,10 +105,12 @@ impl Agent {
         self.rejected
     }
 
-    /// One turn: team messages, then the newest sensation.
+    /// One turn: the newest sensation, then team messages. In that order: once the
+    /// sensation of tick t + 1 is out, every message the team said at tick t is in.
     pub fn turn<L: RobotLink>(&mut self, link: &mut L) -> Result<Turn, TurnError<L::Error>> {
+        let sensation = link.newest_sensation().map_err(TurnError::Link)?;
         self.read_team(link)?;
-        let Some(sensation) = link.newest_sensation().map_err(TurnError::Link)? else {
+        let Some(sensation) = sensation else {
             return Ok(Turn::Quiet);
         };
         if let Err(reason) = validate_sensation(&sensation) {
@@ -152,6 +154,7 @@ impl Agent {
                     );
                     self.policy.switch_goal(goal, from_tick);
                 }
+                Ok(message) if message.sender as usize != self.id => self.policy.hear(&message),
                 Ok(_) => {}
                 Err(reason) => warn!(robot = self.id, "dropped a team message: {reason}"),
             }
@@ -192,6 +195,9 @@ impl Agent {
             let _span = telemetry::profile::span("decide");
             self.policy.decide(sensation, id)
         };
+        for body in decision.say {
+            self.say(link, tick, body)?;
+        }
         let mut command = decision.command;
         command.stamp = Stamp {
             tick,
@@ -307,10 +313,7 @@ mod tests {
         }
 
         fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
-            Decision {
-                command: Command::drive(me, [0.0, 0.0]),
-                plan_digest: sensation.stamp.tick,
-            }
+            Decision::quiet(Command::drive(me, [0.0, 0.0]), sensation.stamp.tick)
         }
 
         fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {

@@ -36,10 +36,7 @@ impl Policy for Greedy {
         let plan_digest = digest(&claims);
         let command = command_for(sensation, me, claims[me].as_ref());
         self.last_claim = claims[me].clone();
-        Decision {
-            command,
-            plan_digest,
-        }
+        Decision::quiet(command, plan_digest)
     }
 
     fn intent(&self) -> Intent {
@@ -62,7 +59,7 @@ impl Policy for Greedy {
 }
 
 /// How many objects robot `robot` will pick per trip once it is free, if it forages.
-fn picking_capacity(sensation: &Sensation, robot: usize) -> usize {
+pub(crate) fn picking_capacity(sensation: &Sensation, robot: usize) -> usize {
     let view = &sensation.robots[robot];
     match Capability::from_code(view.capability) {
         Some(Capability::SweepOrPick1) => 1,
@@ -131,8 +128,9 @@ fn digest(claims: &[Option<Claim>]) -> u64 {
     }))
 }
 
-/// Robot `me`'s command, following its claim.
-fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Command {
+/// Robot `me`'s command, following its claim: deliver what it holds first, switch a
+/// flexible sweeper to picking, pick the claim, or park when there is none.
+pub(crate) fn command_for(sensation: &Sensation, me: usize, claim: Option<&Claim>) -> Command {
     let robot = &sensation.robots[me];
     if robot.busy_s > 0.0 || sensation.status().is_over() {
         return Command::drive(me, [0.0, 0.0]);

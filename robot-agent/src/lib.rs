@@ -4,13 +4,17 @@
 //! [`task`]s (go to, pick, carry to the deposit, drop, sweep along a path, switch role),
 //! which [`task::step`] turns into motor commands with the [`motion`] controller
 //! (arrival and right of way). [`hybrid_q`] is the paper's brain (the default policy),
-//! [`greedy`] the baseline; [`registry`] builds them by name.
+//! [`greedy`] the think-alike baseline, [`cbba`] the talk-alike one (the Consensus-Based
+//! Bundle Algorithm: robots bid for objects over the team channel); [`registry`] builds
+//! them by name.
 //! [`agent`] is one robot's turn over any transport (read the team channel and the
 //! newest sensation, answer once per tick, announce the plan digest). The robot-agent
 //! binary is a thin iceoryx2 shell around it, and the experiments run the same agents
 //! in-process over the in-memory transport.
 
 pub mod agent;
+pub mod cbba;
+pub mod consensus;
 #[cfg(test)]
 mod fixtures;
 pub mod greedy;

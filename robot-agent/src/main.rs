@@ -22,13 +22,14 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, WaitSetBuilder};
 use protocol::bounds::within;
 use protocol::faults::{LinkFaults, SensationFaults};
-use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US, TEAM_SLICE_LEN};
+use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US};
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::transport::RobotLink;
 use protocol::{clock, Command, Namespace, Sensation};
 use robot_agent::agent::{Agent, Leave, Turn, TurnError};
+use robot_agent::consensus::Consensus;
 use robot_agent::noise_flags::{NoiseFlags, BUDGET_EPISODES, BUDGET_MS};
 use robot_agent::policy::Policy;
 use robot_agent::registry::{self, PolicyOptions};
@@ -48,7 +49,8 @@ struct Cli {
     /// Namespace prefixing every service (default: $THINKALIKE_NAMESPACE, else "thinkalike").
     #[arg(long)]
     namespace: Option<String>,
-    /// Decision policy: "hybrid-q" (the brain) or "greedy" (the baseline).
+    /// Decision policy: "hybrid-q" (the brain), "greedy" (the baseline) or "cbba" (the
+    /// talk-alike baseline: an auction over the team channel).
     #[arg(long, default_value = "hybrid-q")]
     policy: String,
     /// The team objective to plan for: "time" (completion time) or "energy" (distance).
@@ -65,6 +67,11 @@ struct Cli {
     brain_seed: u64,
     #[command(flatten)]
     noise: NoiseFlags,
+    /// How the brains agree on a plan under perception noise: "none" (each plans on its
+    /// own view, the paper's), "filter" (its own view, filtered over time) or "leader"
+    /// (the lowest-id live robot's view, sent when it relearns).
+    #[arg(long, default_value = Consensus::DEFAULT.label())]
+    consensus: String,
     /// After answering, look for the next sensation for up to this many µs (yielding the
     /// core between looks) before sleeping until the world's event wakes the robot.
     #[arg(long, default_value_t = protocol::ipc::DEFAULT_SPIN_US)]
@@ -106,6 +113,7 @@ impl Cli {
         };
         brain.learning.seed = self.brain_seed;
         brain.noise = self.noise.model()?;
+        options.consensus = Consensus::from_label(&self.consensus)?;
         Ok(options)
     }
 }
@@ -351,11 +359,7 @@ fn open_link(
             .notifier_builder()
             .create()
             .map_err(|e| ipc_error("create command notifier")(&e))?,
-        team: services::team_service(node, namespace)?
-            .publisher_builder()
-            .initial_max_slice_len(TEAM_SLICE_LEN)
-            .create()
-            .map_err(|e| ipc_error("create team publisher")(&e))?,
+        team: services::team_publisher(node, namespace, &format!("robot {id}"))?,
         team_inbox: services::team_service(node, namespace)?
             .subscriber_builder()
             .create()

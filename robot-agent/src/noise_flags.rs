@@ -12,6 +12,7 @@ use protocol::bounds::within;
 const SIGMA: &str = "noise-sigma";
 const MISS: &str = "miss-probability";
 const ROLE_MISREAD: &str = "role-misread-probability";
+const ROBOT_SIGMA: &str = "robot-noise-sigma";
 
 /// `--noise-sigma`, m: beyond a few metres noise drowns every arena the scenarios allow.
 pub const SIGMA_M: RangeInclusive<f64> = 0.0..=10.0;
@@ -35,6 +36,9 @@ pub struct NoiseFlags {
     /// Perception noise: probability that a robot's role is misread in a tick.
     #[arg(long = ROLE_MISREAD, default_value_t = 0.0)]
     pub role_misread_probability: f64,
+    /// Perception noise: standard deviation of robot positions, m.
+    #[arg(long = ROBOT_SIGMA, default_value_t = 0.0)]
+    pub robot_noise_sigma: f64,
 }
 
 impl NoiseFlags {
@@ -46,10 +50,12 @@ impl NoiseFlags {
         bounded(SIGMA, self.noise_sigma, SIGMA_M)?;
         bounded(MISS, self.miss_probability, PROBABILITY)?;
         bounded(ROLE_MISREAD, self.role_misread_probability, PROBABILITY)?;
+        bounded(ROBOT_SIGMA, self.robot_noise_sigma, SIGMA_M)?;
         Ok(NoiseModel {
             position_sigma: self.noise_sigma,
             miss_probability: self.miss_probability,
             role_misread_probability: self.role_misread_probability,
+            robot_position_sigma: self.robot_noise_sigma,
         })
     }
 
@@ -59,6 +65,7 @@ impl NoiseFlags {
             (SIGMA, model.position_sigma),
             (MISS, model.miss_probability),
             (ROLE_MISREAD, model.role_misread_probability),
+            (ROBOT_SIGMA, model.robot_position_sigma),
         ]
         .into_iter()
         .flat_map(|(flag, value)| [format!("--{flag}"), value.to_string()])
@@ -83,6 +90,7 @@ mod tests {
             position_sigma: 0.05,
             miss_probability: 0.1,
             role_misread_probability: 0.0,
+            robot_position_sigma: 0.2,
         };
         let args = std::iter::once("robot".to_owned()).chain(NoiseFlags::args(&model));
         assert_eq!(Cli::parse_from(args).noise.model(), Ok(model));
@@ -92,6 +100,7 @@ mod tests {
             (SIGMA, "inf", "inf", "[0, 10]"),
             (MISS, "1.5", "1.5", "[0, 1]"),
             (ROLE_MISREAD, "NaN", "NaN", "[0, 1]"),
+            (ROBOT_SIGMA, "11", "11", "[0, 10]"),
         ] {
             let cli = Cli::parse_from(["robot", &format!("--{flag}={value}")]);
             let error = cli.noise.model().unwrap_err();

@@ -1,5 +1,6 @@
 //! The decision policy interface shared by every robot behaviour.
 
+use protocol::team::{TeamBody, TeamMessage};
 use protocol::{Command, Sensation};
 
 /// What a policy decided for one sensation.
@@ -9,6 +10,21 @@ pub struct Decision {
     /// The digest of the team plan this decision follows. Think-alike robots that see
     /// the same sensation compute the same digest.
     pub plan_digest: u64,
+    /// What to tell the team, sent before the command: every robot has heard it by the
+    /// time it decides the next tick (in lockstep the world publishes the next tick only
+    /// once every command is in).
+    pub say: Vec<TeamBody>,
+}
+
+impl Decision {
+    /// A decision that tells the team nothing.
+    pub fn quiet(command: Command, plan_digest: u64) -> Self {
+        Self {
+            command,
+            plan_digest,
+            say: Vec::new(),
+        }
+    }
 }
 
 /// A robot's decision process: sensation in, command out. Implementations must be
@@ -19,6 +35,11 @@ pub trait Policy: Send {
 
     /// Decides robot `me`'s command for `sensation`, which has been validated.
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision;
+
+    /// A message from another robot on the team channel (validated). A policy must act
+    /// on a message stamped with tick t only when it decides a tick after t: in lockstep
+    /// every robot has heard it by then, whatever the order the processes ran in.
+    fn hear(&mut self, _message: &TeamMessage) {}
 
     /// The world restarted from a snapshot older than the last tick answered: what the
     /// policy expected next may never come (the default ignores it).

@@ -255,3 +255,23 @@ fn check_validates_flags_without_joining_a_team() {
     assert_eq!(code, Some(2));
     assert!(stderr.contains("--policy"), "{stderr}");
 }
+
+#[test]
+fn consensus_modes_are_checked_and_named() {
+    for mode in ["none", "filter", "leader"] {
+        let (code, stderr) = robot_agent(&["--id", "0", "--consensus", mode, "--check"]);
+        assert_eq!(code, Some(0), "{mode}: {stderr}");
+    }
+    let (code, stderr) = robot_agent(&["--id", "0", "--consensus", "vote", "--check"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("--consensus: `vote` is not a mode; expected one of: none, filter, leader"),
+        "{stderr}"
+    );
+    let (code, stderr) = robot_agent(&["--id", "0", "--robot-noise-sigma", "-1", "--check"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("--robot-noise-sigma: -1 is outside"),
+        "{stderr}"
+    );
+}

@@ -1,5 +1,5 @@
 //! The greedy baseline forages the shipped scenarios to completion in-process, on the
-//! same world library the world-server runs.
+//! same world library the world-server runs; so do the brain and the CBBA baseline.
 
 use protocol::validate::{validate_command, validate_sensation};
 use robot_agent::policy::Policy;
@@ -209,4 +209,73 @@ fn a_pair_swept_together_goes_home_in_one_trip() {
         "took {:.1} s of simulated time",
         summary.sim_time_s
     );
+}
+
+/// As [`run_spec`] on the default scenario's field, with the robots' team messages
+/// delivered as in-process episodes deliver them: encoded and decoded, a robot hears
+/// what every other said before its turn (this tick's from robots before it, the rest
+/// from the tick before). Returns the summary and each robot's bytes sent.
+fn run_talking(policy: &str, team: usize, seed: u64) -> (world_server::summary::Summary, Vec<u64>) {
+    use protocol::team::TeamMessage;
+    use protocol::Stamp;
+    let spec = scenario("default.toml").with_default_team(team).unwrap();
+    let mut world = World::new(spec.build(seed));
+    let mut brains: Vec<Box<dyn Policy>> = (0..team)
+        .map(|me| by_name(policy, &PolicyOptions::new(me)).unwrap())
+        .collect();
+    let mut inboxes: Vec<Vec<TeamMessage>> = vec![Vec::new(); team];
+    let mut sent = vec![0u64; team];
+    let mut bytes = vec![0u64; team];
+    while !world.status().is_over() {
+        let sensation = world.sensation();
+        let tick = sensation.stamp.tick;
+        let objects = sensation.object_count as usize;
+        let mut commands = Vec::new();
+        for me in 0..team {
+            for message in std::mem::take(&mut inboxes[me]) {
+                brains[me].hear(&message);
+            }
+            let decision = brains[me].decide(&sensation, me);
+            for body in decision.say {
+                let message = TeamMessage {
+                    sender: me as u32,
+                    seq: sent[me],
+                    stamp: Stamp {
+                        tick,
+                        monotonic_ns: 0,
+                    },
+                    body,
+                };
+                sent[me] += 1;
+                let encoded = message.encode().unwrap();
+                bytes[me] += encoded.len() as u64;
+                let message = TeamMessage::decode(&encoded).unwrap();
+                for (other, inbox) in inboxes.iter_mut().enumerate() {
+                    if other != me {
+                        inbox.push(message.clone());
+                    }
+                }
+            }
+            commands.push(Some(
+                validate_command(&decision.command, me, objects).unwrap(),
+            ));
+        }
+        world.step(&commands);
+    }
+    (world.summary(0.0, "in-process", policy, 0), bytes)
+}
+
+#[test]
+fn a_cbba_team_of_three_completes_the_default_scenario() {
+    for seed in [1, 2, 3] {
+        let (summary, bytes) = run_talking("cbba", 3, seed);
+        assert!(summary.completed, "seed {seed}: {}", summary.to_json());
+        assert_eq!(summary.objects_deposited, summary.objects_total);
+        assert!(bytes.iter().all(|&b| b > 0), "every picker bids: {bytes:?}");
+        let greedy = run(3, seed);
+        eprintln!(
+            "seed {seed}: cbba {:.2} s, greedy {:.2} s, cbba bytes sent per robot {bytes:?}",
+            summary.sim_time_s, greedy.sim_time_s
+        );
+    }
 }

@@ -425,6 +425,7 @@ impl Referee {
         summary.rejected_team_messages = self.team_record.rejections().clone();
         summary.team_messages_lost = self.team_record.lost();
         summary.goal_switches = self.team_record.goal_switches().to_vec();
+        summary.team_bytes = self.team_record.team_bytes();
         summary.plans = self.team_record.into_plans();
         summary
     }

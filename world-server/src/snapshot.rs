@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::referee::Referee;
 
 /// The snapshot format; a reader refuses any other.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The largest snapshot read or written: far above a full arena's (a few hundred KB).
 pub const MAX_BYTES: usize = 64 << 20;
@@ -201,7 +201,8 @@ mod tests {
         };
         let error = error.to_string();
         assert!(
-            error.contains("version 2") && error.contains("version 1"),
+            error.contains(&format!("version {}", VERSION + 1))
+                && error.contains(&format!("reads version {VERSION}")),
             "{error}"
         );
     }

@@ -1,6 +1,8 @@
 //! The episode summary: one JSON document printed by world-server (and `forage-lab
 //! episode`) when an episode ends.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 /// One robot's part in the episode.
@@ -170,6 +172,26 @@ pub struct Summary {
     /// Every plan digest the robots announced (think-alike robots announce equal ones).
     #[serde(default)]
     pub plans: Vec<PlanRecord>,
+    /// What each robot said on the team channel, as the world heard it, by robot id.
+    #[serde(default)]
+    pub team_bytes: Vec<TeamBytes>,
+}
+
+/// One robot's team-channel traffic: messages and encoded bytes, in all and by type.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TeamBytes {
+    pub robot: usize,
+    pub messages: u64,
+    pub bytes: u64,
+    /// By message type (`TeamBody::kind`): `hello`, `plan_digest`, `plan_view`, `bids`.
+    pub by_type: BTreeMap<String, Traffic>,
+}
+
+/// Messages and their encoded bytes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Traffic {
+    pub messages: u64,
+    pub bytes: u64,
 }
 
 fn is_zero(n: &u64) -> bool {

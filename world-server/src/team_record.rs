@@ -1,6 +1,7 @@
 //! What the world keeps of the team channel: the policies the robots announced, every
-//! plan digest, the goal switches announced in time, the messages dropped (by reason) and
-//! the messages lost (gaps in each sender's sequence numbers), for the summary. The
+//! plan digest, the goal switches announced in time, the messages dropped (by reason),
+//! the messages lost (gaps in each sender's sequence numbers) and each robot's traffic
+//! (messages and encoded bytes, by type), for the summary. The
 //! world-server and the in-process experiments record through this same type, so their
 //! summaries agree.
 
@@ -8,7 +9,7 @@ use std::collections::BTreeMap;
 
 use protocol::team::{TeamBody, TeamMessage};
 
-use crate::summary::{GoalSwitchRecord, PlanRecord, TeamRejections};
+use crate::summary::{GoalSwitchRecord, PlanRecord, TeamBytes, TeamRejections};
 
 /// The most messages one gap in a sender's sequence counts as lost: far more than a
 /// team could send between two reads of the world (robots send a few per plan).
@@ -24,6 +25,8 @@ pub struct TeamRecord {
     next_seq: BTreeMap<u32, u64>,
     /// Messages missing from the senders' sequences.
     lost: u64,
+    /// Each robot's traffic, by robot id.
+    traffic: BTreeMap<u32, TeamBytes>,
 }
 
 impl TeamRecord {
@@ -39,6 +42,7 @@ impl TeamRecord {
     ) -> Result<(), String> {
         let message = message.inspect_err(|_| self.rejected.invalid += 1)?;
         self.sequence(message.sender, message.seq);
+        self.count(&message);
         match message.body {
             TeamBody::Hello { policy } => {
                 if !self.policies.contains(&policy) {
@@ -61,8 +65,38 @@ impl TeamRecord {
                 from_tick,
                 heard_tick: tick,
             }),
+            TeamBody::PlanView { .. } | TeamBody::Bids { .. } => {}
         }
         Ok(())
+    }
+
+    /// Adds a robot's message to its traffic: its encoded size, as it crossed the
+    /// channel (a decoded message encodes to the very bytes it was decoded from).
+    fn count(&mut self, message: &TeamMessage) {
+        if message.sender == protocol::team::WORLD_SENDER {
+            return;
+        }
+        let bytes = message.encode().map_or(0, |b| b.len() as u64);
+        let robot = self
+            .traffic
+            .entry(message.sender)
+            .or_insert_with(|| TeamBytes {
+                robot: message.sender as usize,
+                ..TeamBytes::default()
+            });
+        robot.messages += 1;
+        robot.bytes += bytes;
+        let kind = robot
+            .by_type
+            .entry(message.body.kind().to_owned())
+            .or_default();
+        kind.messages += 1;
+        kind.bytes += bytes;
+    }
+
+    /// Each robot's traffic so far, by robot id (robots that said nothing are absent).
+    pub fn team_bytes(&self) -> Vec<TeamBytes> {
+        self.traffic.values().cloned().collect()
     }
 
     /// Notes sequence number `seq` of `sender`: the numbers it skipped were lost. A number

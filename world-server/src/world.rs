@@ -468,6 +468,7 @@ impl World {
             goal_switches: Vec::new(),
             state_digest: format!("{:016x}", self.state_digest()),
             plans: Vec::new(),
+            team_bytes: Vec::new(),
         }
     }
 

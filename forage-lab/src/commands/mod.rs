@@ -4,7 +4,9 @@
 use std::fmt::Display;
 use std::ops::RangeInclusive;
 
+use brain::sensation::NoiseModel;
 use protocol::bounds::within;
+use robot_agent::noise_flags::{PROBABILITY, SIGMA_M};
 use robot_agent::registry::POLICY_NAMES;
 
 pub mod chaos;
@@ -40,6 +42,44 @@ pub fn each<T: PartialOrd + Display + Copy>(
         bounded(flag, value, range.clone())?;
     }
     Ok(())
+}
+
+/// An optional list flag: empty, or as [`each`].
+pub fn each_if_any<T: PartialOrd + Display + Copy>(
+    flag: &str,
+    values: &[T],
+    range: RangeInclusive<T>,
+) -> Result<(), String> {
+    if values.is_empty() {
+        return Ok(());
+    }
+    each(flag, values, range)
+}
+
+/// One `--combined SIGMA:MISS:ROBOT_SIGMA:ROLE` level of the noise study.
+pub fn combined_level(spec: &str) -> Result<NoiseModel, String> {
+    let parts: Vec<&str> = spec.split(':').collect();
+    if parts.len() != 4 {
+        return Err(format!(
+            "--combined: `{spec}` is not SIGMA:MISS:ROBOT_SIGMA:ROLE (four numbers)"
+        ));
+    }
+    let names = ["sigma", "miss", "robot sigma", "role"];
+    let ranges = [SIGMA_M, PROBABILITY, SIGMA_M, PROBABILITY];
+    let mut values = [0.0; 4];
+    for (i, part) in parts.iter().enumerate() {
+        let flag = format!("--combined {}", names[i]);
+        let value: f64 = part
+            .parse()
+            .map_err(|_| format!("{flag}: `{part}` is not a number"))?;
+        values[i] = bounded(&flag, value, ranges[i].clone())?;
+    }
+    Ok(NoiseModel {
+        position_sigma: values[0],
+        miss_probability: values[1],
+        robot_position_sigma: values[2],
+        role_misread_probability: values[3],
+    })
 }
 
 /// A policy name robot-agent's `--policy` takes.

@@ -33,13 +33,14 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{
-    ipc, CallbackProgression, FileName, NodeBuilder, NodeName, SemanticString, ServiceName,
+    ipc, AllocationStrategy, CallbackProgression, FileName, NodeBuilder, NodeName, SemanticString,
+    ServiceName,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
 use crate::clock;
-use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
+use crate::limits::{MAX_ROBOTS, TEAM_MESSAGE_BYTES_USUAL};
 use crate::messages::{Command, Sensation};
 use crate::names::Namespace;
 use crate::team::TeamMessage;
@@ -245,8 +246,21 @@ pub fn publish_team(
     Ok(())
 }
 
-/// The largest slice a team publisher must be able to loan.
-pub const TEAM_SLICE_LEN: usize = MAX_TEAM_MESSAGE_BYTES;
+/// A team publisher in `node`, for `who` (named in an error): its shared memory starts
+/// at the size of the usual message and doubles when a larger one is loaned (a lead
+/// robot's view, a CBBA round), up to [`crate::limits::MAX_TEAM_MESSAGE_BYTES`].
+pub fn team_publisher(
+    node: &Node<ipc::Service>,
+    namespace: &Namespace,
+    who: &str,
+) -> Result<Publisher<ipc::Service, [u8], ()>, IpcError> {
+    team_service(node, namespace)?
+        .publisher_builder()
+        .initial_max_slice_len(TEAM_MESSAGE_BYTES_USUAL)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(|e| ipc_error(format!("create {who}'s team publisher"))(&e))
+}
 
 fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventService, IpcError> {
     node.service_builder(&service_name(name)?)

@@ -18,8 +18,14 @@
 //!
 //! A switch of the team goal (time ↔ energy, announced for a tick) takes effect at that
 //! tick and relearns: the paper's DP → RS path.
+//!
+//! Under perception noise the robot's [`Consensus`] mode decides what it plans on: its
+//! own view (`none`, the paper's), its own view filtered over time (`filter`,
+//! `brain::tracking`), or the lead robot's filtered view, sent on the team channel when
+//! the leader relearns (`leader`, [`leading`]).
 
 mod gathering;
+mod leading;
 mod picks;
 pub mod planner;
 mod steps;
@@ -30,12 +36,14 @@ use std::collections::VecDeque;
 use brain::object_memory::ObjectMemory;
 use brain::pipeline::BrainConfig;
 use brain::sensation::{sense, View};
+use brain::tracking::Tracker;
 use geometry::distance;
-use protocol::team::TeamGoal;
+use protocol::team::{TeamBody, TeamGoal, TeamMessage};
 use protocol::{Command, Sensation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::consensus::Consensus;
 use crate::policy::{Activity, Decision, Intent, Policy};
 use crate::settling::Settling;
 use crate::task::{self, Progress, Task};
@@ -45,6 +53,15 @@ pub use planner::{InlinePlanner, Planner, PlannerKind, Table, ThreadPlanner};
 use picks::{choose, pick_radius};
 use steps::{expand, share, Step};
 use triggers::{sweep_deadline, Adopted};
+
+/// With noise on, the `filter` and `leader` modes watch this many ticks before the first
+/// plan: the filter has that many detections of every object, and an object missed at
+/// tick 0 is in the view by then (0.5 s at the default 20 Hz).
+pub const WARM_UP_TICKS: u64 = 10;
+/// A follower that has heard no leader's view this many ticks after the warm-up plans
+/// alone: a leader that died before its first view is declared dead only after a
+/// timeout, and in realtime the team moves meanwhile.
+pub const LEADER_PATIENCE_TICKS: u64 = 100;
 
 pub struct HybridQ {
     config: BrainConfig,
@@ -72,6 +89,16 @@ pub struct HybridQ {
     replan_requested: bool,
     /// Each robot's (alive, incarnation) in the last sensation decided on.
     membership: Vec<(u8, u8)>,
+    consensus: Consensus,
+    /// The filtered perception (`filter`, `leader`); `memory` serves `none`.
+    tracker: Tracker,
+    /// Views heard from a leader (`leader`).
+    inbox: leading::Inbox,
+    /// The tick of the view the newest plan started on.
+    plan_tick: Option<u64>,
+    /// The goal before the last switch, and the tick the switch took effect: a view
+    /// perceived before it is planned for the old goal, as its leader planned it.
+    goal_before: Option<(TeamGoal, u64)>,
 }
 
 impl HybridQ {
@@ -113,8 +140,19 @@ impl HybridQ {
             goal_switch: None,
             replan_requested: false,
             membership: Vec::new(),
+            consensus: Consensus::None,
+            tracker: Tracker::new(config.noise, config.miss_memory_ticks),
+            inbox: leading::Inbox::default(),
+            plan_tick: None,
+            goal_before: None,
             config,
         }
+    }
+
+    /// The same brain, agreeing with its team by `consensus`.
+    pub fn with_consensus(mut self, consensus: Consensus) -> Self {
+        self.consensus = consensus;
+        self
     }
 
     /// How many plans (first plan and relearnings) this robot has made.
@@ -123,7 +161,13 @@ impl HybridQ {
     }
 
     fn start_planning(&mut self, view: View) {
-        let config = self.config.clone();
+        let mut config = self.config.clone();
+        if let Some((goal, from_tick)) = self.goal_before {
+            if view.tick < from_tick {
+                config.goal = goal;
+            }
+        }
+        self.plan_tick = Some(view.tick);
         let table = self
             .table
             .take()
@@ -199,6 +243,46 @@ impl HybridQ {
             self.replan_requested = true;
         }
         self.membership = now;
+    }
+
+    /// Whether a first plan may start at `tick`: after the warm-up, where there is one.
+    fn warmed_up(&self, tick: u64) -> bool {
+        !self.consensus.filters() || self.config.noise.is_off() || tick >= WARM_UP_TICKS
+    }
+
+    /// The `leader` mode's turn: follow a leader's view that is due, or, leading, relearn
+    /// when the triggers say so and tell the team what on; returns what to say.
+    fn lead_or_follow(&mut self, view: &View, sensation: &Sensation, me: usize) -> Vec<TeamBody> {
+        let now = sensation.stamp.tick;
+        let over = sensation.status().is_over();
+        let robots = sensation.robot_count as usize;
+        if let Some((tick, compact)) = self.inbox.take_due(now, robots) {
+            if !over && self.plan_tick.is_none_or(|planned| tick > planned) {
+                self.replan_requested = false;
+                self.start_planning(leading::expand(&compact, tick, sensation));
+                return Vec::new();
+            }
+        }
+        let wants = !over && self.warmed_up(now) && self.needs_relearning(view, sensation);
+        if !wants {
+            return Vec::new();
+        }
+        if leading::leader(sensation) == Some(me) {
+            self.replan_requested = false;
+            let compact = leading::compact(view);
+            self.start_planning(leading::expand(&compact, now, sensation));
+            return vec![TeamBody::PlanView { view: compact }];
+        }
+        let alone = self.adopted.is_none() && self.adopt_at.is_none();
+        if alone && now >= WARM_UP_TICKS + LEADER_PATIENCE_TICKS {
+            tracing::warn!(
+                robot = me,
+                tick = now,
+                "no view from a leader: planning alone"
+            );
+            self.start_planning(view.clone());
+        }
+        Vec::new()
     }
 
     fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
@@ -307,28 +391,44 @@ impl Policy for HybridQ {
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
         let view = {
             let _span = telemetry::profile::span("perceive");
-            self.memory
-                .recall(sense(sensation, &self.config.noise, &mut self.noise_rng))
+            let seen = sense(sensation, &self.config.noise, &mut self.noise_rng);
+            if self.consensus.filters() {
+                self.tracker.observe(seen)
+            } else {
+                self.memory.recall(seen)
+            }
         };
         self.settling.observe(&view, sensation.sim_time_s);
         self.follow_membership(sensation);
         self.adopt_if_due(sensation, me);
         if let Some((goal, from_tick)) = self.goal_switch {
             if sensation.stamp.tick >= from_tick {
+                self.goal_before = Some((self.config.goal, from_tick));
                 self.config.goal = goal;
                 self.goal_switch = None;
                 self.replan_requested = true;
             }
         }
-        if self.needs_relearning(&view, sensation) && !sensation.status().is_over() {
-            self.replan_requested = false;
-            self.start_planning(view.clone());
-        }
+        // Without noise every robot perceives the same numbers: the leader has nothing to
+        // tell, and the team thinks alike as in the paper.
+        let says_views = self.consensus == Consensus::Leader && !self.config.noise.is_off();
+        let say = if says_views {
+            self.lead_or_follow(&view, sensation, me)
+        } else {
+            let tick = sensation.stamp.tick;
+            let over = sensation.status().is_over();
+            if !over && self.warmed_up(tick) && self.needs_relearning(&view, sensation) {
+                self.replan_requested = false;
+                self.start_planning(view.clone());
+            }
+            Vec::new()
+        };
         self.previous = Some(view);
         let command = self.execute(sensation, me);
         Decision {
             command,
             plan_digest: self.adopted.as_ref().map_or(0, |a| a.team.plan.digest),
+            say,
         }
     }
 
@@ -336,7 +436,17 @@ impl Policy for HybridQ {
         // The views since the snapshot never happened: no comparison with them.
         self.previous = None;
         self.settling = Settling::default();
+        self.tracker.reset();
+        self.inbox.clear();
+        self.plan_tick = None;
         self.replan_requested = true;
+    }
+
+    fn hear(&mut self, message: &TeamMessage) {
+        if let (Consensus::Leader, TeamBody::PlanView { view }) = (self.consensus, &message.body) {
+            self.inbox
+                .hear(message.stamp.tick, message.sender, view.clone());
+        }
     }
 
     fn switch_goal(&mut self, goal: TeamGoal, from_tick: u64) {

@@ -27,7 +27,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use protocol::ipc::{self as services, ipc_error, IpcError, TEAM_SLICE_LEN};
+use protocol::ipc::{self as services, ipc_error, IpcError};
 use protocol::messages::RobotSecret;
 use protocol::team::TeamMessage;
 use protocol::{clock, Command, EpisodeStatus, Namespace, Sensation};
@@ -118,12 +118,7 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
         .create()
         .map_err(|e| ipc_error("subscribe to the team channel")(&e))?;
     let team_out = if announces {
-        let publisher = services::team_service(&node, namespace)?
-            .publisher_builder()
-            .initial_max_slice_len(TEAM_SLICE_LEN)
-            .create()
-            .map_err(|e| ipc_error("create the world's team publisher")(&e))?;
-        Some(publisher)
+        Some(services::team_publisher(&node, namespace, "the world")?)
     } else {
         None
     };

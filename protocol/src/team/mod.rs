@@ -2,7 +2,10 @@
 //!
 //! Think-alike robots need almost no communication: each computes everyone's plan from
 //! the same sensation. What they do send is tiny: a hello when they start, and the digest
-//! of the plan they computed, so that disagreements between brains can be seen. Messages
+//! of the plan they computed, so that disagreements between brains can be seen. Under
+//! perception noise the `leader` consensus mode adds the lead robot's view at each plan
+//! ([`view`]); the talk-alike baseline, CBBA, sends its bid vectors every round
+//! ([`bids`]). Every message is counted, by type, in the world's summary. Messages
 //! travel bincode-encoded on a `[u8]` slice service, bounded by
 //! [`MAX_TEAM_MESSAGE_BYTES`](crate::limits::MAX_TEAM_MESSAGE_BYTES).
 //!
@@ -12,7 +15,13 @@
 //! overwrote its oldest (the channel's buffers overflow safely, dropping the oldest).
 //! The channel is not authenticated: any process of the namespace can publish on it.
 
+pub mod bids;
+pub mod view;
+
 use serde::{Deserialize, Serialize};
+
+pub use bids::{Bids, NO_WINNER};
+pub use view::{CompactView, ViewObject, ViewRobot};
 
 use crate::codec::{self, CodecError};
 use crate::limits::{MAX_ROBOTS, MAX_TEAM_MESSAGE_BYTES};
@@ -22,7 +31,7 @@ use crate::validate::Rejection;
 /// The sender id of the world-server on the team channel (robots are 0..MAX_ROBOTS).
 pub const WORLD_SENDER: u32 = u32::MAX;
 
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TeamMessage {
     /// A robot id, or [`WORLD_SENDER`].
     pub sender: u32,
@@ -33,7 +42,7 @@ pub struct TeamMessage {
     pub body: TeamBody,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum TeamBody {
     /// The sender is up and uses this decision policy.
     Hello { policy: String },
@@ -43,6 +52,24 @@ pub enum TeamBody {
     /// Only the world sends it ([`WORLD_SENDER`]), ahead of `from_tick` so that every
     /// robot hears it in time; one heard when `from_tick` is already past is dropped.
     SetGoal { goal: TeamGoal, from_tick: u64 },
+    /// The lead robot plans on this view, perceived at `stamp.tick`, and so does every
+    /// robot that hears it (consensus mode `leader`).
+    PlanView { view: CompactView },
+    /// One CBBA round of the sender (`--policy cbba`).
+    Bids { bids: Bids },
+}
+
+impl TeamBody {
+    /// The message type's name, as the summary counts bytes by type.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            TeamBody::Hello { .. } => "hello",
+            TeamBody::PlanDigest { .. } => "plan_digest",
+            TeamBody::SetGoal { .. } => "set_goal",
+            TeamBody::PlanView { .. } => "plan_view",
+            TeamBody::Bids { .. } => "bids",
+        }
+    }
 }
 
 /// The team objective the brain optimizes.
@@ -100,13 +127,16 @@ impl TeamMessage {
                 },
             });
         }
-        if let TeamBody::Hello { policy } = &message.body {
-            if policy.len() > 32 {
+        match &message.body {
+            TeamBody::Hello { policy } if policy.len() > 32 => {
                 return Err(Rejection {
                     field: "policy".into(),
                     problem: "longer than 32 bytes".into(),
                 });
             }
+            TeamBody::PlanView { view } => view.validate()?,
+            TeamBody::Bids { bids } => bids.validate()?,
+            _ => {}
         }
         Ok(message)
     }

@@ -1,0 +1,73 @@
+//! What a CBBA robot tells its team each round (`--policy cbba`, the talk-alike baseline).
+//!
+//! The Consensus-Based Bundle Algorithm (Choi, Brunet, How, 2009) has every robot
+//! broadcast, each round, three vectors: the winning bid it knows for every task (`y`),
+//! the winner it knows for every task (`z`), and when it last heard from every robot
+//! (`s`). Receivers resolve conflicts with the algorithm's update table. These are those
+//! vectors, in full, as the algorithm sends them; the tasks are the arena's objects, by id.
+
+use serde::{Deserialize, Serialize};
+
+use crate::limits::{MAX_OBJECTS, MAX_ROBOTS};
+use crate::validate::Rejection;
+
+/// The winner of a task nobody has won.
+pub const NO_WINNER: u8 = u8::MAX;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bids {
+    /// `y`: per object, the winning bid the sender knows (0 for none).
+    pub winning_bids: Vec<f32>,
+    /// `z`: per object, the winner the sender knows, or [`NO_WINNER`].
+    pub winners: Vec<u8>,
+    /// `s`: per robot, the tick of the newest information the sender has from it.
+    pub heard_at: Vec<u64>,
+}
+
+impl Bids {
+    /// Checks a decoded round: one bid and one winner per object, at most
+    /// [`MAX_OBJECTS`] objects and [`MAX_ROBOTS`] robots, bids finite and not negative,
+    /// winners robots of the team.
+    pub fn validate(&self) -> Result<(), Rejection> {
+        let objects = self.winning_bids.len();
+        let problem = if objects > MAX_OBJECTS {
+            Some((
+                "bids.winning_bids",
+                format!("{objects} objects, at most {MAX_OBJECTS}"),
+            ))
+        } else if self.winners.len() != objects {
+            Some((
+                "bids.winners",
+                format!("{} winners for {objects} bids", self.winners.len()),
+            ))
+        } else if self.heard_at.len() > MAX_ROBOTS {
+            Some((
+                "bids.heard_at",
+                format!("{} robots, at most {MAX_ROBOTS}", self.heard_at.len()),
+            ))
+        } else if let Some(bid) = self
+            .winning_bids
+            .iter()
+            .find(|b| !b.is_finite() || **b < 0.0)
+        {
+            Some(("bids.winning_bids", format!("{bid} is outside [0, ∞)")))
+        } else {
+            self.winners
+                .iter()
+                .find(|&&w| w != NO_WINNER && w as usize >= MAX_ROBOTS)
+                .map(|w| {
+                    (
+                        "bids.winners",
+                        format!("{w} is not a robot id below {MAX_ROBOTS}"),
+                    )
+                })
+        };
+        match problem {
+            Some((field, problem)) => Err(Rejection {
+                field: field.into(),
+                problem,
+            }),
+            None => Ok(()),
+        }
+    }
+}
