@@ -6,6 +6,8 @@
 #                              [--switch-goal TICK:GOAL] [--profile DIR]
 #                              [--respawn never|on-failure] [--max-restarts K]
 #                              [--restart-world [--snapshot-every T]] [--link-faults SPEC]
+#                              [--consensus MODE] [--noise-sigma M] [--robot-noise-sigma M]
+#                              [--miss-probability P] [--role-misread-probability P]
 #
 # It builds the workspace (release; `cargo build --release`, as the README does, so that a
 # build made by hand is reused), checks every flag and the scenario before it starts any
@@ -22,13 +24,14 @@
 # a robot that fails is restarted (--respawn, default on-failure, at most --max-restarts
 # times, default 3, with doubling backoff) and rejoins; with --restart-world a failed
 # world-server resumes from its last snapshot (every --snapshot-every ticks, default 100).
-# --link-faults SPEC makes the links lossy (docs/RELIABILITY.md).
+# --link-faults SPEC makes the links lossy (docs/RELIABILITY.md). The perception-noise
+# flags and --consensus (none, filter, leader; default leader) go to every robot-agent.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,28p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -57,6 +60,7 @@ switch_goal=()
 profile=""
 link_faults=""
 supervisor_args=()
+robot_flags=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seed) [[ $# -ge 2 ]] || die "--seed needs a value"; seed="$2"; shift 2 ;;
@@ -76,6 +80,9 @@ while [[ $# -gt 0 ]]; do
     --restart-world) supervisor_args+=(--restart-world); shift ;;
     --snapshot-every) [[ $# -ge 2 ]] || die "--snapshot-every needs a number of ticks"; supervisor_args+=(--snapshot-every "$2"); shift 2 ;;
     --link-faults) [[ $# -ge 2 ]] || die "--link-faults needs a spec"; link_faults="$2"; shift 2 ;;
+    # The robots' own flags; robot-agent --check checks their values below.
+    --consensus | --noise-sigma | --robot-noise-sigma | --miss-probability | --role-misread-probability)
+      [[ $# -ge 2 ]] || die "$1 needs a value"; robot_flags+=("$1" "$2"); shift 2 ;;
     -h | --help) usage 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -107,7 +114,7 @@ else
   world_own+=(--scenario "$here/scenarios/default.toml" --team-size "$team_size")
 fi
 world_own+=("${switch_goal[@]}")
-robot_own=(--policy "$policy")
+robot_own=(--policy "$policy" "${robot_flags[@]}")
 if [[ -n "$profile" ]]; then
   world_own+=(--profile "$profile")
   robot_own+=(--profile "$profile")

@@ -6,6 +6,8 @@ use brain::sensation::NoiseModel;
 use forage_lab::episode::{self, plan_disagreement, EpisodeOptions, RobotConfig};
 use forage_lab::fig5::{layouts, scenario_for};
 use forage_lab::teams::Team;
+use protocol::team::{TeamBody, TeamMessage};
+use protocol::Stamp;
 use robot_agent::consensus::Consensus;
 use thinkalike::harness::scenario_path;
 use world_server::scenario::ScenarioSpec;
@@ -136,6 +138,19 @@ fn every_message_is_counted_by_type_and_weighed_as_encoded() {
         );
         assert_eq!(kinds.values().map(|t| t.bytes).sum::<u64>(), robot.bytes);
         assert_eq!(kinds["hello"].messages, 1);
+        // The hello, weighed here on its own: the robot's first message, at tick 0.
+        let hello = TeamMessage {
+            sender: robot.robot as u32,
+            seq: 0,
+            stamp: Stamp {
+                tick: 0,
+                monotonic_ns: protocol::clock::monotonic_ns(),
+            },
+            body: TeamBody::Hello {
+                policy: "hybrid-q".into(),
+            },
+        };
+        assert_eq!(kinds["hello"].bytes, hello.encode().unwrap().len() as u64);
         let digests = summary
             .plans
             .iter()
@@ -155,9 +170,9 @@ fn every_message_is_counted_by_type_and_weighed_as_encoded() {
         );
     }
     let leader = &summary.team_bytes[0].by_type["plan_view"];
-    // 18 objects at 9 bytes and 3 robots at 15 at most, plus the header.
-    assert!(
-        leader.bytes / leader.messages <= 18 * 9 + 3 * 15 + 40,
-        "{leader:?}"
-    );
+    // Up to 18 objects at 4 bytes (fewer once some are deposited), a 3-byte bitmap, 3
+    // robots at 7 bytes, the grid step and three lengths: 31 to 103 bytes, and a header
+    // of sender, seq and stamp (at most 24 bytes).
+    let per_view = leader.bytes / leader.messages;
+    assert!((31..=103 + 24).contains(&per_view), "{leader:?}");
 }

@@ -75,6 +75,13 @@ fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     geometry::standard_normal_pair::<f64, _>(rng)[0]
 }
 
+/// Robot `robot`'s own noise RNG in a team seeded `team_seed`: each robot's perception
+/// errs its own way, and the same way on every run.
+pub fn noise_rng(team_seed: u64, robot: usize) -> ChaCha8Rng {
+    use rand::SeedableRng;
+    ChaCha8Rng::seed_from_u64(team_seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1))
+}
+
 /// The view of a (validated) sensation, through `noise`.
 pub fn sense(sensation: &Sensation, noise: &NoiseModel, rng: &mut ChaCha8Rng) -> View {
     let mut objects = Vec::new();

@@ -49,6 +49,8 @@ pub struct Tracker {
     hold_ticks: u64,
     tracks: BTreeMap<usize, Track>,
     roles: Vec<HeldRole>,
+    /// Views observed since the tracker was made or reset.
+    observed: u64,
 }
 
 impl Tracker {
@@ -60,17 +62,26 @@ impl Tracker {
             hold_ticks,
             tracks: BTreeMap::new(),
             roles: Vec::new(),
+            observed: 0,
         }
+    }
+
+    /// How many views it has observed since it was made or reset: how much a filtered
+    /// position has averaged at most.
+    pub fn observed(&self) -> u64 {
+        self.observed
     }
 
     /// Forgets everything (the world went back in time).
     pub fn reset(&mut self) {
         self.tracks.clear();
         self.roles.clear();
+        self.observed = 0;
     }
 
     /// The filtered view of this tick's (noisy) `view`.
     pub fn observe(&mut self, mut view: View) -> View {
+        self.observed += 1;
         for id in &view.taken {
             self.tracks.remove(id);
         }

@@ -433,7 +433,12 @@ fn dispatch(command: &Command) -> Result<(), String> {
                 .iter()
                 .map(|label| noise::Mode::parse(label))
                 .collect::<Result<Vec<_>, _>>()?;
-            bounded("--consensus (number of values)", modes.len(), 1..=4)?;
+            if let Some(twice) = modes
+                .iter()
+                .find(|m| modes.iter().filter(|o| o == m).count() > 1)
+            {
+                return Err(format!("--consensus: `{}` is named twice", twice.label()));
+            }
             let trials = bounded("--trials", *trials, TRIALS)?;
             // The process runs repeat in-process layouts: at most --trials of them.
             let processes = bounded("--processes", *processes, 0..=trials)?;

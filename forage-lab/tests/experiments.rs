@@ -394,6 +394,10 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
             "--consensus: `vote` is not a mode; expected one of: none, filter, leader, cbba",
         ),
         (
+            vec!["noise", "--consensus", "leader,cbba,leader", "--out", out],
+            "--consensus: `leader` is named twice",
+        ),
+        (
             vec!["noise", "--trials", "0", "--out", out],
             "--trials: 0 is outside the allowed range [1, 10000]",
         ),

@@ -13,7 +13,9 @@ pub const MAX_PICK: usize = 2;
 /// Longest namespace, in bytes.
 pub const MAX_NAMESPACE_LEN: usize = 48;
 /// Largest encoded team message, in bytes: a lead robot's view or a CBBA round of a
-/// full arena fits (about 9 bytes per object and 15 per robot). Publishers start at
+/// full arena fits with room to spare (a view: 4 bytes per object and 7 per robot, about
+/// 1.3 kB for 256 objects and 32 robots; a round: about 5 bytes per object and up to 9
+/// per robot, about 1.6 kB). Publishers start at
 /// [`TEAM_MESSAGE_BYTES_USUAL`] and grow their shared memory only if they send more.
 pub const MAX_TEAM_MESSAGE_BYTES: usize = 16 * 1024;
 /// What a team message usually weighs at most: hellos, digests, goal switches.

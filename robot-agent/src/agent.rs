@@ -232,7 +232,7 @@ impl Agent {
             let rewound = self.answered.is_some_and(|answered| tick <= answered);
             info!(robot = self.id, epoch, tick, rewound, "the world restarted");
             if rewound {
-                self.policy.world_rewound();
+                self.policy.world_rewound(tick);
             }
             self.answered = None;
         }

@@ -41,9 +41,10 @@ pub trait Policy: Send {
     /// every robot has heard it by then, whatever the order the processes ran in.
     fn hear(&mut self, _message: &TeamMessage) {}
 
-    /// The world restarted from a snapshot older than the last tick answered: what the
-    /// policy expected next may never come (the default ignores it).
-    fn world_rewound(&mut self) {}
+    /// The world restarted from a snapshot older than the last tick answered, at tick
+    /// `resumed_at`: what the policy expected next may never come (the default ignores
+    /// it).
+    fn world_rewound(&mut self, _resumed_at: u64) {}
 
     /// Switches the team objective from tick `from_tick` on. Policies without an
     /// objective ignore it.

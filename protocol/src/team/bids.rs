@@ -27,8 +27,9 @@ pub struct Bids {
 impl Bids {
     /// Checks a decoded round: one bid and one winner per object, at most
     /// [`MAX_OBJECTS`] objects and [`MAX_ROBOTS`] robots, bids finite and not negative,
-    /// winners robots of the team.
-    pub fn validate(&self) -> Result<(), Rejection> {
+    /// winners robots of the team, and nobody heard of later than `sent_at`, the tick the
+    /// round was sent at (news from the future would outrank every true round).
+    pub fn validate(&self, sent_at: u64) -> Result<(), Rejection> {
         let objects = self.winning_bids.len();
         let problem = if objects > MAX_OBJECTS {
             Some((
@@ -44,6 +45,11 @@ impl Bids {
             Some((
                 "bids.heard_at",
                 format!("{} robots, at most {MAX_ROBOTS}", self.heard_at.len()),
+            ))
+        } else if let Some(tick) = self.heard_at.iter().find(|&&t| t > sent_at) {
+            Some((
+                "bids.heard_at",
+                format!("tick {tick} is later than the round's tick {sent_at}"),
             ))
         } else if let Some(bid) = self
             .winning_bids

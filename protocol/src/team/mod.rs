@@ -135,7 +135,7 @@ impl TeamMessage {
                 });
             }
             TeamBody::PlanView { view } => view.validate()?,
-            TeamBody::Bids { bids } => bids.validate()?,
+            TeamBody::Bids { bids } => bids.validate(message.stamp.tick)?,
             _ => {}
         }
         Ok(message)

@@ -11,13 +11,13 @@
 //! It is packed by hand, because it is the one message that grows with the arena: a
 //! bitmap of the objects present, then each one's position on a grid (`u16` per
 //! coordinate, 1 mm on arenas up to 65 m, far finer than the noise that makes views
-//! differ), then 7 bytes per robot. 18 objects and 3 robots weigh 101 bytes before the
+//! differ), then 7 bytes per robot. 18 objects and 3 robots weigh 103 bytes before the
 //! message's header. Sender and receivers decode the same bytes, so they plan on the same
 //! numbers to the bit.
 
 use serde::{Deserialize, Serialize};
 
-use crate::limits::{MAX_OBJECTS, MAX_ROBOTS};
+use crate::limits::{MAX_OBJECTS, MAX_PICK, MAX_ROBOTS};
 use crate::validate::Rejection;
 
 /// The finest grid step, m.
@@ -167,11 +167,18 @@ impl CompactView {
                         format!("{role} is not a role code"),
                     ));
                 }
+                let carrying = r[4] >> 3;
+                if carrying as usize > MAX_PICK {
+                    return Err(rejected(
+                        "view.robots.carrying",
+                        format!("{carrying} exceeds {MAX_PICK}"),
+                    ));
+                }
                 Ok(ViewRobot {
                     position: [from_grid([r[0], r[1]], step), from_grid([r[2], r[3]], step)],
                     role,
                     alive: r[4] & 0b100 != 0,
-                    carrying: r[4] >> 3,
+                    carrying,
                     busy_s: u16::from_le_bytes([r[5], r[6]]) as f64 / 100.0,
                 })
             })
@@ -241,6 +248,7 @@ mod tests {
         assert_eq!(bad(|v| v.present = vec![0; 40]), "view.present");
         assert_eq!(bad(|v| v.robots.push(0)), "view.robots");
         assert_eq!(bad(|v| v.robots[4] = 3), "view.robots.role");
+        assert_eq!(bad(|v| v.robots[4] = 1 | (3 << 3)), "view.robots.carrying");
         assert!(good.validate().is_ok());
     }
 }

@@ -34,10 +34,9 @@ mod consensus;
 
 use brain::object_memory::ObjectMemory;
 use brain::pipeline::BrainConfig;
-use brain::sensation::{sense, NoiseModel, View};
+use brain::sensation::{noise_rng, sense, NoiseModel, View};
 use protocol::team::{Bids, TeamBody, TeamMessage};
 use protocol::{Capability, Role, Sensation};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::greedy::{command_for, picking_capacity, Claim};
@@ -95,10 +94,9 @@ struct Auction {
 impl Cbba {
     /// Robot `robot`'s policy; its noise RNG is seeded as the brain's is.
     pub fn new(config: &BrainConfig, robot: usize) -> Self {
-        let seed = config.learning.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1);
         Self {
             noise: config.noise,
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            rng: noise_rng(config.learning.seed, robot),
             memory: ObjectMemory::new(config.miss_memory_ticks),
             auction: None,
             inbox: Vec::new(),
@@ -353,7 +351,7 @@ impl Policy for Cbba {
     /// once and starts the auction afresh. A round sent in the first tick after the rewind
     /// may reach a robot that has yet to learn of it, and be cleared with the old ones, so
     /// the first [`HOLD_ROUNDS`] rounds are sent whatever they say.
-    fn world_rewound(&mut self) {
+    fn world_rewound(&mut self, _resumed_at: u64) {
         self.auction = None;
         self.inbox.clear();
         self.resync_rounds = HOLD_ROUNDS;

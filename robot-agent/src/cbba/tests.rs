@@ -262,7 +262,7 @@ fn after_the_world_rewinds_a_robot_starts_afresh_and_sends_two_rounds() {
         team.tick(2)[0].say.is_empty(),
         "alone, it has nothing more to say"
     );
-    team.robots[0].world_rewound();
+    team.robots[0].world_rewound(1);
     assert_eq!(team.tick(1)[0].say.len(), 1, "a fresh bid");
     assert_eq!(
         team.tick(2)[0].say.len(),

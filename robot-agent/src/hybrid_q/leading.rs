@@ -5,12 +5,17 @@
 //! liveness, so every robot agrees who leads at every tick, and when a leader dies the
 //! next one takes over at the tick its death shows. A view perceived at tick t is acted
 //! on at the first tick after t (see `Policy::hear`), and the plan made on it is adopted
-//! at t + `plan_lag_ticks` by every robot, the leader included.
+//! at t + `plan_lag_ticks` by every robot, the leader included (so the lag must be at
+//! least 2 ticks: [`MIN_PLAN_LAG_TICKS`]).
 
 use brain::sensation::{SeenObject, SeenRobot, View};
 use protocol::team::view::grid_step;
 use protocol::team::{CompactView, ViewObject, ViewRobot};
 use protocol::{Capability, Role, Sensation};
+
+/// A follower starts planning on a view of tick t at t + 1 and must adopt its plan at
+/// t + lag as the leader does, so the lag is at least this.
+pub const MIN_PLAN_LAG_TICKS: u64 = 2;
 
 /// The robot that leads at `sensation`'s tick: the lowest id alive.
 pub(super) fn leader(sensation: &Sensation) -> Option<usize> {
@@ -52,6 +57,7 @@ pub(super) fn expand(compact: &CompactView, tick: u64, sensation: &Sensation) ->
         tick,
         objects: objects
             .into_iter()
+            .filter(|o| o.id < sensation.object_count as usize)
             .map(|o| SeenObject {
                 id: o.id,
                 position: o.position,
@@ -96,21 +102,24 @@ impl Inbox {
         self.views.push((tick, sender, view));
     }
 
-    /// The newest view perceived before `now` (ties: the lowest sender), if any; older
-    /// ones are dropped, newer ones kept for later. A view that does not fit this arena
-    /// (another number of robots) is dropped.
+    /// The newest view perceived before `now` (ties: the lowest sender, then the last
+    /// heard of its views), if any; older ones are dropped, newer ones kept for later. A
+    /// view that does not fit this arena (another number of robots) is dropped.
     pub(super) fn take_due(&mut self, now: u64, robots: usize) -> Option<(u64, CompactView)> {
         let (due, later): (Vec<_>, Vec<_>) = self.views.drain(..).partition(|v| v.0 < now);
         self.views = later;
         let fits = |view: &CompactView| view.unpack().is_ok_and(|(_, r)| r.len() == robots);
         due.into_iter()
-            .filter(|(_, _, view)| fits(view))
-            .max_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)))
-            .map(|(tick, _, view)| (tick, view))
+            .enumerate()
+            .filter(|(_, (_, _, view))| fits(view))
+            .max_by_key(|&(heard, (tick, sender, _))| (tick, std::cmp::Reverse(sender), heard))
+            .map(|(_, (tick, _, view))| (tick, view))
     }
 
-    pub(super) fn clear(&mut self) {
-        self.views.clear();
+    /// Forgets the views perceived at `tick` or later: the world went back to `tick`,
+    /// and those views belong to a run that did not happen.
+    pub(super) fn forget_from(&mut self, tick: u64) {
+        self.views.retain(|v| v.0 < tick);
     }
 }
 
@@ -179,5 +188,24 @@ mod tests {
         assert!(inbox.take_due(8, 2).is_none());
         inbox.hear(9, 1, view(1));
         assert!(inbox.take_due(10, 3).is_none(), "another arena's view");
+        inbox.hear(11, 1, view(1));
+        inbox.hear(11, 0, view(2));
+        inbox.hear(11, 1, view(3));
+        assert_eq!(
+            inbox.take_due(12, 2).unwrap().1,
+            view(2),
+            "the lowest sender"
+        );
+        inbox.hear(12, 1, view(1));
+        inbox.hear(12, 1, view(3));
+        assert_eq!(inbox.take_due(13, 2).unwrap().1, view(3), "its last word");
+        inbox.hear(20, 1, view(1));
+        inbox.hear(30, 1, view(2));
+        inbox.forget_from(30);
+        assert_eq!(
+            inbox.take_due(40, 2).unwrap().0,
+            20,
+            "the rewound run's view is gone"
+        );
     }
 }

@@ -35,12 +35,11 @@ use std::collections::VecDeque;
 
 use brain::object_memory::ObjectMemory;
 use brain::pipeline::BrainConfig;
-use brain::sensation::{sense, View};
+use brain::sensation::{noise_rng, sense, View};
 use brain::tracking::Tracker;
 use geometry::distance;
 use protocol::team::{TeamBody, TeamGoal, TeamMessage};
 use protocol::{Command, Sensation};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::consensus::Consensus;
@@ -54,11 +53,12 @@ use picks::{choose, pick_radius};
 use steps::{expand, share, Step};
 use triggers::{sweep_deadline, Adopted};
 
-/// With noise on, the `filter` and `leader` modes watch this many ticks before the first
-/// plan: the filter has that many detections of every object, and an object missed at
-/// tick 0 is in the view by then (0.5 s at the default 20 Hz).
+/// With noise on, the `filter` and `leader` modes watch this many ticks before they plan,
+/// from their start and after the world rewinds: the filter has that many detections of
+/// every object, and an object missed at the first tick is in the view by then (0.5 s at
+/// the default 20 Hz).
 pub const WARM_UP_TICKS: u64 = 10;
-/// A follower that has heard no leader's view this many ticks after the warm-up plans
+/// A follower that has heard no leader's view this many ticks after its warm-up plans
 /// alone: a leader that died before its first view is declared dead only after a
 /// timeout, and in realtime the team moves meanwhile.
 pub const LEADER_PATIENCE_TICKS: u64 = 100;
@@ -96,6 +96,14 @@ pub struct HybridQ {
     inbox: leading::Inbox,
     /// The tick of the view the newest plan started on.
     plan_tick: Option<u64>,
+    /// Whether the newest plan was made alone, on this robot's own view, for want of a
+    /// leader's: any leader's view from then on replaces it.
+    planned_alone: bool,
+    /// The first tick this brain decided (a respawned robot's is late).
+    first_tick: Option<u64>,
+    /// The tick the team last changed (a robot rejoined): a view perceived before it
+    /// was planned for another team, and the others dropped their plans at it.
+    team_changed_at: u64,
     /// The goal before the last switch, and the tick the switch took effect: a view
     /// perceived before it is planned for the old goal, as its leader planned it.
     goal_before: Option<(TeamGoal, u64)>,
@@ -120,11 +128,9 @@ impl HybridQ {
         plan_lag_ticks: u64,
         planner: Box<dyn Planner>,
     ) -> Self {
-        let noise_seed =
-            config.learning.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(robot as u64 + 1));
         Self {
             plan_lag_ticks,
-            noise_rng: ChaCha8Rng::seed_from_u64(noise_seed),
+            noise_rng: noise_rng(config.learning.seed, robot),
             memory: ObjectMemory::new(config.miss_memory_ticks),
             table: Some(Table::default()),
             planner,
@@ -144,6 +150,9 @@ impl HybridQ {
             tracker: Tracker::new(config.noise, config.miss_memory_ticks),
             inbox: leading::Inbox::default(),
             plan_tick: None,
+            planned_alone: false,
+            first_tick: None,
+            team_changed_at: 0,
             goal_before: None,
             config,
         }
@@ -151,6 +160,10 @@ impl HybridQ {
 
     /// The same brain, agreeing with its team by `consensus`.
     pub fn with_consensus(mut self, consensus: Consensus) -> Self {
+        debug_assert!(
+            consensus != Consensus::Leader || self.plan_lag_ticks >= leading::MIN_PLAN_LAG_TICKS,
+            "a follower could not adopt the leader's plan at its tick"
+        );
         self.consensus = consensus;
         self
     }
@@ -168,6 +181,7 @@ impl HybridQ {
             }
         }
         self.plan_tick = Some(view.tick);
+        self.planned_alone = false;
         let table = self
             .table
             .take()
@@ -238,6 +252,7 @@ impl HybridQ {
                     alive == 1 && (was_alive == 0 || was != is)
                 });
         if rejoined {
+            self.team_changed_at = sensation.stamp.tick;
             self.table = Some(Table::default());
             self.adopt_at = None;
             self.replan_requested = true;
@@ -245,9 +260,12 @@ impl HybridQ {
         self.membership = now;
     }
 
-    /// Whether a first plan may start at `tick`: after the warm-up, where there is one.
-    fn warmed_up(&self, tick: u64) -> bool {
-        !self.consensus.filters() || self.config.noise.is_off() || tick >= WARM_UP_TICKS
+    /// Whether a plan may start: after the filter's warm-up, where there is one (the
+    /// tracker has observed this tick's view too).
+    fn warmed_up(&self) -> bool {
+        !self.consensus.filters()
+            || self.config.noise.is_off()
+            || self.tracker.observed() > WARM_UP_TICKS
     }
 
     /// The `leader` mode's turn: follow a leader's view that is due, or, leading, relearn
@@ -257,32 +275,41 @@ impl HybridQ {
         let over = sensation.status().is_over();
         let robots = sensation.robot_count as usize;
         if let Some((tick, compact)) = self.inbox.take_due(now, robots) {
-            if !over && self.plan_tick.is_none_or(|planned| tick > planned) {
-                self.replan_requested = false;
-                self.start_planning(leading::expand(&compact, tick, sensation));
+            let newer = self
+                .plan_tick
+                .is_none_or(|planned| tick > planned || (self.planned_alone && tick >= planned));
+            if !over && newer && tick >= self.team_changed_at {
+                self.relearn_on(leading::expand(&compact, tick, sensation));
                 return Vec::new();
             }
         }
-        let wants = !over && self.warmed_up(now) && self.needs_relearning(view, sensation);
+        let wants = !over && self.warmed_up() && self.needs_relearning(view, sensation);
         if !wants {
             return Vec::new();
         }
         if leading::leader(sensation) == Some(me) {
-            self.replan_requested = false;
             let compact = leading::compact(view);
-            self.start_planning(leading::expand(&compact, now, sensation));
+            self.relearn_on(leading::expand(&compact, now, sensation));
             return vec![TeamBody::PlanView { view: compact }];
         }
         let alone = self.adopted.is_none() && self.adopt_at.is_none();
-        if alone && now >= WARM_UP_TICKS + LEADER_PATIENCE_TICKS {
+        let first = self.first_tick.unwrap_or(now);
+        if alone && now >= first + WARM_UP_TICKS + LEADER_PATIENCE_TICKS {
             tracing::warn!(
                 robot = me,
                 tick = now,
                 "no view from a leader: planning alone"
             );
-            self.start_planning(view.clone());
+            self.relearn_on(view.clone());
+            self.planned_alone = true;
         }
         Vec::new()
+    }
+
+    /// Plans anew on `view`, whatever asked for it.
+    fn relearn_on(&mut self, view: View) {
+        self.replan_requested = false;
+        self.start_planning(view);
     }
 
     fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
@@ -389,6 +416,7 @@ impl Policy for HybridQ {
     }
 
     fn decide(&mut self, sensation: &Sensation, me: usize) -> Decision {
+        self.first_tick.get_or_insert(sensation.stamp.tick);
         let view = {
             let _span = telemetry::profile::span("perceive");
             let seen = sense(sensation, &self.config.noise, &mut self.noise_rng);
@@ -415,11 +443,9 @@ impl Policy for HybridQ {
         let say = if says_views {
             self.lead_or_follow(&view, sensation, me)
         } else {
-            let tick = sensation.stamp.tick;
             let over = sensation.status().is_over();
-            if !over && self.warmed_up(tick) && self.needs_relearning(&view, sensation) {
-                self.replan_requested = false;
-                self.start_planning(view.clone());
+            if !over && self.warmed_up() && self.needs_relearning(&view, sensation) {
+                self.relearn_on(view.clone());
             }
             Vec::new()
         };
@@ -432,12 +458,14 @@ impl Policy for HybridQ {
         }
     }
 
-    fn world_rewound(&mut self) {
-        // The views since the snapshot never happened: no comparison with them.
+    fn world_rewound(&mut self, resumed_at: u64) {
+        // The views since the snapshot never happened: no comparison with them. The
+        // leader's next view comes after the filter's warm-up, later than `resumed_at`,
+        // so a view of `resumed_at` or later in the inbox is one of the run undone.
         self.previous = None;
         self.settling = Settling::default();
         self.tracker.reset();
-        self.inbox.clear();
+        self.inbox.forget_from(resumed_at);
         self.plan_tick = None;
         self.replan_requested = true;
     }
