@@ -24,8 +24,12 @@ pub const WINDOW: u32 = 64;
 /// How far, in σ, a detection may fall from its track's mean and still be the same
 /// still object (2-D: a still object falls farther once in about 3 000 ticks).
 pub const GATE_SIGMAS: f64 = 4.0;
-/// Ticks in a row a new role must be read before the view believes it.
-pub const ROLE_HOLD: u32 = 3;
+/// Ticks in a row a new role must be read before the view believes it. A misread falls
+/// on the same wrong role every time (`sensation::sense`), so it survives this hold with
+/// probability p⁵: at p = 0.1, once in 100 000 robot-ticks, about once in 20 episodes of
+/// 3 robots (3 ticks let one through every episode and set the leader relearning). A true
+/// switch shows 0.25 s late at 20 Hz, against a switch time of seconds.
+pub const ROLE_HOLD: u32 = 5;
 
 #[derive(Debug, Clone)]
 struct Track {
@@ -274,10 +278,12 @@ mod tests {
         assert_eq!(seen(&mut tracker, 0, Role::S), Role::S);
         assert_eq!(seen(&mut tracker, 1, Role::P1), Role::S);
         assert_eq!(seen(&mut tracker, 2, Role::S), Role::S);
-        assert_eq!(seen(&mut tracker, 3, Role::P1), Role::S);
-        assert_eq!(seen(&mut tracker, 4, Role::P1), Role::S);
+        let switch_at = 3;
+        for tick in switch_at..switch_at + ROLE_HOLD as u64 - 1 {
+            assert_eq!(seen(&mut tracker, tick, Role::P1), Role::S, "tick {tick}");
+        }
         assert_eq!(
-            seen(&mut tracker, 5, Role::P1),
+            seen(&mut tracker, switch_at + ROLE_HOLD as u64 - 1, Role::P1),
             Role::P1,
             "a real switch, late"
         );

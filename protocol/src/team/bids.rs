@@ -77,3 +77,62 @@ impl Bids {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_malformed_round_names_what_is_wrong() {
+        let good = Bids {
+            winning_bids: vec![1.5, 0.0, 2.0, 0.0],
+            winners: vec![0, NO_WINNER, 2, NO_WINNER],
+            heard_at: vec![7, 6, 5],
+        };
+        assert!(good.validate(7).is_ok());
+        let bad = |f: fn(&mut Bids), sent_at: u64| {
+            let mut bids = good.clone();
+            f(&mut bids);
+            let rejection = bids.validate(sent_at).unwrap_err();
+            format!("{}: {}", rejection.field, rejection.problem)
+        };
+        assert_eq!(
+            bad(|b| b.winners.truncate(3), 7),
+            "bids.winners: 3 winners for 4 bids"
+        );
+        assert_eq!(
+            bad(|b| b.winning_bids = vec![0.0; MAX_OBJECTS + 1], 7),
+            format!(
+                "bids.winning_bids: {} objects, at most {MAX_OBJECTS}",
+                MAX_OBJECTS + 1
+            )
+        );
+        assert_eq!(
+            bad(|b| b.winning_bids[1] = f32::NAN, 7),
+            "bids.winning_bids: NaN is outside [0, ∞)"
+        );
+        assert_eq!(
+            bad(|b| b.winning_bids[1] = -1.0, 7),
+            "bids.winning_bids: -1 is outside [0, ∞)"
+        );
+        assert_eq!(
+            bad(|b| b.winners[1] = 32, 7),
+            "bids.winners: 32 is not a robot id below 32"
+        );
+        assert_eq!(
+            bad(|b| b.heard_at = vec![0; MAX_ROBOTS + 1], 7),
+            format!(
+                "bids.heard_at: {} robots, at most {MAX_ROBOTS}",
+                MAX_ROBOTS + 1
+            )
+        );
+        assert_eq!(
+            bad(|b| b.heard_at[1] = u64::MAX, 7),
+            "bids.heard_at: tick 18446744073709551615 is later than the round's tick 7"
+        );
+        assert_eq!(
+            bad(|_| {}, 6),
+            "bids.heard_at: tick 7 is later than the round's tick 6"
+        );
+    }
+}

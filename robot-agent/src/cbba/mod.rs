@@ -53,6 +53,11 @@ use consensus::{disagree, receive, Tables};
 /// setting off at once (1) measures the same on the default scenario, seeds 1–5.
 pub const HOLD_ROUNDS: u64 = 2;
 
+/// The first tick a robot bids and sends a round at. At tick 0 a teammate's process may
+/// still be starting, with no subscriber to hear a round yet; the world publishes tick 1
+/// only once every robot has answered tick 0, so from then on every robot listens.
+pub const FIRST_ROUND_TICK: u64 = 1;
+
 pub struct Cbba {
     noise: NoiseModel,
     rng: ChaCha8Rng,
@@ -297,7 +302,7 @@ impl Policy for Cbba {
             .recall(sense(sensation, &self.noise, &mut self.rng));
         let heard = self.due(tick);
         let over = sensation.status().is_over();
-        let bidder = !over && picking_capacity(sensation, me) > 0;
+        let bidder = !over && tick >= FIRST_ROUND_TICK && picking_capacity(sensation, me) > 0;
         let resync = std::mem::replace(&mut self.resync_rounds, 0);
         let auction = self.auction_for(sensation);
         auction.locate(&view);
