@@ -173,7 +173,9 @@ impl HybridQ {
         self.replans
     }
 
+    /// Plans anew on `view`, whatever asked for it: a pending request is met.
     fn start_planning(&mut self, view: View) {
+        self.replan_requested = false;
         let mut config = self.config.clone();
         if let Some((goal, from_tick)) = self.goal_before {
             if view.tick < from_tick {
@@ -279,7 +281,7 @@ impl HybridQ {
                 .plan_tick
                 .is_none_or(|planned| tick > planned || (self.planned_alone && tick >= planned));
             if !over && newer && tick >= self.team_changed_at {
-                self.relearn_on(leading::expand(&compact, tick, sensation));
+                self.start_planning(leading::expand(&compact, tick, sensation));
                 return Vec::new();
             }
         }
@@ -289,7 +291,7 @@ impl HybridQ {
         }
         if leading::leader(sensation) == Some(me) {
             let compact = leading::compact(view);
-            self.relearn_on(leading::expand(&compact, now, sensation));
+            self.start_planning(leading::expand(&compact, now, sensation));
             return vec![TeamBody::PlanView { view: compact }];
         }
         let alone = self.adopted.is_none() && self.adopt_at.is_none();
@@ -300,16 +302,10 @@ impl HybridQ {
                 tick = now,
                 "no view from a leader: planning alone"
             );
-            self.relearn_on(view.clone());
+            self.start_planning(view.clone());
             self.planned_alone = true;
         }
         Vec::new()
-    }
-
-    /// Plans anew on `view`, whatever asked for it.
-    fn relearn_on(&mut self, view: View) {
-        self.replan_requested = false;
-        self.start_planning(view);
     }
 
     fn needs_relearning(&self, view: &View, sensation: &Sensation) -> bool {
@@ -445,7 +441,7 @@ impl Policy for HybridQ {
         } else {
             let over = sensation.status().is_over();
             if !over && self.warmed_up() && self.needs_relearning(&view, sensation) {
-                self.relearn_on(view.clone());
+                self.start_planning(view.clone());
             }
             Vec::new()
         };
