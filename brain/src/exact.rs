@@ -10,7 +10,7 @@ use geometry::distance;
 use protocol::team::TeamGoal;
 use protocol::Role;
 
-use crate::model::{PlanAction, TeamModel};
+use crate::model::{PlanAction, SweepTargets, TeamModel};
 
 pub const EXACT_OBJECT_LIMIT: u32 = 8;
 
@@ -28,6 +28,7 @@ pub fn optimum(model: &TeamModel) -> Option<Optimum> {
         return None;
     }
     let mut search = Search {
+        targets: SweepTargets::of(model),
         best: f64::INFINITY,
         best_actions: Vec::new(),
         path: Vec::new(),
@@ -43,6 +44,8 @@ pub fn optimum(model: &TeamModel) -> Option<Optimum> {
 }
 
 struct Search {
+    /// The model's sweep targets: entities do not move, so one list serves every node.
+    targets: SweepTargets,
     best: f64,
     best_actions: Vec<PlanAction>,
     path: Vec<PlanAction>,
@@ -64,7 +67,9 @@ impl Search {
         if self.path.len() >= self.depth_limit || lower_bound(model) >= self.best {
             return;
         }
-        for action in model.actions() {
+        let mut actions = Vec::new();
+        model.write_actions(&self.targets, &mut actions);
+        for action in actions {
             // Switching back and forth only loses time; one switch per direction suffices.
             if self.path.contains(&action) && matches!(action, PlanAction::Switch { .. }) {
                 continue;

@@ -6,6 +6,7 @@
 //! space small and lets one Q-table serve both task planning and role emergence.
 
 use protocol::Role;
+use smallvec::SmallVec;
 
 /// The roles a state counts robots in, in key order.
 pub const ROLES: [Role; 3] = Role::ALL;
@@ -20,20 +21,30 @@ pub struct HybridState {
 }
 
 /// A compact, hashable key of a hybrid state: one byte per entity count (saturating at
-/// 255, far above any entity a pick radius holds), then the three role counts.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct StateKey(Box<[u8]>);
+/// 255, far above any entity a pick radius holds), then the three role counts. Held
+/// inline up to 29 entities (every region of a plan at scale), so that a new state
+/// allocates nothing.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StateKey(SmallVec<[u8; 32]>);
+
+impl StateKey {
+    /// Rewrites the key for entity counts `objects` and role counts `roles`, reusing its
+    /// allocation (the learner rewrites one key every step).
+    pub fn write(&mut self, objects: impl ExactSizeIterator<Item = u32>, roles: [u32; 3]) {
+        let byte = |v: u32| v.min(255) as u8;
+        // Sized first, then filled: pushing byte by byte costs more than the bytes.
+        self.0.resize(objects.len() + roles.len(), 0);
+        for (slot, count) in self.0.iter_mut().zip(objects.chain(roles)) {
+            *slot = byte(count);
+        }
+    }
+}
 
 impl HybridState {
     pub fn key(&self) -> StateKey {
-        let byte = |v: u32| v.min(255) as u8;
-        let bytes: Vec<u8> = self
-            .objects
-            .iter()
-            .map(|&o| byte(o))
-            .chain(self.roles.iter().map(|&r| byte(r)))
-            .collect();
-        StateKey(bytes.into_boxed_slice())
+        let mut key = StateKey::default();
+        key.write(self.objects.iter().copied(), self.roles);
+        key
     }
 
     /// The completion state O_n: no object left.

@@ -14,8 +14,13 @@
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
 //! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
 //!   and rewards as the negative increase of the team objective.
+//! - [`q_table`]: DP's Q table, Q(s, a) and the visit counts, looked up without
+//!   allocating.
 //! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
 //!   learning budget, anytime.
+//! - [`learning_model`]: the team model as DP's environment, rewards scaled.
+//! - [`regions`]: planning at scale — beyond the paper's sizes, the field split into
+//!   regions that are learned one after another.
 //! - [`schedule`]: Progressive Reschedule's allocators — Least Workload (LPT), Brute Force
 //!   with symmetry pruning, and an exact allocator.
 //! - [`number_partition`]: the exact allocator's solver — optimal multi-way number
@@ -29,6 +34,7 @@
 
 pub mod exact;
 pub mod hybrid_state;
+pub mod learning_model;
 pub mod model;
 pub mod number_partition;
 pub mod object_memory;
@@ -36,6 +42,8 @@ pub mod perception;
 pub mod pipeline;
 pub mod plan;
 pub mod q_learning;
+pub mod q_table;
+pub mod regions;
 pub mod relearn;
 pub mod schedule;
 pub mod sensation;

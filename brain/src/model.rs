@@ -12,7 +12,7 @@ use geometry::{distance, Point};
 use protocol::team::TeamGoal;
 use protocol::{Capability, Role};
 
-use crate::hybrid_state::HybridState;
+use crate::hybrid_state::{HybridState, StateKey};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelRobot {
@@ -178,15 +178,40 @@ pub struct SweepModel {
 /// How many nearest entities a sweep may target; more would only slow learning down.
 const SWEEP_TARGETS: usize = 3;
 
+/// Each entity's candidate sweep targets: every other entity within the longest push,
+/// nearest first (ties by index). A sweep may target the first [`SWEEP_TARGETS`] of them
+/// that still hold objects. Entities do not move in the model (a sweep empties one and
+/// grows another in place), so the list is computed once per plan, not once per step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SweepTargets {
+    nearest: Vec<Vec<usize>>,
+}
+
+impl SweepTargets {
+    pub fn of(model: &TeamModel) -> Self {
+        let entities = &model.entities;
+        let nearest = entities
+            .iter()
+            .enumerate()
+            .map(|(from, here)| {
+                let mut others: Vec<(f64, usize)> = (0..entities.len())
+                    .filter(|&e| e != from)
+                    .map(|e| (distance(here.position, entities[e].position), e))
+                    .filter(|&(d, _)| d <= model.params.max_push)
+                    .collect();
+                others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                others.into_iter().map(|(_, e)| e).collect()
+            })
+            .collect();
+        Self { nearest }
+    }
+}
+
 impl TeamModel {
     pub fn state(&self) -> HybridState {
-        let mut roles = [0; 3];
-        for robot in &self.robots {
-            roles[robot.role.index()] += 1;
-        }
         HybridState {
             objects: self.entities.iter().map(|e| e.count).collect(),
-            roles,
+            roles: self.role_counts(),
         }
     }
 
@@ -206,56 +231,69 @@ impl TeamModel {
         self.robots.iter().map(|r| r.busy_until).fold(0.0, f64::max)
     }
 
+    /// The robots in each role, in [`crate::hybrid_state::ROLES`] order.
+    fn role_counts(&self) -> [u32; 3] {
+        let mut roles = [0; 3];
+        for robot in &self.robots {
+            roles[robot.role.index()] += 1;
+        }
+        roles
+    }
+
+    /// Writes the hybrid state's key (the key of [`TeamModel::state`]) into `key`.
+    pub fn write_key(&self, key: &mut StateKey) {
+        key.write(self.entities.iter().map(|e| e.count), self.role_counts());
+    }
+
     /// Every action possible in the current state, in a fixed order.
     pub fn actions(&self) -> Vec<PlanAction> {
-        let has = |role: Role| self.robots.iter().any(|r| r.role == role);
-        let live: Vec<usize> = (0..self.entities.len())
-            .filter(|&e| self.entities[e].count > 0)
-            .collect();
         let mut actions = Vec::new();
-        for role in [Role::P2, Role::P1] {
-            if has(role) {
-                actions.extend(
-                    live.iter()
-                        .map(|&entity| PlanAction::Collect { entity, role }),
-                );
-            }
-        }
-        if has(Role::S) {
-            for &from in &live {
-                for to in self.nearest(from, &live) {
-                    actions.push(PlanAction::Sweep { from, to });
-                }
-            }
-        }
-        let flexible = |role: Role| {
-            self.robots
-                .iter()
-                .any(|r| r.capability == Capability::SweepOrPick1 && r.role == role)
-        };
-        if flexible(Role::S) {
-            actions.push(PlanAction::Switch { to: Role::P1 });
-        }
-        if flexible(Role::P1) && live.len() >= 2 {
-            actions.push(PlanAction::Switch { to: Role::S });
-        }
+        self.write_actions(&SweepTargets::of(self), &mut actions);
         actions
     }
 
-    fn nearest(&self, from: usize, live: &[usize]) -> Vec<usize> {
-        let here = self.entities[from].position;
-        let mut others: Vec<(f64, usize)> = live
-            .iter()
-            .filter(|&&e| e != from)
-            .map(|&e| (distance(here, self.entities[e].position), e))
-            .filter(|&(d, _)| d <= self.params.max_push)
-            .collect();
-        others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        others
-            .into_iter()
-            .take(SWEEP_TARGETS)
-            .map(|(_, e)| e)
-            .collect()
+    /// [`TeamModel::actions`] into `actions` (cleared first), with this model's sweep
+    /// targets computed beforehand.
+    pub fn write_actions(&self, targets: &SweepTargets, actions: &mut Vec<PlanAction>) {
+        debug_assert_eq!(
+            targets.nearest.len(),
+            self.entities.len(),
+            "another model's"
+        );
+        actions.clear();
+        let mut has = [false; 3];
+        let mut flexible = [false; 3];
+        for robot in &self.robots {
+            has[robot.role.index()] = true;
+            flexible[robot.role.index()] |= robot.capability == Capability::SweepOrPick1;
+        }
+        let is_live = |e: usize| self.entities[e].count > 0;
+        let mut live_count = 0;
+        for role in [Role::P2, Role::P1] {
+            if has[role.index()] {
+                let live = (0..self.entities.len()).filter(|&e| is_live(e));
+                actions.extend(live.map(|entity| PlanAction::Collect { entity, role }));
+            }
+        }
+        for from in (0..self.entities.len()).filter(|&e| is_live(e)) {
+            live_count += 1;
+            if has[Role::S.index()] {
+                let to = targets.nearest[from]
+                    .iter()
+                    .copied()
+                    .filter(|&e| is_live(e));
+                actions.extend(
+                    to.take(SWEEP_TARGETS)
+                        .map(|to| PlanAction::Sweep { from, to }),
+                );
+            }
+        }
+        if flexible[Role::S.index()] {
+            actions.push(PlanAction::Switch { to: Role::P1 });
+        }
+        if flexible[Role::P1.index()] && live_count >= 2 {
+            actions.push(PlanAction::Switch { to: Role::S });
+        }
     }
 
     /// The robot that takes an action of `role`: the one free first, ties by id. For a

@@ -70,8 +70,37 @@ impl PerceptionConfig {
     }
 }
 
-/// The competitive-learning network's entities for `points`.
+/// The most objects one network groups. A larger field (beyond the paper's sizes) is cut
+/// into cells of at most this many objects by median bisection (`geometry::cells`), and
+/// each cell is grouped by a network of its own: a network's cost grows with its objects
+/// times its neurons, so cells keep NP linear in the objects. Objects on either side of
+/// a cut are never one entity.
+pub const NETWORK_OBJECTS: usize = 64;
+
+/// The competitive-learning network's entities for `points`, ordered by their lowest
+/// member index.
 pub fn competitive_entities(points: &[[f64; 2]], config: &PerceptionConfig) -> Vec<Entity> {
+    if points.len() <= NETWORK_OBJECTS {
+        return network_entities(points, config);
+    }
+    let mut all: Vec<Entity> = Vec::new();
+    for cell in geometry::cells::median_cells(points, NETWORK_OBJECTS) {
+        let cell_points: Vec<[f64; 2]> = cell.iter().map(|&i| points[i]).collect();
+        all.extend(
+            network_entities(&cell_points, config)
+                .into_iter()
+                .map(|e| Entity {
+                    members: e.members.iter().map(|&m| cell[m]).collect(),
+                    center: e.center,
+                }),
+        );
+    }
+    all.sort_by_key(|e| e.members[0]);
+    all
+}
+
+/// One network's entities for `points` (eq. 7–8, grown and pruned as described above).
+fn network_entities(points: &[[f64; 2]], config: &PerceptionConfig) -> Vec<Entity> {
     if points.is_empty() {
         return Vec::new();
     }
@@ -297,6 +326,29 @@ mod tests {
         let mut covered: Vec<usize> = entities.iter().flat_map(|e| e.members.clone()).collect();
         covered.sort_unstable();
         assert_eq!(covered, (0..60).collect::<Vec<_>>());
+        for entity in &entities {
+            for &m in &entity.members {
+                assert!(distance(points[m], entity.center) <= 0.5 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn a_large_field_is_grouped_cell_by_cell_and_every_entity_still_fits() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let points: Vec<[f64; 2]> = (0..300)
+            .map(|_| [rng.gen_range(0.0..30.0), rng.gen_range(0.0..30.0)])
+            .collect();
+        let config = PerceptionConfig::new(0.5, [30.0, 30.0], 4);
+        let entities = competitive_entities(&points, &config);
+        assert_eq!(entities, competitive_entities(&points, &config));
+        let mut covered: Vec<usize> = entities.iter().flat_map(|e| e.members.clone()).collect();
+        covered.sort_unstable();
+        assert_eq!(covered, (0..300).collect::<Vec<_>>());
+        assert!(entities
+            .windows(2)
+            .all(|w| w[0].members[0] < w[1].members[0]));
         for entity in &entities {
             for &m in &entity.members {
                 assert!(distance(points[m], entity.center) <= 0.5 + 1e-12);

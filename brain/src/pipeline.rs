@@ -184,31 +184,39 @@ impl TeamModel {
     }
 }
 
-/// NP then DP for `view`, warm-starting from `table`.
-pub fn perceive_and_plan(
-    view: &View,
-    config: &BrainConfig,
-    table: &mut QTable<StateKey, PlanAction>,
-) -> TeamPlan {
+/// NP for `view`: its free objects grouped into entities.
+pub fn perceive(view: &View, config: &BrainConfig) -> Vec<Entity> {
     let points: Vec<[f64; 2]> = view.objects.iter().map(|o| o.position).collect();
     let perception = PerceptionConfig::new(
         view.info.reach as f64 * config.pick_radius_factor,
         [view.info.arena[0] as f64, view.info.arena[1] as f64],
         config.learning.seed,
     );
-    let entities = {
-        let _span = tracing::trace_span!(target: "profile", "np").entered();
-        competitive_entities(&points, &perception)
-    };
-    let object_ids = entities
-        .iter()
-        .map(|e| e.members.iter().map(|&m| view.objects[m].id).collect())
-        .collect();
+    let _span = tracing::trace_span!(target: "profile", "np").entered();
+    competitive_entities(&points, &perception)
+}
+
+/// The team model DP learns in for `view`, whose free objects NP grouped into `entities`.
+pub fn model_for(view: &View, entities: &[Entity], config: &BrainConfig) -> TeamModel {
     let sweep = SweepModel {
         speed_factor: config.sweep_speed_factor,
         max_push: config.max_push_m,
     };
-    let model = TeamModel::from_view(view, &entities, config.goal, sweep);
+    TeamModel::from_view(view, entities, config.goal, sweep)
+}
+
+/// NP then DP for `view`, warm-starting from `table`.
+pub fn perceive_and_plan(
+    view: &View,
+    config: &BrainConfig,
+    table: &mut QTable<StateKey, PlanAction>,
+) -> TeamPlan {
+    let entities = perceive(view, config);
+    let object_ids = entities
+        .iter()
+        .map(|e| e.members.iter().map(|&m| view.objects[m].id).collect())
+        .collect();
+    let model = model_for(view, &entities, config);
     let robot_ids = model.robots.iter().map(|r| r.id).collect();
     let plan = {
         let _span = tracing::trace_span!(target: "profile", "dp").entered();

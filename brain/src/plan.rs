@@ -10,54 +10,10 @@
 
 use protocol::Role;
 
+use crate::learning_model::ScaledModel;
 use crate::model::{PlanAction, TeamModel};
-use crate::q_learning::{self, Environment, Learned, LearningConfig, QTable};
-use crate::schedule;
-
-/// The team model as a learning environment, with rewards scaled to about −1 per episode
-/// so that one temperature schedule suits every arena.
-#[derive(Clone)]
-struct Scaled {
-    model: TeamModel,
-    scale: f64,
-}
-
-impl Environment for Scaled {
-    type Key = crate::hybrid_state::StateKey;
-    type Action = PlanAction;
-    fn key(&self) -> Self::Key {
-        self.model.state().key()
-    }
-    fn actions(&self) -> Vec<PlanAction> {
-        self.model.actions()
-    }
-    fn step(&mut self, action: PlanAction) -> f64 {
-        self.model
-            .apply(&action)
-            .map_or(-1e3, |outcome| outcome.reward / self.scale)
-    }
-    fn is_terminal(&self) -> bool {
-        self.model.is_complete()
-    }
-}
-
-/// The reward scale: the objective of a naive plan (each object collected alone by the
-/// first robot able to), an upper estimate of any sensible plan's objective.
-fn reward_scale(model: &TeamModel) -> f64 {
-    let mut naive = model.clone();
-    while !naive.is_complete() {
-        let Some(action) = naive.actions().into_iter().find(|a| {
-            matches!(
-                a,
-                PlanAction::Collect { .. } | PlanAction::Switch { to: Role::P1 }
-            )
-        }) else {
-            break;
-        };
-        naive.apply(&action);
-    }
-    naive.objective().max(1.0)
-}
+use crate::q_learning::{self, Learned, LearningConfig, QTable};
+use crate::{regions, schedule};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -83,11 +39,14 @@ pub fn plan(
     config: &LearningConfig,
     table: &mut QTable<crate::hybrid_state::StateKey, PlanAction>,
 ) -> Plan {
-    let start = Scaled {
-        scale: reward_scale(model),
-        model: model.clone(),
+    let learned: Learned<PlanAction> = if model.entities.len() <= regions::WHOLE_ENTITIES {
+        q_learning::learn(&ScaledModel::whole(model), config, table)
+    } else {
+        // The regions learn in a table of their own: a table warm from a smaller field
+        // would only hold memory.
+        table.clear();
+        regions::learn_by_region(model, config)
     };
-    let learned: Learned<PlanAction> = q_learning::learn(&start, config, table);
     let (tasks, roles) = reschedule(model, &learned.best_actions);
     let (predicted_completion_s, sweeps_done_s) = timeline(model, &tasks);
     Plan {
@@ -308,10 +267,7 @@ mod tests {
                 seed: 1,
                 ..LearningConfig::default()
             };
-            let start = Scaled {
-                scale: reward_scale(&m),
-                model: m.clone(),
-            };
+            let start = ScaledModel::whole(&m);
             let best = q_learning::learn(&start, &config, &mut QTable::default()).best_actions;
             objective_of(&m, &best)
         };

@@ -8,20 +8,29 @@
 //! The budget T_b counts episodes (deterministic) or wall-clock time. Q-learning is
 //! anytime: the best episode so far is kept and is what the budget's end returns.
 
-use std::collections::HashMap;
 use std::hash::Hash;
 use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub use crate::q_table::QTable;
+use crate::q_table::RowId;
+
 /// A learning environment: the internal model pseudo-actions run in.
+///
+/// The key and the actions are written into buffers the learner keeps, so that a step
+/// allocates nothing. Within one learning run the actions a state offers must follow from
+/// its key alone: once the learner has seen a state it takes the actions from the state's
+/// row (debug builds check that they agree).
 pub trait Environment: Clone {
-    type Key: Clone + Eq + Hash;
-    type Action: Copy + Eq + Hash;
-    fn key(&self) -> Self::Key;
-    /// The actions possible now, in a fixed order (ties between them go to the first).
-    fn actions(&self) -> Vec<Self::Action>;
+    type Key: Clone + Eq + Hash + Default;
+    type Action: Copy + Eq;
+    /// Writes the current state's key into `key`.
+    fn write_key(&self, key: &mut Self::Key);
+    /// Writes the actions possible now into `actions` (cleared first), in a fixed order
+    /// (ties between them go to the first).
+    fn write_actions(&self, actions: &mut Vec<Self::Action>);
     /// Takes `action`; returns its reward.
     fn step(&mut self, action: Self::Action) -> f64;
     fn is_terminal(&self) -> bool;
@@ -110,82 +119,88 @@ pub struct Learned<A> {
 
 /// Boltzmann probabilities of `values` at temperature `tau` (numerically stable).
 pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
-    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let weights: Vec<f64> = values.iter().map(|q| ((q - max) / tau).exp()).collect();
-    let total: f64 = weights.iter().sum();
+    let mut weights = Vec::with_capacity(values.len());
+    let total = boltzmann_weights(values, tau, &mut weights);
     weights.into_iter().map(|w| w / total).collect()
 }
 
-fn sample(probabilities: &[f64], rng: &mut ChaCha8Rng) -> usize {
+/// The unnormalized Boltzmann weights `e^{(Q − max Q)/τ}` into `weights`; returns their
+/// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
+fn boltzmann_weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let unseen = ((0.0 - max) / tau).exp();
+    weights.clear();
+    weights.extend(values.iter().map(|&q| {
+        if q == 0.0 {
+            unseen
+        } else {
+            ((q - max) / tau).exp()
+        }
+    }));
+    weights.iter().sum()
+}
+
+/// Draws an index with probability `weights[i] / total`, each probability computed only
+/// as far as the draw goes.
+fn sample(weights: &[f64], total: f64, rng: &mut ChaCha8Rng) -> usize {
     let mut draw = rng.gen_range(0.0..1.0);
-    for (i, p) in probabilities.iter().enumerate() {
-        if draw < *p {
+    for (i, w) in weights.iter().enumerate() {
+        let p = w / total;
+        if draw < p {
             return i;
         }
         draw -= p;
     }
-    probabilities.len() - 1
+    weights.len() - 1
 }
 
-struct Entry<A> {
-    action: A,
-    q: f64,
-    visits: u32,
+/// [`sample`] for a state never seen: every Q is 0, so every weight is exactly 1 and
+/// their sum exactly `n`, and the draw needs no exponential (the same index, bit for bit).
+fn sample_uniform(n: usize, rng: &mut ChaCha8Rng) -> usize {
+    let mut draw = rng.gen_range(0.0..1.0);
+    let p = 1.0 / n as f64;
+    for i in 0..n {
+        if draw < p {
+            return i;
+        }
+        draw -= p;
+    }
+    n - 1
 }
 
-/// A Q table, kept between plans so that relearning can warm-start.
-pub struct QTable<K, A> {
-    rows: HashMap<K, Vec<Entry<A>>>,
+/// The learning rate of the first [`RATES`] visits, computed once per run.
+const RATES: usize = 64;
+
+/// The buffers one learning run reuses from step to step.
+struct Scratch<K, A> {
+    key: K,
+    actions: Vec<A>,
+    next_key: K,
+    next_actions: Vec<A>,
+    values: Vec<f64>,
+    weights: Vec<f64>,
+    /// `rates[n - 1]` = α at the n-th visit, for n ≤ [`RATES`].
+    rates: Vec<f64>,
 }
 
-impl<K: Clone + Eq + Hash, A: Copy + Eq + Hash> Default for QTable<K, A> {
-    fn default() -> Self {
+impl<K: Default, A> Scratch<K, A> {
+    fn new(alpha: LearningRate) -> Self {
         Self {
-            rows: HashMap::new(),
+            key: K::default(),
+            actions: Vec::new(),
+            next_key: K::default(),
+            next_actions: Vec::new(),
+            values: Vec::new(),
+            weights: Vec::new(),
+            rates: (1..=RATES as u32).map(|n| alpha.at(n)).collect(),
         }
     }
-}
 
-impl<K: Clone + Eq + Hash, A: Copy + Eq + Hash> QTable<K, A> {
-    pub fn states(&self) -> usize {
-        self.rows.len()
-    }
-
-    /// The row of `key`, extended with any action not seen before (Q = 0).
-    fn row(&mut self, key: &K, actions: &[A]) -> &mut Vec<Entry<A>> {
-        let row = self.rows.entry(key.clone()).or_default();
-        for &action in actions {
-            if !row.iter().any(|e| e.action == action) {
-                row.push(Entry {
-                    action,
-                    q: 0.0,
-                    visits: 0,
-                });
-            }
+    fn alpha(&self, alpha: LearningRate, n: u32) -> f64 {
+        match self.rates.get(n as usize - 1) {
+            Some(&rate) => rate,
+            None => alpha.at(n),
         }
-        row
-    }
-
-    fn value(&self, key: &K, actions: &[A]) -> f64 {
-        let Some(row) = self.rows.get(key) else {
-            return 0.0;
-        };
-        actions
-            .iter()
-            .map(|a| row.iter().find(|e| e.action == *a).map_or(0.0, |e| e.q))
-            .fold(f64::NEG_INFINITY, f64::max)
-    }
-
-    /// Q(s, a) of every action in `actions`, in order.
-    pub fn values(&self, key: &K, actions: &[A]) -> Vec<f64> {
-        let row = self.rows.get(key);
-        actions
-            .iter()
-            .map(|a| {
-                row.and_then(|r| r.iter().find(|e| e.action == *a))
-                    .map_or(0.0, |e| e.q)
-            })
-            .collect()
     }
 }
 
@@ -196,6 +211,8 @@ pub fn learn<E: Environment>(
     table: &mut QTable<E::Key, E::Action>,
 ) -> Learned<E::Action> {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut scratch = Scratch::new(config.alpha);
+    table.begin_run();
     let began = Instant::now();
     let mut best = Learned {
         best_actions: Vec::new(),
@@ -213,7 +230,7 @@ pub fn learn<E: Environment>(
             break;
         }
         let tau = config.temperature.at(best.episodes);
-        let (actions, total, updates) = episode(start, config, table, tau, &mut rng);
+        let (actions, total, updates) = episode(start, config, table, tau, &mut rng, &mut scratch);
         best.episodes += 1;
         best.updates += updates;
         if total > best.best_return {
@@ -225,40 +242,70 @@ pub fn learn<E: Environment>(
     best
 }
 
+/// The row of the state `key` and its actions, into `actions`.
+fn find<E: Environment>(
+    env: &E,
+    table: &mut QTable<E::Key, E::Action>,
+    key: &E::Key,
+    actions: &mut Vec<E::Action>,
+) -> Option<RowId> {
+    let row = table.find(key, actions, |offered| env.write_actions(offered));
+    if cfg!(debug_assertions) && row.is_some() {
+        let mut offered = Vec::new();
+        env.write_actions(&mut offered);
+        assert!(
+            offered == *actions,
+            "Environment contract: a state's actions follow from its key within a run"
+        );
+    }
+    row
+}
+
 fn episode<E: Environment>(
     start: &E,
     config: &LearningConfig,
     table: &mut QTable<E::Key, E::Action>,
     tau: f64,
     rng: &mut ChaCha8Rng,
+    scratch: &mut Scratch<E::Key, E::Action>,
 ) -> (Vec<E::Action>, f64, u64) {
     let mut env = start.clone();
     let mut taken = Vec::new();
     let mut total = 0.0;
+    let s = scratch;
+    env.write_key(&mut s.key);
+    let mut row = find(&env, table, &s.key, &mut s.actions);
     while !env.is_terminal() && taken.len() < config.max_steps {
-        let actions = env.actions();
-        if actions.is_empty() {
+        if s.actions.is_empty() {
             break;
         }
-        let key = env.key();
-        let probabilities = boltzmann(&table.values(&key, &actions), tau);
-        let action = actions[sample(&probabilities, rng)];
-        let reward = env.step(action);
-        let next = if env.is_terminal() {
-            0.0
+        let chosen = if row.is_none() {
+            sample_uniform(s.actions.len(), rng)
         } else {
-            table.value(&env.key(), &env.actions())
+            table.values_of(row, &s.actions, &mut s.values);
+            let weight = boltzmann_weights(&s.values, tau, &mut s.weights);
+            sample(&s.weights, weight, rng)
         };
-        let entry = table
-            .row(&key, &actions)
-            .iter_mut()
-            .find(|e| e.action == action)
-            .expect("row holds every current action");
-        entry.visits += 1;
-        let alpha = config.alpha.at(entry.visits);
-        entry.q = (1.0 - alpha) * entry.q + alpha * (reward + config.gamma * next);
+        let action = s.actions[chosen];
+        let reward = env.step(action);
+        let (next, mut next_row) = if env.is_terminal() {
+            (0.0, None)
+        } else {
+            env.write_key(&mut s.next_key);
+            let next_row = find(&env, table, &s.next_key, &mut s.next_actions);
+            (table.value_of(next_row, &s.next_actions), next_row)
+        };
+        let target = reward + config.gamma * next;
+        let alpha = |n| s.alpha(config.alpha, n);
+        let updated = table.update(&s.key, row, &s.actions, chosen, target, alpha);
+        if next_row.is_none() && s.next_key == s.key && !env.is_terminal() {
+            next_row = Some(updated); // back in the state whose row was just made
+        }
         taken.push(action);
         total += reward;
+        std::mem::swap(&mut s.key, &mut s.next_key);
+        std::mem::swap(&mut s.actions, &mut s.next_actions);
+        row = next_row;
     }
     if !env.is_terminal() {
         total = f64::NEG_INFINITY; // cut off: not a plan
@@ -282,11 +329,12 @@ mod tests {
     impl Environment for Corridor {
         type Key = u32;
         type Action = u8;
-        fn key(&self) -> u32 {
-            self.at
+        fn write_key(&self, key: &mut u32) {
+            *key = self.at;
         }
-        fn actions(&self) -> Vec<u8> {
-            vec![0, 1]
+        fn write_actions(&self, actions: &mut Vec<u8>) {
+            actions.clear();
+            actions.extend([0, 1]);
         }
         fn step(&mut self, action: u8) -> f64 {
             if action == 0 {
@@ -380,9 +428,10 @@ mod tests {
     impl Environment for Counting {
         type Key = ();
         type Action = ();
-        fn key(&self) {}
-        fn actions(&self) -> Vec<()> {
-            vec![()]
+        fn write_key(&self, _: &mut ()) {}
+        fn write_actions(&self, actions: &mut Vec<()>) {
+            actions.clear();
+            actions.push(());
         }
         fn step(&mut self, _: ()) -> f64 {
             self.1 = true;

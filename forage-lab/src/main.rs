@@ -172,6 +172,30 @@ enum Command {
         #[command(flatten)]
         experiment: Experiment,
     },
+    /// The brain at scale: plan time and memory over object counts and team sizes, and
+    /// whole episodes of the brain against greedy.
+    Scale {
+        /// Object counts of the plan measurements, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "18,64,256,1024")]
+        objects: Vec<usize>,
+        /// Team sizes, for the plans and the episodes, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "3,8,16,32")]
+        robots: Vec<usize>,
+        /// Object counts of the episodes (each with every team size), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "18,64,256")]
+        episode_objects: Vec<usize>,
+        /// Layouts per (objects, robots) of the episodes, shared by brain and greedy;
+        /// 0 runs plans only.
+        #[arg(long, default_value_t = 3)]
+        layouts: usize,
+        /// Timed repeats of each plan; the median is reported.
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// `--scenario` is the field grown for each object count (default: the shipped
+        /// default field); `--jobs` runs the episodes in parallel.
+        #[command(flatten)]
+        experiment: Experiment,
+    },
     /// Fig. 6: Least Workload against Brute Force and exact, 2 robots, 1–15 tasks.
     #[command(allow_negative_numbers = true)]
     Fig6(AllocationTrials),
@@ -370,6 +394,31 @@ fn dispatch(command: &Command) -> Result<(), String> {
                 field: checked.field,
             };
             fig5::run(&fig, &experiment.out)
+        }
+        Command::Scale {
+            objects,
+            robots,
+            episode_objects,
+            layouts,
+            repeats,
+            experiment,
+        } => {
+            each("--objects", objects, 1..=MAX_OBJECTS)?;
+            each("--robots", robots, 1..=protocol::limits::MAX_ROBOTS)?;
+            each("--episode-objects", episode_objects, 1..=MAX_OBJECTS)?;
+            let checked = experiment.checked()?;
+            let scale = forage_lab::scale::Scale {
+                objects: objects.clone(),
+                robots: robots.clone(),
+                episode_objects: episode_objects.clone(),
+                layouts: bounded("--layouts", *layouts, 0..=1000)?,
+                repeats: bounded("--repeats", *repeats, 1..=100)?,
+                seed: experiment.seed,
+                budget: checked.budget,
+                jobs: checked.jobs,
+                base: checked.field,
+            };
+            forage_lab::scale::run(&scale, &experiment.out)
         }
         Command::Fig6(t) => {
             allocation::run_fig6(bounded("--trials", t.trials, TRIALS)?, t.seed, &t.out)

@@ -68,12 +68,7 @@ impl Team {
     }
 }
 
-/// The shipped default field (scenarios/default.toml), built into the binary so that the
-/// experiments do not depend on the working directory.
-pub fn default_field() -> ScenarioSpec {
-    ScenarioSpec::from_toml(include_str!("../../scenarios/default.toml"))
-        .expect("the shipped default scenario is valid")
-}
+pub use world_server::scenario::fields::default_field;
 
 #[cfg(test)]
 mod tests {

@@ -259,6 +259,90 @@ fn sweep_measures_every_cell_and_reports_landings() {
     assert!(report.contains("time / predicted"), "{report}");
 }
 
+#[test]
+fn scale_measures_plans_beyond_the_papers_sizes_and_runs_both_policies() {
+    let dir = out_dir("scale");
+    let out = dir.to_str().unwrap();
+    run_ok(&[
+        "scale",
+        "--objects",
+        "12,40",
+        "--robots",
+        "3,5",
+        "--episode-objects",
+        "8",
+        "--layouts",
+        "1",
+        "--repeats",
+        "1",
+        "--budget",
+        "20",
+        "--jobs",
+        "2",
+        "--out",
+        out,
+    ]);
+    assert_files(
+        &dir,
+        &[
+            "plan.csv",
+            "episodes.csv",
+            "scale.md",
+            "plan.png",
+            "completion.png",
+        ],
+    );
+    let plans = std::fs::read_to_string(dir.join("plan.csv")).unwrap();
+    let mut lines = plans.lines();
+    assert_eq!(
+        lines.next(),
+        Some("objects,robots,entities,regions,plan_ms,peak_mb,q_states,q_updates,predicted_s")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "{plans}");
+    for row in &rows {
+        let entities: usize = row[2].parse().unwrap();
+        let regions: usize = row[3].parse().unwrap();
+        // The paper's sizes are one region; beyond 24 entities the field is split.
+        assert_eq!(regions > 1, entities > 24, "{row:?}");
+        assert!(
+            row[5].parse::<f64>().unwrap() > 0.0,
+            "a plan takes heap: {row:?}"
+        );
+    }
+    assert!(
+        rows.iter().any(|r| r[3] != "1"),
+        "40 objects are split: {plans}"
+    );
+    let episodes = std::fs::read_to_string(dir.join("episodes.csv")).unwrap();
+    let policies: Vec<&str> = episodes
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(4).unwrap())
+        .collect();
+    assert_eq!(policies, ["hybrid-q", "greedy", "hybrid-q", "greedy"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    for (flag, value, error) in [
+        (
+            "--objects",
+            "1025",
+            "--objects: 1025 is outside the allowed range [1, 1024]",
+        ),
+        (
+            "--robots",
+            "33",
+            "--robots: 33 is outside the allowed range [1, 32]",
+        ),
+        (
+            "--layouts",
+            "1001",
+            "--layouts: 1001 is outside the allowed range [0, 1000]",
+        ),
+    ] {
+        refused(&["scale", flag, value, "--out", out], error);
+    }
+}
+
 /// Asserts that forage-lab `args` are refused with exit code 2 and exactly `error` as the
 /// one line on stderr, writing nothing on stdout.
 fn refused(args: &[&str], error: &str) {
@@ -298,8 +382,8 @@ fn bad_flags_are_refused_naming_flag_value_and_range() {
             "--min-objects: 0 is outside the allowed range [1, 24]",
         ),
         (
-            vec!["fig5", "--max-objects", "257", "--out", out],
-            "--max-objects: 257 is outside the allowed range [1, 256]",
+            vec!["fig5", "--max-objects", "1025", "--out", out],
+            "--max-objects: 1025 is outside the allowed range [1, 1024]",
         ),
         (
             vec!["fig5", "--trials", "1", "--budget", "0", "--out", out],

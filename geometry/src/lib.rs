@@ -9,6 +9,8 @@
 //! It is a crate of its own, not a module of the brain, because the world-server uses it
 //! as well and must not depend on the robots' brain.
 
+pub mod cells;
+
 use num_traits::{Float, FloatConst};
 use rand::distributions::uniform::SampleUniform;
 use rand::Rng;

@@ -484,7 +484,7 @@ impl std::fmt::Debug for RobotSecret {
 
 /// A [`Sensation`]'s size, bytes: what the world writes into shared memory every tick
 /// (at [`MAX_ROBOTS`] robots and [`MAX_OBJECTS`] objects, whatever the arena holds).
-pub const SENSATION_BYTES: usize = 4192;
+pub const SENSATION_BYTES: usize = 13408;
 /// A [`Command`]'s size, bytes.
 pub const COMMAND_BYTES: usize = 64;
 const _: () = assert!(std::mem::size_of::<Sensation>() == SENSATION_BYTES);

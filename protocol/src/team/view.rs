@@ -245,7 +245,10 @@ mod tests {
         };
         assert_eq!(bad(|v| v.step_m = f32::NAN), "view.step_m");
         assert_eq!(bad(|v| v.present = vec![1]), "view.positions");
-        assert_eq!(bad(|v| v.present = vec![0; 40]), "view.present");
+        assert_eq!(
+            bad(|v| v.present = vec![0; MAX_OBJECTS / 8 + 1]),
+            "view.present"
+        );
         assert_eq!(bad(|v| v.robots.push(0)), "view.robots");
         assert_eq!(bad(|v| v.robots[4] = 3), "view.robots.role");
         assert_eq!(bad(|v| v.robots[4] = 1 | (3 << 3)), "view.robots.carrying");

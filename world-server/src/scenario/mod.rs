@@ -127,6 +127,7 @@ impl ScenarioSpec {
 }
 
 mod check;
+pub mod fields;
 mod layout;
 mod source;
 mod spec;

@@ -306,7 +306,7 @@ fn an_out_of_range_value_names_the_field_the_value_and_the_range() {
     assert_eq!(
         error.to_string(),
         "scenario key `objects.count` (line 8, column 9): -1 is outside the allowed range \
-         [1, 256]"
+         [1, 1024]"
     );
     let error = error_of(&format!("{}[physics]\nsubsteps = 5000000000000\n", field()));
     assert_eq!(
@@ -416,10 +416,10 @@ fn a_trillion_clusters_is_an_error_not_a_capacity_overflow() {
     assert_eq!(
         error.to_string(),
         "scenario key `objects.clusters` (line 9, column 12): 1000000000000 is outside the \
-         allowed range [1, 256]"
+         allowed range [1, 1024]"
     );
     // The largest accepted count of clusters builds.
-    let spec = ScenarioSpec::from_toml(&field_with("count = 18", "count = 18\nclusters = 256"))
+    let spec = ScenarioSpec::from_toml(&field_with("count = 18", "count = 18\nclusters = 1024"))
         .expect("valid");
     assert_eq!(spec.build(1).objects.len(), 18);
 }
