@@ -245,15 +245,8 @@ impl TeamModel {
         key.write(self.entities.iter().map(|e| e.count), self.role_counts());
     }
 
-    /// Every action possible in the current state, in a fixed order.
-    pub fn actions(&self) -> Vec<PlanAction> {
-        let mut actions = Vec::new();
-        self.write_actions(&SweepTargets::of(self), &mut actions);
-        actions
-    }
-
-    /// [`TeamModel::actions`] into `actions` (cleared first), with this model's sweep
-    /// targets computed beforehand.
+    /// Every action possible in the current state, in a fixed order, into `actions`
+    /// (cleared first), with this model's sweep targets computed beforehand.
     pub fn write_actions(&self, targets: &SweepTargets, actions: &mut Vec<PlanAction>) {
         debug_assert_eq!(
             targets.nearest.len(),
@@ -480,6 +473,12 @@ pub(crate) mod tests {
         assert!(m.is_complete());
     }
 
+    fn actions_of(m: &TeamModel) -> Vec<PlanAction> {
+        let mut actions = Vec::new();
+        m.write_actions(&SweepTargets::of(m), &mut actions);
+        actions
+    }
+
     #[test]
     fn actions_follow_roles_and_capabilities() {
         let m = model(
@@ -489,7 +488,7 @@ pub(crate) mod tests {
             ],
             &[([8.0, 5.0], 1), ([2.0, 5.0], 2)],
         );
-        let actions = m.actions();
+        let actions = actions_of(&m);
         assert!(actions.contains(&PlanAction::Collect {
             entity: 1,
             role: Role::P2
@@ -504,7 +503,7 @@ pub(crate) mod tests {
             .apply(&PlanAction::Switch { to: Role::P1 })
             .unwrap();
         assert_eq!(switched.state().roles, [1, 1, 0]);
-        assert!(switched.actions().contains(&PlanAction::Collect {
+        assert!(actions_of(&switched).contains(&PlanAction::Collect {
             entity: 0,
             role: Role::P1
         }));

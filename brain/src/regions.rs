@@ -167,6 +167,15 @@ mod tests {
         (Capability::SweepOrPick1, Role::S),
     ];
 
+    /// `m` after `actions`, each of which must be possible.
+    fn replayed(m: &TeamModel, actions: &[PlanAction]) -> TeamModel {
+        let mut after = m.clone();
+        for action in actions {
+            after.apply(action).expect("every action of π* is possible");
+        }
+        after
+    }
+
     #[test]
     fn fields_up_to_the_papers_sizes_are_one_region() {
         assert_eq!(split(&model(&TEAM, &grid(24)).entities).len(), 1);
@@ -183,10 +192,7 @@ mod tests {
         };
         let learned = learn_by_region(&m, &config);
         assert_eq!(learned, learn_by_region(&m, &config));
-        let mut after = m.clone();
-        for action in &learned.best_actions {
-            after.apply(action).expect("every action of π* is possible");
-        }
+        let after = replayed(&m, &learned.best_actions);
         assert!(after.is_complete());
         assert_eq!(learned.episodes, 50 * split(&m.entities).len() as u32);
         assert!((learned.best_return + after.objective()).abs() < 1e-6);
@@ -202,10 +208,7 @@ mod tests {
             ..LearningConfig::default()
         };
         let learned = learn_by_region(&m, &config);
-        let mut after = m.clone();
-        for action in &learned.best_actions {
-            after.apply(action).unwrap();
-        }
+        let after = replayed(&m, &learned.best_actions);
         assert!(after.is_complete(), "the sweepers switch to picking");
     }
 
@@ -218,10 +221,7 @@ mod tests {
             ..LearningConfig::default()
         };
         let learned = learn_by_region(&m, &config);
-        let mut after = m.clone();
-        for action in &learned.best_actions {
-            after.apply(action).unwrap();
-        }
+        let after = replayed(&m, &learned.best_actions);
         assert!(after.is_complete());
     }
 }

@@ -40,13 +40,17 @@ fn describe(action: &PlanAction, team: &TeamPlan) -> Value {
     }
 }
 
+/// A scenario's first sensation as a brain seeded with `brain_seed` sees it, without noise.
+pub fn first_view(scenario: Scenario, brain_seed: u64) -> View {
+    let world = World::new(scenario);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(brain_seed);
+    sense(&world.sensation(), &NoiseModel::default(), &mut rng)
+}
+
 /// One planning pass on a scenario's initial state, without noise: what every robot of
 /// the team computes first. Returns the view it planned on and the plan.
 pub fn initial_plan(scenario: Scenario, brain_seed: u64, budget: u32) -> (View, TeamPlan) {
-    let world = World::new(scenario);
-    let sensation = world.sensation();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(brain_seed);
-    let view = sense(&sensation, &NoiseModel::default(), &mut rng);
+    let view = first_view(scenario, brain_seed);
     let mut config = BrainConfig::default();
     config.learning.budget = Budget::Episodes(budget);
     config.learning.seed = brain_seed;

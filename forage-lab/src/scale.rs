@@ -16,12 +16,10 @@ use std::time::Instant;
 use brain::pipeline::{perceive_and_plan, BrainConfig};
 use brain::q_learning::{Budget, QTable};
 use brain::regions::{REGION_ENTITIES, WHOLE_ENTITIES};
-use brain::sensation::{sense, NoiseModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use world_server::scenario::fields::scaled;
 use world_server::scenario::ScenarioSpec;
-use world_server::world::World;
 
 use crate::episode::{self, RobotConfig};
 use crate::output::{self, markdown_table, Csv};
@@ -79,9 +77,7 @@ fn regions_of(team: &brain::pipeline::TeamPlan) -> usize {
 }
 
 fn measure_plan(scale: &Scale, objects: usize, robots: usize) -> Result<PlanRow, String> {
-    let world = World::new(scale.field(objects, robots)?.build(scale.seed));
-    let mut rng = ChaCha8Rng::seed_from_u64(scale.seed);
-    let view = sense(&world.sensation(), &NoiseModel::default(), &mut rng);
+    let view = crate::plan::first_view(scale.field(objects, robots)?.build(scale.seed), scale.seed);
     let mut config = BrainConfig::default();
     config.learning.budget = Budget::Episodes(scale.budget);
     config.learning.seed = scale.seed;
