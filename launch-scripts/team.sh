@@ -3,7 +3,8 @@
 #
 #   ./launch-scripts/team.sh N [--seed S] [--scenario FILE] [--policy NAME]
 #                              [--realtime [--speedup X]] [--namespace NS] [--summary-file F]
-#                              [--switch-goal TICK:GOAL] [--profile DIR]
+#                              [--switch-goal TICK:GOAL] [--profile DIR] [--record FILE]
+#                              [--view [--view-port P]]
 #                              [--respawn never|on-failure] [--max-restarts K]
 #                              [--restart-world [--snapshot-every T]] [--link-faults SPEC]
 #                              [--consensus MODE] [--noise-sigma M] [--robot-noise-sigma M]
@@ -26,12 +27,16 @@
 # world-server resumes from its last snapshot (every --snapshot-every ticks, default 100).
 # --link-faults SPEC makes the links lossy (docs/RELIABILITY.md). The perception-noise
 # flags and --consensus (none, filter, leader; default leader) go to every robot-agent.
+# --record FILE records the episode (every sensation, command and team message, streamed);
+# `forage-lab replay FILE` checks it tick for tick, `forage-lab view FILE --out DIR` shows it.
+# --view serves the field live on 127.0.0.1 (best with --realtime; the URL is printed): a
+# read-only viewer process that nobody waits for; it ends with the team.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 usage() {
-  sed -n '2,28p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,34p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
   exit "${1:-2}"
 }
 
@@ -58,6 +63,9 @@ namespace="team-$$"
 summary_file=""
 switch_goal=()
 profile=""
+record=""
+view=0
+view_port=0
 link_faults=""
 supervisor_args=()
 robot_flags=()
@@ -80,6 +88,14 @@ while [[ $# -gt 0 ]]; do
     --restart-world) supervisor_args+=(--restart-world); shift ;;
     --snapshot-every) [[ $# -ge 2 ]] || die "--snapshot-every needs a number of ticks"; supervisor_args+=(--snapshot-every "$2"); shift 2 ;;
     --link-faults) [[ $# -ge 2 ]] || die "--link-faults needs a spec"; link_faults="$2"; shift 2 ;;
+    --record)
+      [[ $# -ge 2 && -n "$2" ]] || die "--record needs a file"
+      record="$2"; shift 2 ;;
+    --view) view=1; shift ;;
+    --view-port)
+      [[ $# -ge 2 ]] || die "--view-port needs a port"
+      [[ "$2" =~ ^[0-9]{1,5}$ ]] && ((10#$2 <= 65535)) || die "--view-port: '$2' is not a port in [0, 65535]"
+      view_port="$((10#$2))"; shift 2 ;;
     # The robots' own flags; robot-agent --check checks their values below.
     --consensus | --noise-sigma | --robot-noise-sigma | --miss-probability | --role-misread-probability)
       [[ $# -ge 2 ]] || die "$1 needs a value"; robot_flags+=("$1" "$2"); shift 2 ;;
@@ -119,6 +135,7 @@ if [[ -n "$profile" ]]; then
   world_own+=(--profile "$profile")
   robot_own+=(--profile "$profile")
 fi
+[[ -n "$record" ]] && world_own+=(--record "$record")
 if [[ -n "$link_faults" ]]; then
   world_own+=(--link-faults "$link_faults")
   robot_own+=(--link-faults "$link_faults")
@@ -140,9 +157,18 @@ status=0
 summary_args=()
 [[ -n "$summary_file" ]] && summary_args=(--summary-file "$summary_file")
 supervisor_pid=""
+viewer_pid=""
+url_file=""
 
 cleanup() {
   trap - EXIT INT TERM
+  # The viewer first: nobody waits for it, and it holds a node in the namespace.
+  if [[ -n "$viewer_pid" ]] && kill -0 "$viewer_pid" 2>/dev/null; then
+    kill -TERM "$viewer_pid" 2>/dev/null || true
+    for _ in $(seq 1 50); do kill -0 "$viewer_pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$viewer_pid" 2>/dev/null || true
+  fi
+  if [[ -n "$url_file" ]]; then rm -f "$url_file"; fi
   # The supervisor ends its children and removes the namespace's files itself; if it is
   # somehow still here, end it by pid (SIGTERM: it stops the team), then SIGKILL (its
   # children die with it: PR_SET_PDEATHSIG).
@@ -160,6 +186,15 @@ trap cleanup EXIT
 interrupted=0
 # On Ctrl-C or SIGTERM: the supervisor stops the team, and still prints the summary.
 trap 'interrupted=1; [[ -n "$supervisor_pid" ]] && kill -TERM "$supervisor_pid" 2>/dev/null' INT TERM
+
+if ((view)); then
+  url_file="$(mktemp "${TMPDIR:-/tmp}/thinkalike-view-XXXXXX")"
+  "$bin/viewer" --namespace "$namespace" --port "$view_port" --url-file "$url_file" >/dev/null &
+  viewer_pid=$!
+  for _ in $(seq 1 100); do [[ -s "$url_file" ]] && break; kill -0 "$viewer_pid" 2>/dev/null || break; sleep 0.1; done
+  [[ -s "$url_file" ]] || die "--view: the viewer did not start (port $view_port)"
+  echo "team.sh: live view at $(cat "$url_file")" >&2
+fi
 
 # The supervisor starts the world-server and the robots (with a fresh per-robot secret
 # each: docs/ARCHITECTURE.md, Identity), restarts them as --respawn and --restart-world

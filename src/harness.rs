@@ -90,6 +90,14 @@ impl Team {
             .expect("spawn robot-agent");
     }
 
+    /// Starts robot `id` again once its process has exited (it was killed, say).
+    pub fn respawn_robot(&mut self, id: usize, extra: &[&str]) {
+        self.wait_robot(id, Duration::from_secs(10));
+        self.processes
+            .respawn_robot(id, extra)
+            .expect("respawn robot-agent");
+    }
+
     /// The secret the launcher handed (or would hand) robot `id`'s process: a test that
     /// poses as the real robot `id` stamps it into its commands.
     pub fn robot_secret(&self, id: usize) -> protocol::messages::RobotSecret {

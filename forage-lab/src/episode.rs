@@ -18,6 +18,7 @@ use std::time::Instant;
 use brain::q_learning::Budget;
 use brain::sensation::NoiseModel;
 use protocol::faults::{FaultyRobotLink, LinkFaults};
+use protocol::recording::{Frame, Header, RecordingWriter};
 use protocol::team::TeamGoal;
 use protocol::transport::{memory, RobotLink, WorldLink};
 use protocol::{ObjectState, Sensation};
@@ -28,6 +29,7 @@ use robot_agent::noise_flags::NoiseFlags;
 use robot_agent::policy::{Activity, Intent};
 use robot_agent::registry::{self, PolicyOptions};
 use serde::Serialize;
+use world_server::recording::WorldSetup;
 use world_server::referee::{Pace, Referee};
 use world_server::scenario::Scenario;
 use world_server::summary::{PlanRecord, Summary};
@@ -163,14 +165,61 @@ pub fn run_with(
     robots: &RobotConfig,
     options: &EpisodeOptions,
 ) -> Result<EpisodeReport, String> {
+    run_inner(scenario, robots, options, None)
+}
+
+/// The world's setup of an in-process episode.
+fn world_setup(scenario: Scenario, options: &EpisodeOptions) -> WorldSetup {
+    WorldSetup {
+        scenario,
+        pace: Pace::Lockstep,
+        link_faults: options.link_faults.clone(),
+        switch_goal: options.switch,
+    }
+}
+
+/// The header of an in-process episode's recording: the world's setup, and the robots'
+/// flags as robot-agent takes them. `command_line` is the recording program's flags.
+pub fn recording_header(
+    scenario: &Scenario,
+    robots: &RobotConfig,
+    options: &EpisodeOptions,
+    command_line: Vec<String>,
+) -> Result<Header, String> {
+    let mut robot_args = robots.robot_agent_args();
+    if !options.link_faults.is_none() {
+        robot_args.extend(["--link-faults".to_owned(), options.link_faults.to_string()]);
+    }
+    world_setup(scenario.clone(), options)
+        .header("forage-lab episode", command_line, Some(robot_args))
+        .map_err(|e| format!("the recording's header: {e}"))
+}
+
+/// As [`run_with`], recording the episode to `writer` (its header written: see
+/// [`recording_header`]), tick by tick.
+pub fn run_recorded<W: std::io::Write>(
+    scenario: Scenario,
+    robots: &RobotConfig,
+    options: &EpisodeOptions,
+    writer: &mut RecordingWriter<W>,
+) -> Result<EpisodeReport, String> {
+    let mut write = |frames: Vec<Frame>| writer.write_tick(frames).map_err(|e| e.to_string());
+    run_inner(scenario, robots, options, Some(&mut write))
+}
+
+/// Writes a tick's frames.
+type TickWriter<'a> = &'a mut dyn FnMut(Vec<Frame>) -> Result<(), String>;
+
+fn run_inner(
+    scenario: Scenario,
+    robots: &RobotConfig,
+    options: &EpisodeOptions,
+    mut record: Option<TickWriter<'_>>,
+) -> Result<EpisodeReport, String> {
     let started = Instant::now();
     let team = scenario.robots.len();
     let tick_s = scenario.physics.tick_s as f64;
-    let mut referee =
-        Referee::new(scenario, Pace::Lockstep).with_link_faults(options.link_faults.clone());
-    if let Some((goal, from_tick)) = options.switch {
-        referee.switch_goal(goal, from_tick);
-    }
+    let mut referee = world_setup(scenario, options).referee(record.is_some());
     let (mut world_link, links) = memory::bus(team);
     let mut links: Vec<FaultyRobotLink<memory::MemoryRobot>> = links
         .into_iter()
@@ -190,6 +239,9 @@ pub fn run_with(
         if options.resume_world_at == Some(referee.tick()) {
             let snapshot = referee.snapshot().map_err(|e| e.to_string())?;
             referee = Referee::resume(&snapshot).map_err(|e| e.to_string())?;
+            if record.is_some() {
+                referee.start_recording();
+            }
         }
         if let Some((robot, tick)) = options.kill {
             if referee.tick() == tick && robot < team {
@@ -201,7 +253,7 @@ pub fn run_with(
             // Before the tick's sensation, as the world-server announces.
             world_link.send_team(&message).map_err(|e| e.to_string())?;
         }
-        let sensation = referee.sensation();
+        let sensation = referee.publish(0);
         world_link
             .publish_sensation(&sensation)
             .map_err(|e| e.to_string())?;
@@ -215,14 +267,27 @@ pub fn run_with(
         }
         observer.observe(&sensation, &intents(&agents), tick_s);
         referee.step();
+        if let Some(write) = &mut record {
+            write(referee.recorded().collect())?;
+        }
     }
     // Tell the robots the episode is over, as the server does; they leave.
     world_link
-        .publish_sensation(&referee.sensation())
+        .publish_sensation(&referee.publish(0))
         .map_err(|e| e.to_string())?;
     take_turns(&mut agents, &mut links, killed)?;
     referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
+    let frames: Vec<Frame> = referee.recorded().collect();
     let summary = referee.finish(started.elapsed().as_secs_f64(), "in-process");
+    if let Some(write) = &mut record {
+        let summary_json = serde_json::to_string(&summary).map_err(|e| e.to_string())?;
+        write(
+            frames
+                .into_iter()
+                .chain([Frame::Ended { summary_json }])
+                .collect(),
+        )?;
+    }
     let conduct = observer.finish();
     Ok(EpisodeReport { summary, conduct })
 }

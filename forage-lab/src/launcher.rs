@@ -324,6 +324,22 @@ impl Team {
         }
     }
 
+    /// Starts robot `id` again, as a supervisor respawns it: its last process must have
+    /// exited (it is reaped now).
+    pub fn respawn_robot<S: AsRef<OsStr>>(&mut self, id: usize, args: &[S]) -> Result<(), String> {
+        if let Some(mut child) = self.robots.get_mut(id).and_then(Option::take) {
+            match child.try_wait() {
+                Ok(Some(_)) => {}
+                _ => {
+                    let pid = child.id();
+                    self.robots[id] = Some(child);
+                    return Err(format!("robot {id} (pid {pid}) is still running"));
+                }
+            }
+        }
+        self.start_robot(id, args)
+    }
+
     fn children(&mut self) -> impl Iterator<Item = &mut Child> {
         self.world
             .iter_mut()

@@ -13,6 +13,8 @@
 //! - Their plumbing: [`parallel`] (episodes across cores, with a progress bar),
 //!   [`stats`], [`plot`] (PNG and SVG with a built-in font) and [`output`] (CSV, JSON and
 //!   Markdown files).
+//! - Recordings: [`replay`] (a recording run again, proving it reproduces the run) and
+//!   [`view`] (an episode's page and paths, for people).
 //! - The brain's tools on plain files: [`schedule`], [`cluster`], [`plan`] and
 //!   [`brain_report`].
 
@@ -32,11 +34,13 @@ pub mod parallel;
 pub mod plan;
 pub mod plot;
 pub mod processes;
+pub mod replay;
 pub mod scale;
 pub mod schedule;
 pub mod stats;
 pub mod sweep;
 pub mod teams;
+pub mod view;
 
 /// Reads a whole input file, naming it in the error.
 pub fn read_input(path: &std::path::Path) -> Result<String, String> {

@@ -18,6 +18,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use commands::chaos::{run_chaos, ChaosArgs};
 use commands::latency::{run_latency, LatencyArgs};
+use commands::replay::{run_replay, ReplayArgs};
 use commands::{bounded, combined_level, each, each_if_any, policy_name};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
@@ -157,6 +158,19 @@ enum Command {
     /// One in-process episode; prints the same JSON summary as world-server.
     #[command(allow_negative_numbers = true)]
     Episode(EpisodeArgs),
+    /// Replay a recording with fresh robot brains (and, with --world, a fresh world) and
+    /// compare every command, plan digest and team message; exit 0 only if all are
+    /// identical, 1 naming the first tick, robot and field that differ.
+    Replay(ReplayArgs),
+    /// Write a recording's field view: DIR/view.html (one self-contained page: play,
+    /// pause, scrub, speed, tick stepping) and DIR/paths.png, the robots' paths.
+    View {
+        /// The recording.
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Fig. 5: completion time of HoSr, HeFr, HeRe and greedy on shared random layouts.
     #[command(allow_negative_numbers = true)]
     Fig5 {
@@ -321,6 +335,10 @@ struct EpisodeArgs {
     /// How the brains agree on a plan under noise, as robot-agent's --consensus.
     #[arg(long, default_value = Consensus::DEFAULT.label())]
     consensus: String,
+    /// Record the episode to FILE (as `team.sh --record`), for `forage-lab replay` and
+    /// `forage-lab view`.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
 }
 
 fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
@@ -354,7 +372,19 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
         consensus,
     };
     let seed = args.seed.unwrap_or(spec.seed);
-    let report = episode::run(spec.build(seed), &robots)?;
+    let scenario = spec.build(seed);
+    let options = episode::EpisodeOptions::default();
+    let report = match &args.record {
+        None => episode::run_with(scenario, &robots, &options)?,
+        Some(path) => {
+            let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", path.display());
+            let command_line = std::env::args().skip(1).collect();
+            let header = episode::recording_header(&scenario, &robots, &options, command_line)?;
+            let mut writer =
+                protocol::recording::create_file(path, &header).map_err(|e| flag(&e))?;
+            episode::run_recorded(scenario, &robots, &options, &mut writer).map_err(|e| flag(&e))?
+        }
+    };
     println!("{}", report.summary.to_json());
     Ok(())
 }
@@ -374,6 +404,16 @@ fn dispatch(command: &Command) -> Result<(), String> {
             bounded("--budget", *budget, BUDGET_EPISODES)?,
         ),
         Command::Episode(args) => run_episode(args),
+        // Its exit code says whether the replay is identical: main runs it.
+        Command::Replay(args) => run_replay(args).map(|_| ()),
+        Command::View { file, out } => {
+            let written = forage_lab::view::run(file, out)?;
+            println!(
+                "{}",
+                serde_json::to_string(&written).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
         Command::Fig5 {
             trials,
             min_objects,
@@ -567,6 +607,13 @@ fn main() -> ExitCode {
         _ => None,
     };
     let profiled = telemetry::init_profiled("warn", profile);
+    if let Command::Replay(args) = &cli.command {
+        return match run_replay(args) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::from(1),
+            Err(message) => fail(&message),
+        };
+    }
     let result = dispatch(&cli.command);
     if let Some(profiled) = profiled {
         if let Err(message) = profiled.finish(telemetry::profile::RunMeta::default()) {

@@ -24,6 +24,7 @@ pub mod ipc;
 pub mod limits;
 pub mod messages;
 pub mod names;
+pub mod recording;
 pub mod supervision;
 pub mod team;
 pub mod transport;

@@ -224,7 +224,7 @@ pub struct WorldInfo {
 }
 
 /// One robot as everyone sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct RobotView {
@@ -250,7 +250,7 @@ pub struct RobotView {
 }
 
 /// One object as everyone sees it. Object ids are indices and never change.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct ObjectView {
@@ -314,7 +314,9 @@ impl Sensation {
 }
 
 /// Robot → world, once per tick (lockstep) or whenever it decides (realtime).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+///
+/// It serializes (for recordings, `crate::recording`) without its secret.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct Command {
@@ -335,7 +337,8 @@ pub struct Command {
     pub _reserved2: [u8; 4],
     /// The per-episode secret the launcher gave robot `robot_id`'s process, which proves
     /// that this command comes from that process ([`RobotSecret`]); zero in-process and
-    /// when the world was given no secrets.
+    /// when the world was given no secrets. Never serialized: a recording holds none.
+    #[serde(skip)]
     pub secret: RobotSecret,
 }
 

@@ -117,6 +117,20 @@ pub mod memory {
         (MemoryWorld { bus, team_read: 0 }, ends)
     }
 
+    impl MemoryWorld {
+        /// A new end for robot `robot`, joining the bus now: it hears only what is said
+        /// and published from here on, as a restarted robot process does.
+        pub fn join(&self, robot: usize) -> MemoryRobot {
+            let bus = lock(&self.bus);
+            MemoryRobot {
+                bus: self.bus.clone(),
+                robot,
+                seen: bus.published,
+                team_read: bus.team.len(),
+            }
+        }
+    }
+
     fn decode_from(team: &[Vec<u8>], read: &mut usize) -> Vec<Result<TeamMessage, String>> {
         let new = team[*read..]
             .iter()

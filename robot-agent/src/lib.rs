@@ -10,10 +10,12 @@
 //! [`agent`] is one robot's turn over any transport (read the team channel and the
 //! newest sensation, answer once per tick, announce the plan digest). The robot-agent
 //! binary is a thin iceoryx2 shell around it, and the experiments run the same agents
-//! in-process over the in-memory transport.
+//! in-process over the in-memory transport; [`cli`] is its command line, which a
+//! replay reads back from a recording.
 
 pub mod agent;
 pub mod cbba;
+pub mod cli;
 pub mod consensus;
 #[cfg(test)]
 mod fixtures;

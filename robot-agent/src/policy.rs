@@ -55,6 +55,13 @@ pub trait Policy: Send {
     fn intent(&self) -> Intent {
         Intent::default()
     }
+
+    /// The objects of each entity of the plan the robot follows (the paper's NP
+    /// clusters), for people watching (`forage-lab view`); none without a plan. An
+    /// observation only, as [`Policy::intent`].
+    fn plan_entities(&self) -> Vec<Vec<usize>> {
+        Vec::new()
+    }
 }
 
 /// A robot's intentions at one tick.

@@ -245,6 +245,14 @@ impl Team {
                         command.arg("--resume").arg(&self.snapshot_file);
                     }
                 }
+                if plan.world_args.iter().any(|a| a == "--record") {
+                    // The recording's header names the robots' flags: only the supervisor
+                    // knows both halves of the team.
+                    command
+                        .arg("--record-robot-args")
+                        .args(&plan.robot_args)
+                        .arg(";");
+                }
                 let secrets: Vec<String> = self.secrets.iter().map(RobotSecret::to_hex).collect();
                 command
                     .env(RobotSecret::WORLD_ENV, secrets.join(","))
@@ -408,9 +416,15 @@ impl Team {
             let _ = std::fs::remove_file(&self.summary_file);
         }
         remove_quietly(&self.snapshot_file);
-        // Every process of the namespace is gone: its iceoryx2 files can go too.
-        if let Err(e) = protocol::ipc::remove_namespace_files(&self.plan.namespace) {
-            warn!("removing the namespace's files: {e}");
+        // Every process of the team is gone: its iceoryx2 files can go too, unless a
+        // process beside the team (team.sh's viewer) still watches; its launcher removes
+        // them after it.
+        match protocol::ipc::remove_namespace_files_unless_alive(&self.plan.namespace) {
+            Ok(Some(_)) => {}
+            Ok(None) => {
+                info!("a process beside the team still runs in the namespace: its files stay")
+            }
+            Err(e) => warn!("removing the namespace's files: {e}"),
         }
         let exit_code = if self.failed {
             2

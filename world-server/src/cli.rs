@@ -90,6 +90,17 @@ pub struct Cli {
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
     profile: Option<PathBuf>,
+    /// Record the episode to FILE, streamed tick by tick: every sensation as published,
+    /// every command as received, the team channel (`forage-lab replay FILE` checks it,
+    /// `forage-lab view FILE` shows it). With --resume, the recording goes on at the end
+    /// of FILE's readable part.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// With --record: the robots' own flags (after --id and --namespace), for the
+    /// recording's header, ended by ';' (the supervisor gives them).
+    #[arg(long, num_args = 0.., value_terminator = ";", allow_hyphen_values = true,
+          requires = "record", value_name = "ARGS")]
+    record_robot_args: Option<Vec<String>>,
     /// Run no episode: remove the namespace's iceoryx2 files (shared memory, service and
     /// node files) and exit 0. Only once every process of the namespace has ended (for
     /// launch scripts).
@@ -163,6 +174,18 @@ pub struct Setup {
     pub resume: Option<Vec<u8>>,
     /// `--link-faults`: the command half of lossy links.
     pub link_faults: protocol::faults::LinkFaults,
+    /// `--record`: where the episode is recorded, and what its header says.
+    pub record: Option<RecordTo>,
+}
+
+/// `--record FILE` and the flags its header names.
+#[derive(Debug, Clone)]
+pub struct RecordTo {
+    pub path: PathBuf,
+    /// This process's own flags.
+    pub world_args: Vec<String>,
+    /// `--record-robot-args`.
+    pub robot_args: Option<Vec<String>>,
 }
 
 /// `--snapshot-every`: from every tick to a day's worth at 20 Hz.
@@ -290,7 +313,10 @@ impl Cli {
         let snapshot_every = within("--snapshot-every", self.snapshot_every, SNAPSHOT_EVERY)
             .map_err(|e| e.to_string())?;
         if let Some(path) = &self.snapshot {
-            check_snapshot_file(path)?;
+            check_writable_dir("--snapshot", path)?;
+        }
+        if let Some(path) = &self.record {
+            check_writable_dir("--record", path)?;
         }
         let spin_us =
             within("--spin-us", self.spin_us, protocol::ipc::SPIN_US).map_err(|e| e.to_string())?;
@@ -310,17 +336,25 @@ impl Cli {
             summary_file: self.summary_file.clone(),
             switch_goal: self.switch_goal,
             link_faults,
+            record: self.record.clone().map(|path| RecordTo {
+                path,
+                world_args: std::env::args().skip(1).collect(),
+                robot_args: self.record_robot_args.clone(),
+            }),
         })
     }
 }
 
-/// Whether `--snapshot`'s directory takes files, before the episode starts.
-fn check_snapshot_file(path: &Path) -> Result<(), String> {
-    let temp = beside(path, "check")
-        .ok_or_else(|| format!("--snapshot {}: names no file", path.display()))?;
+/// Whether the directory of `flag`'s file takes files, before the episode starts.
+fn check_writable_dir(flag: &str, path: &Path) -> Result<(), String> {
+    let temp =
+        beside(path, "check").ok_or_else(|| format!("{flag} {}: names no file", path.display()))?;
+    if path.is_dir() {
+        return Err(format!("{flag} {}: is a directory", path.display()));
+    }
     std::fs::write(&temp, b"")
         .and_then(|()| std::fs::remove_file(&temp))
-        .map_err(|e| format!("--snapshot {}: cannot write there: {e}", path.display()))
+        .map_err(|e| format!("{flag} {}: cannot write there: {e}", path.display()))
 }
 
 /// The snapshot at `path`, checked: it decodes, and it is of this scenario (and seed) and

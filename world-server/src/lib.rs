@@ -6,11 +6,14 @@
 //! episode's report, and [`team_record`] what it keeps of the team channel. [`referee`]
 //! runs an episode on them: it admits commands and team messages, steps the world and
 //! writes the summary; [`snapshot`] turns a referee into bytes and back, so that a
-//! restarted world-server resumes. The world-server binary is a thin IPC shell around a referee, and
+//! restarted world-server resumes; [`recording`] and [`journal`] record an episode
+//! (`protocol::recording`). The world-server binary is a thin IPC shell around a referee, and
 //! the experiments drive the same referee in-process.
 
+pub mod journal;
 pub mod liveness;
 pub mod physics;
+pub mod recording;
 pub mod referee;
 pub mod rules;
 pub mod scenario;

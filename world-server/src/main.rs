@@ -75,7 +75,11 @@ fn main() -> ExitCode {
         );
         return ExitCode::SUCCESS;
     }
-    let result = server::run(&setup);
+    let recorder = match server::Recorder::open(&setup) {
+        Ok(recorder) => recorder,
+        Err(message) => return fail(&message),
+    };
+    let result = server::run(&setup, recorder);
     // The world's node is gone by now, whatever happened.
     remove_files_if_last(&setup.namespace);
     if let (Some(profiled), Ok(outcome)) = (profiled, &result) {

@@ -27,10 +27,12 @@
 use std::fmt;
 
 use protocol::faults::{CommandSchedule, LinkFaults};
+use protocol::recording::{Frame, Verdict};
 use protocol::team::{TeamBody, TeamGoal, TeamMessage, WORLD_SENDER};
 use protocol::validate::{validate_command, Rejection, ValidCommand};
 use protocol::{Command, EpisodeStatus, Sensation, Stamp};
 
+use crate::journal::Journal;
 use crate::scenario::Scenario;
 use crate::summary::{CommandRejections, LinkFaultRecord, Summary};
 use crate::team_record::TeamRecord;
@@ -140,6 +142,10 @@ pub struct Referee {
     epoch: u16,
     /// Lossy links' command half (`--link-faults`): which admitted command applies when.
     link_faults: Option<CommandSchedule>,
+    /// What is recorded (`--record`), until the shell writes it out. Not part of a
+    /// snapshot: a restarted world starts recording again ([`Self::start_recording`]).
+    #[serde(skip)]
+    journal: Option<Journal>,
 }
 
 /// What the shell learns of an admitted command.
@@ -165,6 +171,32 @@ impl Referee {
             announced: 0,
             epoch: 0,
             link_faults: None,
+            journal: None,
+        }
+    }
+
+    /// Records the episode from here on (see `protocol::recording`): the shell writes out
+    /// [`Self::recorded`] frames once a tick. A world resumed from its snapshot notes its
+    /// restart first.
+    pub fn start_recording(&mut self) {
+        let mut journal = Journal::default();
+        if self.epoch > 0 {
+            journal.push(Frame::Restarted {
+                tick: self.tick(),
+                epoch: self.epoch,
+            });
+        }
+        self.journal = Some(journal);
+    }
+
+    /// The frames recorded since the last call (none unless recording).
+    pub fn recorded(&mut self) -> impl Iterator<Item = Frame> + '_ {
+        self.journal.as_mut().into_iter().flat_map(Journal::drain)
+    }
+
+    fn note(&mut self, frame: impl FnOnce() -> Frame) {
+        if let Some(journal) = &mut self.journal {
+            journal.push(frame());
         }
     }
 
@@ -203,7 +235,7 @@ impl Referee {
         self.goal_switch = None;
         let seq = self.announced;
         self.announced += 1;
-        Some(TeamMessage {
+        let message = TeamMessage {
             sender: WORLD_SENDER,
             seq,
             stamp: Stamp {
@@ -211,7 +243,9 @@ impl Referee {
                 monotonic_ns: 0,
             },
             body: TeamBody::SetGoal { goal, from_tick },
-        })
+        };
+        self.note(|| Frame::Announced(message.clone()));
+        Some(message)
     }
 
     pub fn world(&self) -> &World {
@@ -225,6 +259,8 @@ impl Referee {
 
     /// Ends the episode as timed out (the shell's safety net: an interrupt).
     pub fn time_out(&mut self) {
+        let tick = self.tick();
+        self.note(|| Frame::TimedOut { tick });
         self.world.time_out();
     }
 
@@ -251,6 +287,17 @@ impl Referee {
             epoch: self.epoch,
             ..self.world.sensation()
         }
+    }
+
+    /// The sensation the shell publishes now, sent at `monotonic_ns`; recorded the
+    /// first time its tick goes out.
+    pub fn publish(&mut self, monotonic_ns: u64) -> Sensation {
+        let mut sensation = self.sensation();
+        sensation.stamp.monotonic_ns = monotonic_ns;
+        if let Some(journal) = &mut self.journal {
+            journal.sensation(&sensation);
+        }
+        sensation
     }
 
     /// The world processes before this one in the episode ([`Self::restored`] adds one).
@@ -280,7 +327,21 @@ impl Referee {
         command: &Command,
         check: impl FnOnce(&ValidCommand) -> Result<(), E>,
     ) -> Result<Admitted, Rejected> {
-        match self.verdict(robot, command, check) {
+        let verdict = self.verdict(robot, command, check);
+        let tick = self.tick();
+        self.note(|| Frame::Command {
+            tick,
+            channel: robot as u32,
+            command: *command,
+            verdict: match &verdict {
+                Ok(_) => Verdict::Admitted,
+                Err(rejected) => Verdict::Rejected {
+                    reason: rejected.reason().into(),
+                    detail: rejected.to_string(),
+                },
+            },
+        });
+        match verdict {
             Ok(valid) => {
                 let admitted = Admitted {
                     pid: valid.pid,
@@ -345,6 +406,12 @@ impl Referee {
     /// invalid messages.
     pub fn record_team(&mut self, messages: Vec<Result<TeamMessage, String>>) -> Vec<String> {
         let tick = self.world.tick();
+        if let Some(journal) = &mut self.journal {
+            for message in &messages {
+                let message = message.clone();
+                journal.push(Frame::Team { tick, message });
+            }
+        }
         self.team_record.record_all(messages, tick)
     }
 
@@ -353,6 +420,13 @@ impl Referee {
     pub fn declare_dead(&mut self, robot: usize, reason: &str) -> bool {
         let declared = self.world.declare_dead(robot, reason);
         if declared {
+            let tick = self.tick();
+            let reason = reason.to_owned();
+            self.note(|| Frame::Died {
+                tick,
+                robot: robot as u32,
+                reason,
+            });
             self.pending[robot] = None;
             if let Some(schedule) = &mut self.link_faults {
                 schedule.forget(robot);
@@ -368,6 +442,11 @@ impl Referee {
     pub fn rejoin(&mut self, robot: usize) -> bool {
         let rejoined = robot < self.pending.len() && self.world.rejoin(robot);
         if rejoined {
+            let tick = self.tick();
+            self.note(|| Frame::Rejoined {
+                tick,
+                robot: robot as u32,
+            });
             self.pending[robot] = None;
         }
         rejoined
@@ -388,9 +467,14 @@ impl Referee {
             // What the lossy links deliver for this tick (nothing: the last drive holds).
             self.pending = schedule.due(self.world.tick());
         }
+        let tick = self.tick();
         let refused = self.world.step(&self.pending);
         // Used up; the same slots wait for the next tick's (no allocation per tick).
         self.pending.fill(None);
+        if let Some(journal) = &mut self.journal {
+            let state_digest = self.world.state_digest();
+            journal.push(Frame::Stepped { tick, state_digest });
+        }
         refused
     }
 

@@ -11,6 +11,7 @@ use robot_agent::registry::POLICY_NAMES;
 
 pub mod chaos;
 pub mod latency;
+pub mod replay;
 
 /// `--speedup`, as world-server's.
 pub const SPEEDUP: RangeInclusive<f64> = 0.01..=1000.0;

@@ -380,6 +380,28 @@ pub fn remove_namespace_files_if_unused(namespace: &Namespace) -> io::Result<Opt
     remove_namespace_files(namespace).map(Some)
 }
 
+/// Removes the namespace's files unless a process outside the caller's (a viewer, say)
+/// still runs a node there: that process's launcher removes them once it has ended it.
+/// Dead nodes (of killed processes) do not count. Returns how many files went, or `None`
+/// if a live node kept them.
+pub fn remove_namespace_files_unless_alive(namespace: &Namespace) -> io::Result<Option<usize>> {
+    if let Ok(config) = config(namespace) {
+        let mut alive = false;
+        let _ = Node::<ipc::Service>::list(&config, |state| {
+            alive = matches!(state, iceoryx2::node::NodeState::Alive(_));
+            if alive {
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        });
+        if alive {
+            return Ok(None);
+        }
+    }
+    remove_namespace_files(namespace).map(Some)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -495,6 +495,13 @@ impl Policy for HybridQ {
             activity: self.activity(),
         }
     }
+
+    fn plan_entities(&self) -> Vec<Vec<usize>> {
+        self.adopted
+            .as_ref()
+            .map(|adopted| adopted.team.object_ids.clone())
+            .unwrap_or_default()
+    }
 }
 
 fn idle(sensation: &Sensation, me: usize) -> Command {

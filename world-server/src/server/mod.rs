@@ -42,7 +42,10 @@ use crate::cli::{Clock, Setup};
 
 mod deaths;
 mod nodes;
+mod record;
 mod rejoin;
+
+pub use record::Recorder;
 
 use nodes::sweep_dead_nodes_of;
 
@@ -160,9 +163,11 @@ struct Session<'a> {
     /// When the first and the last step were taken.
     steps: Option<(Instant, Instant, u64)>,
     deadlines: Vec<Deadline>,
+    /// `--record`: the recording, written once a tick.
+    recorder: Option<Recorder>,
 }
 
-pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
+pub fn run(setup: &Setup, recorder: Option<Recorder>) -> Result<Outcome, IpcError> {
     let robots = setup.scenario.robots.len();
     let secrets = setup.secrets.clone();
     // A world-server restarted after a crash finds its predecessor's node dead, holding
@@ -184,7 +189,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
             RobotSecret::WORLD_ENV
         ),
     }
-    let referee = match &setup.resume {
+    let mut referee = match &setup.resume {
         // Checked by the setup already; a snapshot knows its goal switch.
         Some(bytes) => Referee::resume(bytes).map_err(|e| IpcError {
             what: "--resume".into(),
@@ -199,6 +204,9 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
             referee
         }
     };
+    if recorder.is_some() {
+        referee.start_recording();
+    }
     // The robots the snapshot's world had declared dead stay dead: nobody waits for them.
     for robot in 0..robots {
         if !referee.world().is_alive(robot) {
@@ -228,6 +236,7 @@ pub fn run(setup: &Setup) -> Result<Outcome, IpcError> {
                 ..Deadline::default()
             })
             .collect(),
+        recorder,
         setup,
     };
     info!(
@@ -352,6 +361,9 @@ impl Session<'_> {
         };
         self.log_refused(&refused);
         self.rejoin_waiting();
+        if let Some(recorder) = &mut self.recorder {
+            recorder.write_tick(self.referee.recorded());
+        }
         if let Some((_, every)) = self.setup.snapshots {
             // Also at every deposit: a restart must never undo one (the team would
             // deposit that object again, and a real one cannot be).
@@ -411,17 +423,16 @@ impl Session<'_> {
 
     fn publish_sensation(&mut self) -> Result<(), IpcError> {
         let _span = profile::span("publish");
-        let mut sensation = self.referee.sensation();
         // A re-send (housekeeping, start-up) keeps the tick's first publication as its
         // stamp: a robot that takes it late shows its whole wait.
-        let tick = sensation.stamp.tick;
+        let tick = self.referee.tick();
         if self.published_tick != Some(tick) {
             self.published_tick = Some(tick);
             self.first_published_ns = clock::monotonic_ns();
             // The first tick's reaction is the robots' start-up: not a tick's.
             self.tick_published_ns = (tick != self.first_tick).then_some(self.first_published_ns);
         }
-        sensation.stamp.monotonic_ns = self.first_published_ns;
+        let sensation = self.referee.publish(self.first_published_ns);
         let sample = self
             .ports
             .sensation
@@ -597,6 +608,7 @@ impl Session<'_> {
         self.receive_team_messages();
         let (free, carried, deposited) = self.referee.world().object_census();
         let ticks_per_s = self.ticks_per_s();
+        let frames: Vec<_> = self.referee.recorded().collect();
         let mut summary = self.referee.finish(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),
@@ -604,6 +616,10 @@ impl Session<'_> {
         summary.ticks_per_s = ticks_per_s;
         if self.interrupted {
             summary.status = "interrupted".into();
+        }
+        if let Some(recorder) = self.recorder.take() {
+            let json = serde_json::to_string(&summary).unwrap_or_default();
+            recorder.finish(frames, json);
         }
         info!(
             status = ?status, ticks = summary.ticks, sim_time_s = summary.sim_time_s,
