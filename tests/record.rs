@@ -120,5 +120,6 @@ fn a_world_killed_mid_episode_leaves_a_recording_that_replays_to_the_kill() {
     let _ = std::fs::remove_file(&file);
     assert!(identical, "{line}");
     assert_eq!(line["complete"], false, "{line}");
-    assert!(line["ticks"].as_u64() > Some(300), "{line}");
+    // Up to protocol::recording::FILE_BUFFER (64 KiB, some 110 ticks here) of its end is lost.
+    assert!(line["ticks"].as_u64() > Some(150), "{line}");
 }

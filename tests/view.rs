@@ -267,14 +267,25 @@ fn the_live_view_serves_the_page_and_new_frames_without_changing_the_episode() {
     // The viewer goes on serving the finished episode until it is told to stop.
     let page = get(&url, "/");
     assert!(page.contains("\"live\":true"), "the live page: {page:.300}");
-    let frames: Value = serde_json::from_str(&get(&url, "/frames?from=0")).unwrap();
+    // The viewer looks every 50 ms: it sees the end soon after the world does.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let frames = loop {
+        let frames: Value = serde_json::from_str(&get(&url, "/frames?from=0")).unwrap();
+        if frames["status"] == "completed" {
+            break frames;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the viewer never saw the end: {frames:.300}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
     let ticks = frames["ticks"].as_array().unwrap();
     assert!(!ticks.is_empty(), "{frames}");
     assert!(
         ticks.windows(2).all(|w| w[0].as_u64() < w[1].as_u64()),
         "in order"
     );
-    assert_eq!(frames["status"], "completed", "{frames}");
     let later: Value =
         serde_json::from_str(&get(&url, &format!("/frames?from={}", ticks.len()))).unwrap();
     assert_eq!(

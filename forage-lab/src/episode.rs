@@ -204,7 +204,9 @@ pub fn run_recorded<W: std::io::Write>(
     writer: &mut RecordingWriter<W>,
 ) -> Result<EpisodeReport, String> {
     let mut write = |frames: Vec<Frame>| writer.write_tick(frames).map_err(|e| e.to_string());
-    run_inner(scenario, robots, options, Some(&mut write))
+    let report = run_inner(scenario, robots, options, Some(&mut write))?;
+    writer.flush().map_err(|e| e.to_string())?;
+    Ok(report)
 }
 
 /// Writes a tick's frames.
@@ -268,7 +270,7 @@ fn run_inner(
         observer.observe(&sensation, &intents(&agents), tick_s);
         referee.step();
         if let Some(write) = &mut record {
-            write(referee.recorded().collect())?;
+            write(referee.take_recorded().collect())?;
         }
     }
     // Tell the robots the episode is over, as the server does; they leave.
@@ -277,7 +279,7 @@ fn run_inner(
         .map_err(|e| e.to_string())?;
     take_turns(&mut agents, &mut links, killed)?;
     referee.record_team(world_link.team_messages().map_err(|e| e.to_string())?);
-    let frames: Vec<Frame> = referee.recorded().collect();
+    let frames: Vec<Frame> = referee.take_recorded().collect();
     let summary = referee.finish(started.elapsed().as_secs_f64(), "in-process");
     if let Some(write) = &mut record {
         let summary_json = serde_json::to_string(&summary).map_err(|e| e.to_string())?;

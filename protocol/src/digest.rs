@@ -33,6 +33,16 @@ impl Fnv1a {
     }
 }
 
+/// The digest of byte strings one after the other (a recording frame's checksum: its
+/// length, then its payload).
+pub fn of_parts(parts: &[&[u8]]) -> u64 {
+    let mut hash = Fnv1a::default();
+    for part in parts {
+        hash.bytes(part);
+    }
+    hash.finish()
+}
+
 /// The digest of a byte string (a snapshot's checksum).
 pub fn of_bytes(bytes: &[u8]) -> u64 {
     let mut hash = Fnv1a::default();

@@ -245,7 +245,15 @@ impl Team {
                         command.arg("--resume").arg(&self.snapshot_file);
                     }
                 }
-                if plan.world_args.iter().any(|a| a == "--record") {
+                let records = plan
+                    .world_args
+                    .iter()
+                    .any(|a| a == "--record" || a.starts_with("--record="));
+                let has_robot_args = plan
+                    .world_args
+                    .iter()
+                    .any(|a| a.starts_with("--record-robot-args"));
+                if records && !has_robot_args {
                     // The recording's header names the robots' flags: only the supervisor
                     // knows both halves of the team.
                     command

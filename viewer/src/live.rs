@@ -160,12 +160,8 @@ mod tests {
         over.episode = EpisodeStatus::Completed as u8;
         live.see(&over);
         assert_eq!(live.timeline.status.as_deref(), Some("completed"));
-        let since = live.timeline.frames_since(2);
+        let since = live.timeline.frames_since(2, 1);
         assert_eq!(since.ticks, [9, 12]);
-        assert_eq!(
-            since.events.len(),
-            2,
-            "the rejoin and the relearning at frame 2"
-        );
+        assert_eq!(since.events.len(), 2, "the events after the first");
     }
 }

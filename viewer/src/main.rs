@@ -92,12 +92,16 @@ fn main() -> ExitCode {
         Err(e) => return fail(2, &telemetry::one_line_with_range(&e, flag_range)),
     };
     telemetry::init("info,iceoryx2=warn");
+    end_with_parent();
     let checked = (|| -> Result<_, String> {
         let bounded = |e: protocol::bounds::OutOfRange| e.to_string();
         let poll = within("--poll-ms", cli.poll_ms, POLL_MS).map_err(bounded)?;
         let linger = within("--linger-s", cli.linger_s, LINGER_S).map_err(bounded)?;
         let namespace = Namespace::resolve(cli.namespace.as_deref())
             .map_err(|e| format!("--namespace: {e}"))?;
+        if let Some(path) = &cli.url_file {
+            std::fs::write(path, "").map_err(|e| format!("--url-file {}: {e}", path.display()))?;
+        }
         Ok((
             Duration::from_millis(poll),
             Duration::from_secs(linger),
@@ -153,6 +157,18 @@ fn main() -> ExitCode {
     match served.and(watched) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => fail(5, &message),
+    }
+}
+
+/// Asks the kernel for a SIGTERM when the process that started this one ends (team.sh
+/// killed outright): a viewer nobody waits for must not outlive its team.
+fn end_with_parent() {
+    // SAFETY: plain syscalls with no pointers.
+    let parent = unsafe { libc::getppid() };
+    unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
+    if unsafe { libc::getppid() } != parent {
+        // The parent ended before the request took: end now.
+        unsafe { libc::raise(libc::SIGTERM) };
     }
 }
 
@@ -260,12 +276,14 @@ async fn page(State(live): State<Shared>) -> Response {
 struct From {
     #[serde(default)]
     from: usize,
+    #[serde(default)]
+    events: usize,
 }
 
-/// The frames from `?from=N` on, as JSON.
+/// The frames from `?from=N` on and the events from `&events=M` on, as JSON.
 async fn frames(State(live): State<Shared>, Query(query): Query<From>) -> Response {
     let live = live.read().unwrap_or_else(|poisoned| poisoned.into_inner());
-    match serde_json::to_string(&live.timeline.frames_since(query.from)) {
+    match serde_json::to_string(&live.timeline.frames_since(query.from, query.events)) {
         Ok(json) => ([(header::CONTENT_TYPE, "application/json")], json).into_response(),
         Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
     }

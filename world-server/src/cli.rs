@@ -9,6 +9,7 @@ use protocol::bounds::within;
 use protocol::limits::MAX_ROBOTS;
 use protocol::messages::RobotSecret;
 use protocol::Namespace;
+use world_server::recording::WorldSetup;
 use world_server::referee::{Pace, Referee};
 use world_server::scenario::{Scenario, ScenarioSpec, LOCKSTEP_TIMEOUT_S, STARTUP_TIMEOUT_S};
 use world_server::snapshot::MAX_BYTES;
@@ -176,6 +177,19 @@ pub struct Setup {
     pub link_faults: protocol::faults::LinkFaults,
     /// `--record`: where the episode is recorded, and what its header says.
     pub record: Option<RecordTo>,
+}
+
+impl Setup {
+    /// The world's setup, as a recording's header holds it and as the referee is built
+    /// from it.
+    pub fn world_setup(&self) -> WorldSetup {
+        WorldSetup {
+            scenario: self.scenario.clone(),
+            pace: self.clock.pace(),
+            link_faults: self.link_faults.clone(),
+            switch_goal: self.switch_goal.map(|s| (s.goal, s.from_tick)),
+        }
+    }
 }
 
 /// `--record FILE` and the flags its header names.

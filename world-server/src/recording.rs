@@ -4,6 +4,7 @@
 
 use protocol::codec::{self, CodecError};
 use protocol::faults::LinkFaults;
+use protocol::limits::{MAX_OBJECTS, MAX_ROBOTS};
 use protocol::recording::Header;
 use protocol::team::TeamGoal;
 use serde::{Deserialize, Serialize};
@@ -69,9 +70,25 @@ impl WorldSetup {
         })
     }
 
-    /// The setup a header carries.
-    pub fn from_header(header: &Header) -> Result<Self, CodecError> {
-        codec::decode::<_, MAX_SETUP_BYTES>(&header.world)
+    /// The setup a header carries, checked against the protocol's limits and the
+    /// header's own counts (a recording is input like any other).
+    pub fn from_header(header: &Header) -> Result<Self, String> {
+        let setup: Self = codec::decode::<_, MAX_SETUP_BYTES>(&header.world)
+            .map_err(|e| format!("the header's world: {e}"))?;
+        let (robots, objects) = (setup.scenario.robots.len(), setup.scenario.objects.len());
+        if !(1..=MAX_ROBOTS).contains(&robots) || objects > MAX_OBJECTS {
+            return Err(format!(
+                "the header's scenario has {robots} robots and {objects} objects (allowed: \
+                 [1, {MAX_ROBOTS}] robots, at most {MAX_OBJECTS} objects)"
+            ));
+        }
+        if (robots, objects) != (header.robots as usize, header.objects as usize) {
+            return Err(format!(
+                "the header says {} robots and {} objects, its scenario {robots} and {objects}",
+                header.robots, header.objects
+            ));
+        }
+        Ok(setup)
     }
 }
 
@@ -95,7 +112,27 @@ mod tests {
         assert_eq!(header.seed, 4);
         assert_eq!(header.clock, "realtime x2.5");
         assert_eq!(WorldSetup::from_header(&header).unwrap(), setup);
-        let digest = |r: Referee| r.world().state_digest();
-        assert_eq!(digest(setup.referee(true)), digest(setup.referee(false)));
+        // Recording changes nothing the world does.
+        let stepped = |mut referee: Referee| {
+            for _ in 0..50 {
+                referee.step();
+            }
+            (
+                referee.world().state_digest(),
+                referee.take_recorded().count(),
+            )
+        };
+        let (recorded, frames) = stepped(setup.referee(true));
+        let (plain, none) = stepped(setup.referee(false));
+        assert_eq!(recorded, plain);
+        assert_eq!(
+            (frames, none),
+            (50, 0),
+            "a Stepped frame a tick, only when recording"
+        );
+        let mut too_many = header.clone();
+        too_many.robots += 1;
+        let error = WorldSetup::from_header(&too_many).unwrap_err();
+        assert!(error.contains("robots"), "{error}");
     }
 }

@@ -189,8 +189,8 @@ impl Referee {
         self.journal = Some(journal);
     }
 
-    /// The frames recorded since the last call (none unless recording).
-    pub fn recorded(&mut self) -> impl Iterator<Item = Frame> + '_ {
+    /// The frames recorded since the last call (none unless recording), taken out.
+    pub fn take_recorded(&mut self) -> impl Iterator<Item = Frame> + '_ {
         self.journal.as_mut().into_iter().flat_map(Journal::drain)
     }
 
@@ -401,6 +401,18 @@ impl Referee {
         Ok(valid)
     }
 
+    /// Notes, when recording, a command of robot `robot`'s process, declared dead, that
+    /// asked to rejoin (the shell's rejoin takes it, not [`Self::admit`]).
+    pub fn note_rejoin_request(&mut self, robot: usize, command: &Command) {
+        let tick = self.tick();
+        self.note(|| Frame::Command {
+            tick,
+            channel: robot as u32,
+            command: *command,
+            verdict: Verdict::RejoinAsked,
+        });
+    }
+
     /// Records a batch of team messages (or the reasons they could not be decoded),
     /// heard at the current tick; returns the reasons of those dropped, which count as
     /// invalid messages.
@@ -418,7 +430,7 @@ impl Referee {
     /// Declares a robot dead (see [`World::declare_dead`]) and forgets its pending
     /// command. Returns false if it was already dead.
     pub fn declare_dead(&mut self, robot: usize, reason: &str) -> bool {
-        let declared = self.world.declare_dead(robot, reason);
+        let declared = robot < self.pending.len() && self.world.declare_dead(robot, reason);
         if declared {
             let tick = self.tick();
             let reason = reason.to_owned();

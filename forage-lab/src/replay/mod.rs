@@ -58,8 +58,14 @@ pub struct Checked {
     /// Sensations and state digests the re-simulated world compared (`--world`).
     pub world_sensations: u64,
     pub world_steps: u64,
-    /// Whether the recording ends with the episode's summary (a cut one does not).
+    /// Whether the replay reached the recording's end, the episode's summary (a cut
+    /// recording has none; a divergence or a world restart stops it earlier).
     pub complete: bool,
+    /// Why the replay stopped before the end without a difference (a world restart).
+    pub stopped: Option<String>,
+    /// Team messages the brains said that the world never heard (lost on the way, or
+    /// said after the world's last look): counted, not a difference.
+    pub unheard_team_messages: u64,
     /// Where the readable part ends inside a frame (a writer stopped mid-frame): the
     /// replay checked the prefix before it.
     pub cut_at_byte: Option<u64>,

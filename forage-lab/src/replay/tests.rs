@@ -98,6 +98,18 @@ fn an_episode_with_a_robot_killed_replays_command_for_command() {
     assert!(checked.commands < 3 * checked.ticks, "robot 1 fell silent");
 }
 
+#[test]
+fn an_episode_over_lossy_links_replays_command_for_command() {
+    let options = EpisodeOptions {
+        link_faults: protocol::faults::LinkFaults::parse(
+            "drop=0.1,delay=0.1,duplicate=0.05,seed=4",
+        )
+        .unwrap(),
+        ..EpisodeOptions::default()
+    };
+    replays_identically("lossy", RobotConfig::default(), options);
+}
+
 /// The recording at `from` with `alter` applied to its frames, written to `to`.
 fn altered(from: &TempFile, to: &TempFile, mut alter: impl FnMut(&mut Frame) -> bool) {
     let (mut reader, header) = recording::open_file(&from.0).unwrap();

@@ -1,7 +1,8 @@
 //! The world's half of a replay (`--world`): a fresh referee of the header's setup, fed
 //! what the recorded world met (commands with their identity verdicts, team messages,
 //! deaths, rejoins, steps), must publish the recorded sensations, reach the recorded
-//! verdicts and state digests, and announce what it announced.
+//! verdicts and state digests, announce what it announced and end as the summary says.
+//! A world restarted from an older snapshot ends it: the snapshot is not recorded.
 
 use protocol::recording::{Frame, Header, SensationRecord, Verdict};
 use world_server::recording::WorldSetup;
@@ -22,14 +23,25 @@ pub fn replay(
     frames: impl Iterator<Item = Result<Frame, ReplayError>>,
     checked: &mut Checked,
 ) -> Result<Option<Divergence>, ReplayError> {
-    let setup = WorldSetup::from_header(header).map_err(|e| format!("the header's world: {e}"))?;
+    let setup = WorldSetup::from_header(header)?;
     let mut replay = Replay {
         referee: setup.referee(false),
         announced: false,
         checked,
     };
     for frame in frames {
-        if let Some(divergence) = replay.frame(frame?)? {
+        let frame = frame?;
+        if let Frame::Restarted { tick, epoch } = frame {
+            if tick != replay.referee.tick() {
+                replay.checked.stopped = Some(format!(
+                    "the world restarted at tick {tick} (epoch {epoch}) from a snapshot of an \
+                     earlier tick, which the recording does not hold: the replay checked up \
+                     to there"
+                ));
+                return Ok(None);
+            }
+        }
+        if let Some(divergence) = replay.frame(frame)? {
             return Ok(Some(divergence));
         }
     }
@@ -46,42 +58,64 @@ fn world(tick: u64, field: &str, recorded: String, replayed: String) -> Option<D
     })
 }
 
+/// A difference if `recorded` and `replayed` differ.
+fn unless_equal<T: PartialEq + std::fmt::Debug>(
+    tick: u64,
+    field: &str,
+    recorded: T,
+    replayed: T,
+) -> Option<Divergence> {
+    (recorded != replayed)
+        .then(|| {
+            world(
+                tick,
+                field,
+                format!("{recorded:?}"),
+                format!("{replayed:?}"),
+            )
+        })
+        .flatten()
+}
+
 impl Replay<'_> {
     fn frame(&mut self, frame: Frame) -> Result<Option<Divergence>, ReplayError> {
         let tick = self.referee.tick();
         Ok(match frame {
             Frame::Announced(recorded) => {
                 self.announced = true;
-                let replayed = self.referee.announcement();
-                (replayed.as_ref() != Some(&recorded))
-                    .then(|| {
-                        world(
-                            tick,
-                            "announcement",
-                            format!("{recorded:?}"),
-                            format!("{replayed:?}"),
-                        )
-                    })
-                    .flatten()
+                unless_equal(
+                    tick,
+                    "announcement",
+                    Some(recorded),
+                    self.referee.announcement(),
+                )
             }
             Frame::Sensation(recorded) => self.sensation(&recorded),
             Frame::Command {
+                tick: at,
                 channel,
                 command,
                 verdict,
-                ..
-            } => self.command(channel as usize, &command, &verdict),
+            } => match unless_equal(tick, "command received at tick", at, tick) {
+                Some(divergence) => Some(divergence),
+                None => self.command(channel as usize, &command, &verdict),
+            },
             Frame::Team { message, .. } => {
                 self.referee.record_team(vec![message]);
                 None
             }
             Frame::Died { robot, reason, .. } => {
-                self.referee.declare_dead(robot as usize, &reason);
-                None
+                let declared = self.referee.declare_dead(robot as usize, &reason);
+                unless_equal(
+                    tick,
+                    &format!("robot {robot} declared dead"),
+                    true,
+                    declared,
+                )
             }
             Frame::Rejoined { robot, .. } => {
-                self.referee.rejoin(robot as usize);
-                None
+                let rejoined = self.referee.rejoin(robot as usize);
+                unless_equal(tick, &format!("robot {robot} rejoined"), true, rejoined)
             }
             Frame::TimedOut { .. } => {
                 self.referee.time_out();
@@ -90,44 +124,29 @@ impl Replay<'_> {
             Frame::Stepped {
                 tick: recorded_tick,
                 state_digest,
-            } => {
-                if recorded_tick != tick {
-                    return Ok(world(
+            } => match unless_equal(tick, "stepped tick", recorded_tick, tick) {
+                Some(divergence) => Some(divergence),
+                None => {
+                    self.referee.step();
+                    self.announced = false;
+                    self.checked.world_steps += 1;
+                    let digest = self.referee.world().state_digest();
+                    unless_equal(
                         tick,
-                        "stepped tick",
-                        recorded_tick.to_string(),
-                        tick.to_string(),
-                    ));
+                        "state digest",
+                        format!("{state_digest:016x}"),
+                        format!("{digest:016x}"),
+                    )
                 }
-                self.referee.step();
-                self.announced = false;
-                self.checked.world_steps += 1;
-                let digest = self.referee.world().state_digest();
-                (digest != state_digest)
-                    .then(|| {
-                        world(
-                            tick,
-                            "state digest",
-                            format!("{state_digest:016x}"),
-                            format!("{digest:016x}"),
-                        )
-                    })
-                    .flatten()
-            }
-            Frame::Restarted { tick: at, epoch } => {
-                if at != tick {
-                    return Err(format!(
-                        "the world restarted at tick {at} (epoch {epoch}) from a snapshot of an \
-                         earlier tick: --world cannot re-simulate across that (the brains' \
-                         replay can)"
-                    ));
-                }
-                // Resumed where it stopped (in-process): as a snapshot round trip does.
+            },
+            Frame::Restarted { epoch, .. } => {
+                // Resumed where it stopped (in-process; see `replay`): as a snapshot round
+                // trip does.
                 let snapshot = self.referee.snapshot().map_err(|e| e.to_string())?;
                 self.referee = Referee::resume(&snapshot).map_err(|e| e.to_string())?;
-                None
+                unless_equal(tick, "epoch", epoch, self.referee.epoch())
             }
-            Frame::Ended { .. } => None,
+            Frame::Ended { summary_json } => self.ended(&summary_json),
         })
     }
 
@@ -151,7 +170,14 @@ impl Replay<'_> {
         verdict: &Verdict,
     ) -> Option<Divergence> {
         let tick = self.referee.tick();
-        // The identity check is the shell's (secrets are never recorded): its verdict stands.
+        let recorded = match verdict {
+            // The shell's rejoin took it, not the referee.
+            Verdict::RejoinAsked => return None,
+            Verdict::Admitted => "admitted".to_owned(),
+            Verdict::Rejected { reason, .. } => format!("rejected ({reason})"),
+        };
+        // The identity check is the shell's (secrets are never recorded): its verdict
+        // stands.
         let impostor = match verdict {
             Verdict::Rejected { reason, detail } if reason == "impostor" => Some(detail.clone()),
             _ => None,
@@ -167,10 +193,6 @@ impl Replay<'_> {
             Ok(_) => "admitted".to_owned(),
             Err(rejected) => format!("rejected ({})", rejected.reason()),
         };
-        let recorded = match verdict {
-            Verdict::Admitted => "admitted".to_owned(),
-            Verdict::Rejected { reason, .. } => format!("rejected ({reason})"),
-        };
         (recorded != replayed).then(|| Divergence {
             tick,
             robot: Some(robot),
@@ -178,5 +200,29 @@ impl Replay<'_> {
             recorded,
             replayed,
         })
+    }
+
+    /// The summary's end state against the re-simulated world's.
+    fn ended(&mut self, summary_json: &str) -> Option<Divergence> {
+        let tick = self.referee.tick();
+        let summary: serde_json::Value = match serde_json::from_str(summary_json) {
+            Ok(summary) => summary,
+            Err(e) => {
+                return world(
+                    tick,
+                    "summary",
+                    format!("unreadable ({e})"),
+                    "a summary".into(),
+                )
+            }
+        };
+        let digest = format!("{:016x}", self.referee.world().state_digest());
+        unless_equal(
+            tick,
+            "summary state_digest",
+            summary["state_digest"].as_str(),
+            Some(digest.as_str()),
+        )
+        .or_else(|| unless_equal(tick, "summary ticks", summary["ticks"].as_u64(), Some(tick)))
     }
 }

@@ -30,10 +30,11 @@ pub struct Written {
     pub brains_identical: bool,
 }
 
-/// The page for `timeline`: its JSON inlined where no `</script>` can end it early.
+/// The page for `timeline`: its JSON inlined with every `<` escaped (`\u003c`, the same
+/// string to JSON), so that nothing in it can end or open a tag.
 pub fn page(timeline: &timeline::Timeline) -> Result<String, String> {
     let json = serde_json::to_string(timeline).map_err(|e| e.to_string())?;
-    Ok(PAGE.replacen(DATA_SLOT, &json.replace("</", "<\\/"), 1))
+    Ok(PAGE.replacen(DATA_SLOT, &json.replace('<', "\\u003c"), 1))
 }
 
 /// Writes the view of the recording at `file` into `out`.

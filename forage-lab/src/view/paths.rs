@@ -27,7 +27,8 @@ impl Figure for Paths<'_> {
             .margin(16)
             .x_label_area_size(36)
             .y_label_area_size(44)
-            .build_cartesian_2d(0.0..width, 0.0..height)
+            // About a metre a metre on the 960 × 640 plot: the field keeps its shape.
+            .build_cartesian_2d(0.0..width.max(height * 1.45), 0.0..height)
             .map_err(drawing)?;
         chart
             .configure_mesh()
@@ -56,21 +57,20 @@ impl Figure for Paths<'_> {
             .map(|o| Circle::new((o[0], o[1]), 3, RGBColor(232, 160, 0).filled()));
         chart.draw_series(objects).map_err(drawing)?;
         for robot in 0..timeline.capabilities.len() {
-            let track: Vec<(f64, f64)> = timeline
-                .robots
-                .iter()
-                .filter_map(|frame| frame.get(robot))
-                .filter(|r| r[4] > 0.0)
-                .map(|r| (r[0], r[1]))
-                .collect();
             let colour = Palette99::pick(robot).to_rgba();
-            chart
-                .draw_series(LineSeries::new(track, colour.stroke_width(2)))
-                .map_err(drawing)?
-                .label(format!("robot {robot} ({})", timeline.capabilities[robot]))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
+            let label = format!("robot {robot} ({})", timeline.capabilities[robot]);
+            // One line per stretch alive: a dead robot's track does not jump to where it
+            // comes back.
+            for (i, stretch) in stretches_alive(timeline, robot).into_iter().enumerate() {
+                let series = chart
+                    .draw_series(LineSeries::new(stretch, colour.stroke_width(2)))
+                    .map_err(drawing)?;
+                if i == 0 {
+                    series.label(label.clone()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                    });
+                }
+            }
         }
         chart
             .configure_series_labels()
@@ -82,4 +82,21 @@ impl Figure for Paths<'_> {
             .map_err(drawing)?;
         Ok(())
     }
+}
+
+/// Robot `robot`'s positions, frame by frame, split where it was dead.
+fn stretches_alive(timeline: &Timeline, robot: usize) -> Vec<Vec<(f64, f64)>> {
+    let mut stretches = vec![Vec::new()];
+    for frame in &timeline.robots {
+        match frame.get(robot) {
+            Some(r) if r[4] > 0.0 => stretches
+                .last_mut()
+                .expect("one at least")
+                .push((r[0], r[1])),
+            _ if !stretches.last().is_some_and(Vec::is_empty) => stretches.push(Vec::new()),
+            _ => {}
+        }
+    }
+    stretches.retain(|s| !s.is_empty());
+    stretches
 }

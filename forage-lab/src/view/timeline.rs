@@ -48,8 +48,9 @@ pub struct Timeline {
     /// Per frame: its tick and simulated time.
     pub ticks: Vec<u64>,
     pub times: Vec<f64>,
-    /// Per frame, per robot: `[x, y, heading, role, alive, carrying]`.
-    pub robots: Vec<Vec<[f64; 6]>>,
+    /// Per frame, per robot: `[x, y, heading, role, alive, carrying, target_role]` (the
+    /// plow is down while alive in role S and not switching: target role = role).
+    pub robots: Vec<Vec<[f64; 7]>>,
     /// Every object at the first frame: `[x, y, state, carrier]`.
     pub objects: Vec<[f64; 4]>,
     /// Per frame: the objects that changed since the frame before, `[id, x, y, state,
@@ -179,6 +180,7 @@ impl Timeline {
                         r.role.into(),
                         r.alive.into(),
                         r.carrying.into(),
+                        r.target_role.into(),
                     ]
                 })
                 .collect(),
@@ -255,13 +257,19 @@ impl Timeline {
             }
         };
         let mut checked = Checked::default();
-        let divergence = brains::replay_observed(
-            header,
-            &args,
-            crate::replay::frames_of(path)?,
-            &mut checked,
-            Some(&mut observe),
-        )?;
+        let replayed = crate::replay::frames_of(path).and_then(|frames| {
+            brains::replay_observed(header, &args, frames, &mut checked, Some(&mut observe))
+        });
+        let divergence = match replayed {
+            Ok(divergence) => divergence,
+            Err(e) => {
+                // The field is still worth seeing: only the brains' side is missing.
+                self.notice = Some(format!(
+                    "no robot tasks: the brains could not be replayed ({e})"
+                ));
+                return Ok(());
+            }
+        };
         for (frame, robot, task) in changes {
             let mut change = vec![robot];
             change.extend(task);
@@ -293,14 +301,15 @@ pub struct FramesSince<'a> {
     pub from: usize,
     pub ticks: &'a [u64],
     pub times: &'a [f64],
-    pub robots: &'a [Vec<[f64; 6]>],
+    pub robots: &'a [Vec<[f64; 7]>],
     pub object_changes: &'a [Vec<[f64; 5]>],
-    pub events: Vec<&'a Event>,
+    /// The events from index `events_from` on (an event may mark a frame the page has).
+    pub events: &'a [Event],
     pub status: Option<&'a str>,
 }
 
 impl Timeline {
-    pub fn frames_since(&self, from: usize) -> FramesSince<'_> {
+    pub fn frames_since(&self, from: usize, events_from: usize) -> FramesSince<'_> {
         let from = from.min(self.ticks.len());
         FramesSince {
             from,
@@ -308,7 +317,7 @@ impl Timeline {
             times: &self.times[from..],
             robots: &self.robots[from..],
             object_changes: &self.object_changes[from..],
-            events: self.events.iter().filter(|e| e.frame >= from).collect(),
+            events: &self.events[events_from.min(self.events.len())..],
             status: self.status.as_deref(),
         }
     }

@@ -1,5 +1,6 @@
 //! The recording's file: a magic number and format version, then frames, each a
-//! little-endian `u32` length, a `u64` FNV-1a checksum of the payload, and the payload
+//! little-endian `u32` length, a `u64` FNV-1a checksum of the length's bytes and the
+//! payload, and the payload
 //! (the [`Header`] first, then [`Frame`]s, through [`crate::codec`]).
 //!
 //! The writer streams: nothing is held but the frame being written. A reader stops
@@ -110,7 +111,7 @@ impl<W: Write> RecordingWriter<W> {
         self.put(frame)
     }
 
-    /// Writes a tick's frames and flushes them.
+    /// Writes a tick's frames (through the writer's buffer: see [`create_file`]).
     pub fn write_tick(
         &mut self,
         frames: impl IntoIterator<Item = Frame>,
@@ -118,22 +119,22 @@ impl<W: Write> RecordingWriter<W> {
         for frame in frames {
             self.put(&frame)?;
         }
-        self.flush()
+        Ok(())
     }
 
     fn put<T: Serialize>(&mut self, value: &T) -> Result<(), WriteError> {
         let payload = codec::encode::<_, MAX_FRAME_BYTES>(value)?;
-        self.out.write_all(&(payload.len() as u32).to_le_bytes())?;
+        let length = (payload.len() as u32).to_le_bytes();
+        self.out.write_all(&length)?;
         self.out
-            .write_all(&digest::of_bytes(&payload).to_le_bytes())?;
+            .write_all(&checksum(&length, &payload).to_le_bytes())?;
         self.out.write_all(&payload)?;
         self.bytes += (FRAME_HEAD + payload.len()) as u64;
         self.frames += 1;
         Ok(())
     }
 
-    /// Hands what was written to the OS (once a tick: a killed writer loses at most the
-    /// tick it was in).
+    /// Hands everything written to the OS.
     pub fn flush(&mut self) -> Result<(), WriteError> {
         Ok(self.out.flush()?)
     }
@@ -154,13 +155,19 @@ impl<W: Write> RecordingWriter<W> {
     }
 }
 
+/// The file's buffer: the OS gets a recording [`FILE_BUFFER`] bytes at a time (a write
+/// a tick cost the world 10 % of its lockstep ticks/s), so a writer killed outright
+/// loses at most that much of its end (about 110 ticks of a 3-robot default episode);
+/// what reached the file is still a readable prefix.
+pub const FILE_BUFFER: usize = 64 << 10;
+
 /// A recording file at `path`, new (replacing one there), its header written.
 pub fn create_file(
     path: &Path,
     header: &Header,
 ) -> Result<RecordingWriter<BufWriter<File>>, WriteError> {
     let file = File::create(path)?;
-    RecordingWriter::new(BufWriter::new(file), header)
+    RecordingWriter::new(BufWriter::with_capacity(FILE_BUFFER, file), header)
 }
 
 /// The recording file at `path`, to go on writing at the end of its readable part (a cut
@@ -173,7 +180,10 @@ pub fn append_file(path: &Path) -> Result<(RecordingWriter<BufWriter<File>>, Hea
     let mut file = OpenOptions::new().write(true).open(path)?;
     file.set_len(end)?;
     file.seek(SeekFrom::Start(end))?;
-    Ok((RecordingWriter::append(BufWriter::new(file), end), header))
+    Ok((
+        RecordingWriter::append(BufWriter::with_capacity(FILE_BUFFER, file), end),
+        header,
+    ))
 }
 
 /// The recording file at `path`, opened for reading.
@@ -254,7 +264,7 @@ impl<R: Read> RecordingReader<R> {
             return Ok(None);
         }
         let length = u32::from_le_bytes(head[..4].try_into().expect("4 bytes")) as usize;
-        let checksum = u64::from_le_bytes(head[4..].try_into().expect("8 bytes"));
+        let found = u64::from_le_bytes(head[4..].try_into().expect("8 bytes"));
         if length > MAX_FRAME_BYTES {
             return Err(ReadError::TooLarge {
                 frame,
@@ -267,12 +277,12 @@ impl<R: Read> RecordingReader<R> {
             self.tail = Some(Tail::Cut { frame, offset });
             return Ok(None);
         }
-        let computed = digest::of_bytes(&payload);
-        if computed != checksum {
+        let computed = checksum(&head[..4], &payload);
+        if computed != found {
             return Err(ReadError::Checksum {
                 frame,
                 offset,
-                found: checksum,
+                found,
                 computed,
             });
         }
@@ -286,6 +296,12 @@ impl<R: Read> RecordingReader<R> {
         self.frame += 1;
         Ok(Some(value))
     }
+}
+
+/// A frame's checksum: of its length's bytes and its payload, so that a damaged length
+/// is caught too (unless it points past the end of the file: that reads as a cut).
+fn checksum(length: &[u8], payload: &[u8]) -> u64 {
+    digest::of_parts(&[length, payload])
 }
 
 /// Fills `buffer` as far as the input goes; returns how many bytes it read.

@@ -21,7 +21,7 @@ pub mod file;
 
 pub use file::{
     append_file, create_file, open_file, ReadError, RecordingReader, RecordingWriter, Tail,
-    WriteError,
+    WriteError, FILE_BUFFER,
 };
 
 /// The recording format this build writes and reads.
@@ -93,6 +93,9 @@ pub enum Frame {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Verdict {
     Admitted,
+    /// Robot K's process, declared dead, asked to rejoin with it (`world_server`'s
+    /// rejoin): not admitted, but a decision of its brain.
+    RejoinAsked,
     /// Dropped: the reason's key in the summary's `rejected_commands`, and what was wrong.
     Rejected {
         reason: String,

@@ -195,14 +195,7 @@ pub fn run(setup: &Setup, recorder: Option<Recorder>) -> Result<Outcome, IpcErro
             what: "--resume".into(),
             detail: e.to_string(),
         })?,
-        None => {
-            let mut referee = Referee::new(setup.scenario.clone(), setup.clock.pace())
-                .with_link_faults(setup.link_faults.clone());
-            if let Some(switch) = setup.switch_goal {
-                referee.switch_goal(switch.goal, switch.from_tick);
-            }
-            referee
-        }
+        None => setup.world_setup().referee(false),
     };
     if recorder.is_some() {
         referee.start_recording();
@@ -362,7 +355,7 @@ impl Session<'_> {
         self.log_refused(&refused);
         self.rejoin_waiting();
         if let Some(recorder) = &mut self.recorder {
-            recorder.write_tick(self.referee.recorded());
+            recorder.write_tick(self.referee.take_recorded());
         }
         if let Some((_, every)) = self.setup.snapshots {
             // Also at every deposit: a restart must never undo one (the team would
@@ -538,6 +531,7 @@ impl Session<'_> {
                 drop(sample);
                 self.notice_a_new_process(robot, &origin, &command);
                 if self.asks_to_rejoin(robot, &origin, &command) {
+                    self.referee.note_rejoin_request(robot, &command);
                     continue;
                 }
                 let liveness = &mut self.liveness;
@@ -608,7 +602,7 @@ impl Session<'_> {
         self.receive_team_messages();
         let (free, carried, deposited) = self.referee.world().object_census();
         let ticks_per_s = self.ticks_per_s();
-        let frames: Vec<_> = self.referee.recorded().collect();
+        let frames: Vec<_> = self.referee.take_recorded().collect();
         let mut summary = self.referee.finish(
             self.started.elapsed().as_secs_f64(),
             self.setup.clock.label(),

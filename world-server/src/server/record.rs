@@ -6,7 +6,6 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
 use tracing::{info, warn};
-use world_server::recording::WorldSetup;
 
 use crate::cli::Setup;
 
@@ -24,26 +23,18 @@ impl Recorder {
         };
         let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", to.path.display());
         let writer = if setup.resume.is_some() && to.path.exists() {
-            let (writer, header) = recording::append_file(&to.path).map_err(|e| flag(&e))?;
-            let scenario = &setup.scenario;
-            if (header.scenario_name.as_str(), header.seed)
-                != (scenario.name.as_str(), scenario.seed)
-            {
-                return Err(flag(&format!(
-                    "the recording there is of scenario `{}`, seed {}: not this episode's \
-                     (`{}`, seed {})",
-                    header.scenario_name, header.seed, scenario.name, scenario.seed
-                )));
+            // A restarted world must go on even if its recording cannot: the episode
+            // matters more than its record.
+            match Self::resumed(setup, &to.path) {
+                Ok(writer) => writer,
+                Err(e) => {
+                    warn!("{}; the episode goes on unrecorded", flag(&e));
+                    return Ok(None);
+                }
             }
-            writer
         } else {
-            let world = WorldSetup {
-                scenario: setup.scenario.clone(),
-                pace: setup.clock.pace(),
-                link_faults: setup.link_faults.clone(),
-                switch_goal: setup.switch_goal.map(|s| (s.goal, s.from_tick)),
-            };
-            let header = world
+            let header = setup
+                .world_setup()
                 .header("world-server", to.world_args.clone(), to.robot_args.clone())
                 .map_err(|e| flag(&e))?;
             recording::create_file(&to.path, &header).map_err(|e| flag(&e))?
@@ -54,7 +45,25 @@ impl Recorder {
         }))
     }
 
-    /// Writes and flushes a tick's frames.
+    /// The recording a restarted world goes on writing: of this episode, cut to its
+    /// readable part.
+    fn resumed(
+        setup: &Setup,
+        path: &std::path::Path,
+    ) -> Result<RecordingWriter<BufWriter<File>>, String> {
+        let (writer, header) = recording::append_file(path).map_err(|e| e.to_string())?;
+        let scenario = &setup.scenario;
+        if (header.scenario_name.as_str(), header.seed) != (scenario.name.as_str(), scenario.seed) {
+            return Err(format!(
+                "the recording there is of scenario `{}`, seed {}: not this episode's (`{}`, \
+                 seed {})",
+                header.scenario_name, header.seed, scenario.name, scenario.seed
+            ));
+        }
+        Ok(writer)
+    }
+
+    /// Writes a tick's frames (buffered: see `protocol::recording::FILE_BUFFER`).
     pub fn write_tick(&mut self, frames: impl IntoIterator<Item = Frame>) {
         let Some(writer) = &mut self.writer else {
             return;
@@ -69,6 +78,10 @@ impl Recorder {
     pub fn finish(mut self, frames: impl IntoIterator<Item = Frame>, summary_json: String) {
         let ended = Frame::Ended { summary_json };
         self.write_tick(frames.into_iter().chain([ended]));
+        if let Some(Err(e)) = self.writer.as_mut().map(RecordingWriter::flush) {
+            warn!("--record {}: {e}", self.path.display());
+            self.writer = None;
+        }
         if let Some(writer) = &self.writer {
             info!(
                 bytes = writer.bytes(),
