@@ -135,7 +135,10 @@ if [[ -n "$profile" ]]; then
   world_own+=(--profile "$profile")
   robot_own+=(--profile "$profile")
 fi
-[[ -n "$record" ]] && world_own+=(--record "$record")
+if [[ -n "$record" ]]; then
+  mkdir -p "$(dirname "$record")" 2>/dev/null || die "--record: cannot create the directory of '$record'"
+  world_own+=(--record "$record")
+fi
 if [[ -n "$link_faults" ]]; then
   world_own+=(--link-faults "$link_faults")
   robot_own+=(--link-faults "$link_faults")

@@ -378,6 +378,9 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
         None => episode::run_with(scenario, &robots, &options)?,
         Some(path) => {
             let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", path.display());
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
+            }
             let command_line = std::env::args().skip(1).collect();
             let header = episode::recording_header(&scenario, &robots, &options, command_line)?;
             let mut writer =

@@ -414,3 +414,82 @@ fn chaos_refuses_bad_flags_before_starting_anything() {
     }
     assert!(!dir.exists(), "nothing started, nothing written");
 }
+
+#[test]
+fn replay_and_view_refuse_what_is_no_recording_naming_the_file() {
+    let foreign = input_file("foreign.rec", "hi\n");
+    let not_a_recording = format!(
+        "{foreign}: not a thinkalike recording (it starts with [68, 69, 0a], not [54, 48, 4b, 4c, 52, 45, 43, 00])"
+    );
+    assert_refused(&["replay", &foreign], &not_a_recording);
+    assert_refused(&["replay", &foreign, "--world"], &not_a_recording);
+    assert_refused(
+        &["view", &foreign, "--out", "/tmp/never-written"],
+        &not_a_recording,
+    );
+    let missing = input_file("dir-for-missing", "");
+    let missing = format!("{missing}.absent.rec");
+    let (code, _, stderr) = forage_lab(&["replay", &missing]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains(&missing) && stderr.contains("No such file"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_recorded_episode_replays_and_a_damaged_one_is_named_by_byte() {
+    let dir = out_dir("replay");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("episode.rec");
+    let file_arg = file.to_str().unwrap();
+    let (code, _, stderr) = forage_lab(&[
+        "episode",
+        "--scenario",
+        &scenario(),
+        "--seed",
+        "4",
+        "--policy",
+        "greedy",
+        "--record",
+        file_arg,
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stdout, stderr) = forage_lab(&["replay", file_arg, "--world"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let line: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (line["identical"].as_bool(), line["complete"].as_bool()),
+        (Some(true), Some(true)),
+        "{line}"
+    );
+
+    // A payload byte of the frame that spans the file's middle: past the magic number and
+    // version (10 bytes), each frame is a u32 length, a u64 checksum and the payload.
+    let mut bytes = std::fs::read(&file).unwrap();
+    let mut at = 10;
+    loop {
+        let length = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+        if at + 12 + length > bytes.len() / 2 {
+            bytes[at + 12] ^= 0x5a;
+            break;
+        }
+        at += 12 + length;
+    }
+    let damaged = dir.join("damaged.rec");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let (code, stdout, stderr) = forage_lab(&["replay", damaged.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stdout}");
+    assert!(
+        stderr.contains("(corrupt)") && stderr.contains("at byte"),
+        "{stderr}"
+    );
+
+    let (code, _, stderr) = forage_lab(&["replay", file_arg, "--robot-args", "--polcy", "x", ";"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("--polcy") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
