@@ -1,7 +1,8 @@
 //! The field view (`forage-lab view`) in a real headless browser: Debian's chromium,
 //! installed here where it is missing. The page is loaded at a known tick through its
 //! test hook (`?tick=N` seeks and writes what it drew into `#hook`), the robots' drawn
-//! positions are read back and compared with the recording, and a screenshot is saved.
+//! positions are read back and compared with the recording, and a screenshot is saved
+//! (`target/tmp/view-test.png`).
 
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -171,7 +172,8 @@ fn the_view_draws_the_recorded_robots_where_they_were_in_a_real_browser() {
     }
     assert_eq!(drawn[1]["alive"], false, "robot 1 was killed at tick 150");
 
-    let shot = dir.join("view.png");
+    // Kept, for people to look at: target/tmp/view-test.png.
+    let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-test.png");
     let shot_arg = format!("--screenshot={}", shot.display());
     chromium(
         &url,
