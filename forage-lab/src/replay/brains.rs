@@ -75,6 +75,8 @@ struct Replay<'a> {
     /// The tick of the newest sensation.
     current: u64,
     lockstep: bool,
+    /// The tick each robot's brain last answered.
+    last_turn: Vec<Option<u64>>,
     /// This tick: the robots alive in its sensation, those that answered it, those
     /// declared dead during it.
     alive: BTreeSet<usize>,
@@ -117,9 +119,12 @@ pub fn replay_observed<'a>(
         robots: (0..team).map(|_| None).collect(),
         talk: (0..team).map(|_| Talk::default()).collect(),
         sensations: BTreeMap::new(),
-        keep_ticks: (stamp_bound_ticks(setup.pace, &setup.scenario) + 1).max(KEEP_TICKS),
+        keep_ticks: stamp_bound_ticks(setup.pace, &setup.scenario)
+            .saturating_add(1)
+            .max(KEEP_TICKS),
         epoch: 0,
         current: 0,
+        last_turn: vec![None; team],
         lockstep: setup.pace == Pace::Lockstep,
         alive: BTreeSet::new(),
         answered: BTreeSet::new(),
@@ -197,7 +202,13 @@ impl Replay<'_> {
                 }
             }
             Frame::Died { robot, .. } => {
-                self.died.insert(robot as usize);
+                let robot = robot as usize;
+                self.died.insert(robot);
+                if self.robots.get(robot).is_some_and(Option::is_none) {
+                    // Never started (declared dead at start-up): a late joiner hears
+                    // only what is said from its start.
+                    self.first_links.get_mut(robot).map(Option::take);
+                }
             }
             Frame::Stepped { tick, .. } => return Ok(self.stepped(tick)),
             Frame::Ended { .. } => self.checked.complete = true,
@@ -281,6 +292,7 @@ impl Replay<'_> {
         if let Some(observe) = &mut self.observe {
             observe(tick, robot, replayed.agent.policy());
         }
+        self.last_turn[robot] = Some(tick);
         if matches!(verdict, Verdict::Admitted) && tick == self.current {
             self.answered.insert(robot);
         }
@@ -389,13 +401,16 @@ impl Replay<'_> {
         if !self.checked.complete {
             return None;
         }
-        let alive = &self.alive;
+        let (alive, last_turn) = (&self.alive, &self.last_turn);
         self.talk
             .iter()
             .enumerate()
             .filter(|(robot, _)| alive.contains(robot))
             .find_map(|(robot, talk)| {
-                let (seq, heard) = talk.heard.iter().next()?;
+                // Said in a turn whose command the world never took (realtime: after
+                // its last look) is no difference either.
+                let turned = |m: &TeamMessage| last_turn[robot].is_some_and(|t| m.stamp.tick <= t);
+                let (seq, heard) = talk.heard.iter().find(|(_, m)| turned(m))?;
                 Some(Divergence {
                     tick: heard.stamp.tick,
                     robot: Some(robot),

@@ -14,6 +14,9 @@ struct Replay<'a> {
     referee: Referee,
     /// Whether the current tick's announcement was recorded.
     announced: bool,
+    /// Whether the last frame ended a tick (a step, or a rejoin after it): a world can
+    /// only be resumed in-process there.
+    between_ticks: bool,
     checked: &'a mut Checked,
 }
 
@@ -27,12 +30,16 @@ pub fn replay(
     let mut replay = Replay {
         referee: setup.referee(false),
         announced: false,
+        between_ticks: true,
         checked,
     };
     for frame in frames {
         let frame = frame?;
         if let Frame::Restarted { tick, epoch } = frame {
-            if tick != replay.referee.tick() {
+            // A process world died somewhere in a tick (and its buffer with it) and
+            // resumed an older snapshot: only a world resumed where it stood, between
+            // two ticks (in-process), is re-simulated on.
+            if tick != replay.referee.tick() || !replay.between_ticks {
                 replay.checked.stopped = Some(format!(
                     "the world restarted at tick {tick} (epoch {epoch}) from a snapshot of an \
                      earlier tick, which the recording does not hold: the replay checked up \
@@ -41,6 +48,8 @@ pub fn replay(
                 return Ok(None);
             }
         }
+        replay.between_ticks = matches!(frame, Frame::Stepped { .. })
+            || (replay.between_ticks && matches!(frame, Frame::Rejoined { .. }));
         if let Some(divergence) = replay.frame(frame)? {
             return Ok(Some(divergence));
         }

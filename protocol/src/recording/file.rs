@@ -49,7 +49,7 @@ pub enum ReadError {
         offset: u64,
         length: usize,
     },
-    #[error("frame {frame} at byte {offset}: checksum {found:016x}, the payload's is {computed:016x} (corrupt)")]
+    #[error("frame {frame} at byte {offset}: checksum {found:016x}, the frame's is {computed:016x} (corrupt)")]
     Checksum {
         frame: u64,
         offset: u64,

@@ -25,7 +25,7 @@ pub use file::{
 };
 
 /// The recording format this build writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 
 /// Who recorded what, with which flags: enough to run it again.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

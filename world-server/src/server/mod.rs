@@ -272,8 +272,10 @@ impl Session<'_> {
                 self.housekeeping(|live, now| live.overdue_for_tick(tick, since, now))?;
             }
             drop(waiting);
-            if self.referee.status().is_over() {
-                break; // the last robot died while we waited
+            if self.referee.status().is_over() || self.interrupted {
+                // The last robot died while we waited, or we were told to stop: a tick
+                // not every live robot answered is not stepped.
+                break;
             }
             self.step();
         }
@@ -531,7 +533,11 @@ impl Session<'_> {
                 drop(sample);
                 self.notice_a_new_process(robot, &origin, &command);
                 if self.asks_to_rejoin(robot, &origin, &command) {
-                    self.referee.note_rejoin_request(robot, &command);
+                    // Recorded only if it is robot K's (anyone's command is swallowed
+                    // while K's rejoin is pending).
+                    if self.liveness.is_robot(robot, &origin, &command.secret) {
+                        self.referee.note_rejoin_request(robot, &command);
+                    }
                     continue;
                 }
                 let liveness = &mut self.liveness;
