@@ -10,6 +10,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use forage_lab::episode::{self, EpisodeOptions, RobotConfig};
+use forage_lab::launcher::wait_until;
 use protocol::recording::{self, Frame};
 use serde_json::Value;
 use world_server::scenario::ScenarioSpec;
@@ -62,15 +63,9 @@ fn chromium(url: &str, args: &[&str], scratch: &Path, timeout: Duration) -> Outp
         .spawn()
         .expect("start chromium");
     let pid = child.id() as i32;
-    let deadline = Instant::now() + timeout;
     let stdout = child.stdout.take().unwrap();
     let reader = std::thread::spawn(move || std::io::read_to_string(stdout).unwrap_or_default());
-    loop {
-        if child.try_wait().unwrap().is_some() || Instant::now() >= deadline {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let _ = wait_until(&mut child, Instant::now() + timeout).unwrap();
     // Chromium's helpers share its group: end them all, whatever happened.
     unsafe { libc::kill(-pid, libc::SIGKILL) };
     let status = child.wait().unwrap();
@@ -296,19 +291,9 @@ fn the_live_view_serves_the_page_and_new_frames_without_changing_the_episode() {
         "nothing after the end"
     );
     unsafe { libc::kill(viewer.0.id() as i32, libc::SIGTERM) };
-    let exit = {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            if let Some(exit) = viewer.0.try_wait().unwrap() {
-                break exit;
-            }
-            assert!(
-                Instant::now() < deadline,
-                "the viewer did not exit on SIGTERM"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    };
+    let exit = wait_until(&mut viewer.0, Instant::now() + Duration::from_secs(60))
+        .unwrap()
+        .expect("the viewer exits on SIGTERM");
     assert!(exit.success(), "{exit:?}");
     // Watched or not, the same episode: the in-process run of the scenario and seed.
     let spec = ScenarioSpec::from_file(&scenario_path("here.toml")).unwrap();

@@ -167,6 +167,16 @@ impl EpisodeStatus {
     pub fn is_over(self) -> bool {
         self != EpisodeStatus::Running
     }
+
+    /// The status as the summary spells it.
+    pub fn label(self) -> &'static str {
+        match self {
+            EpisodeStatus::Running => "running",
+            EpisodeStatus::Completed => "completed",
+            EpisodeStatus::TimedOut => "timed_out",
+            EpisodeStatus::TeamLost => "team_lost",
+        }
+    }
 }
 
 /// What a robot commands in a tick, beside its desired velocity.

@@ -9,7 +9,7 @@
 use forage_lab::view::timeline::Timeline;
 use protocol::recording::SensationRecord;
 use protocol::team::{TeamBody, TeamMessage, WORLD_SENDER};
-use protocol::{EpisodeStatus, Sensation};
+use protocol::Sensation;
 
 /// What the page says about a live view's missing tasks.
 pub const NOTICE: &str = "live: the field as the robots sense it; each robot's task and the \
@@ -73,7 +73,7 @@ impl Live {
         }
         let status = sensation.status();
         if status.is_over() {
-            self.timeline.status = Some(status_label(status).into());
+            self.timeline.status = Some(status.label().into());
         }
     }
 
@@ -94,20 +94,10 @@ impl Live {
     }
 }
 
-/// The status as the summary spells it.
-fn status_label(status: EpisodeStatus) -> &'static str {
-    match status {
-        EpisodeStatus::Running => "running",
-        EpisodeStatus::Completed => "completed",
-        EpisodeStatus::TimedOut => "timed_out",
-        EpisodeStatus::TeamLost => "team_lost",
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::Stamp;
+    use protocol::{EpisodeStatus, Stamp};
 
     fn sensation(tick: u64, alive: [u8; 2], incarnation: [u8; 2]) -> Sensation {
         let mut sensation = Sensation {

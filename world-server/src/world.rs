@@ -436,7 +436,7 @@ impl World {
         Summary {
             scenario: self.scenario.name.clone(),
             completed: self.status == EpisodeStatus::Completed,
-            status: status_label(self.status).to_owned(),
+            status: self.status.label().to_owned(),
             objects_total: self.objects.len(),
             objects_deposited: self.deposited,
             object_census: {
@@ -489,15 +489,6 @@ impl World {
             });
         }
         hash.finish()
-    }
-}
-
-pub fn status_label(status: EpisodeStatus) -> &'static str {
-    match status {
-        EpisodeStatus::Running => "running",
-        EpisodeStatus::Completed => "completed",
-        EpisodeStatus::TimedOut => "timed_out",
-        EpisodeStatus::TeamLost => "team_lost",
     }
 }
 
