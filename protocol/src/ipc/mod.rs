@@ -298,8 +298,9 @@ pub fn command_event(
 ///   monitors in `Global::node_dir()` (one directory per node), event sockets.
 ///
 /// The per-node directories under `node_dir()` are named by node id alone, not by the
-/// prefix, so they cannot be told apart from another namespace's and are left (a node
-/// that ends cleanly removes its own). No namespace's prefix starts another's: the
+/// prefix, so they cannot be told apart from another namespace's: they are not listed,
+/// and [`remove_namespace_files`] removes one only once it has emptied it (a node that
+/// ends cleanly removes its own). No namespace's prefix starts another's: the
 /// prefix ends in `_`, which a namespace cannot hold (`Namespace::new`).
 pub fn namespace_files(namespace: &Namespace) -> Vec<PathBuf> {
     // A namespace whose prefix is not a valid file name has no node, hence no file.
@@ -342,9 +343,14 @@ fn collect(dir: &Path, prefix: &OsStr, recurse: bool, found: &mut Vec<PathBuf>) 
 pub fn remove_namespace_files(namespace: &Namespace) -> io::Result<usize> {
     let mut removed = 0;
     let mut failure = None;
+    let node_dir = config(namespace)
+        .map(|config| PathBuf::from(OsStr::from_bytes(config.global.node_dir().as_bytes())));
     for path in namespace_files(namespace) {
         match std::fs::remove_file(&path) {
-            Ok(()) => removed += 1,
+            Ok(()) => {
+                removed += 1;
+                remove_emptied_node_directory(&path, node_dir.as_deref().ok());
+            }
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}
             Err(e) => {
                 failure.get_or_insert_with(|| {
@@ -356,6 +362,18 @@ pub fn remove_namespace_files(namespace: &Namespace) -> io::Result<usize> {
     match failure {
         Some(e) => Err(e),
         None => Ok(removed),
+    }
+}
+
+/// Removes the directory of a node whose file `removed` was (`node_dir/<node id>/…`) if
+/// nothing is left in it: a node killed before it ended leaves it, and its id names no
+/// namespace. A directory that still holds a file is not empty, and stays.
+fn remove_emptied_node_directory(removed: &Path, node_dir: Option<&Path>) {
+    let Some(parent) = removed.parent() else {
+        return;
+    };
+    if node_dir.is_some_and(|nodes| parent.parent() == Some(nodes)) {
+        let _ = std::fs::remove_dir(parent);
     }
 }
 
@@ -440,5 +458,26 @@ mod tests {
         assert_eq!(remove_namespace_files(&ns).unwrap(), 0);
         remove_namespace_files(&other).unwrap();
         assert!(namespace_files(&other).is_empty());
+    }
+
+    #[test]
+    fn a_node_that_never_ended_leaves_no_directory_once_its_files_are_removed() {
+        let ns = Namespace::new(&format!("ptest-{}-killed", std::process::id())).unwrap();
+        // Never dropped: what a SIGKILL leaves, its files and its node's directory.
+        std::mem::forget(node(&ns, &ns.world_node()).unwrap());
+        let node_dirs: Vec<PathBuf> = namespace_files(&ns)
+            .iter()
+            .filter_map(|f| f.parent().map(Path::to_path_buf))
+            .filter(|d| d.parent().and_then(Path::file_name) == Some(OsStr::new("nodes")))
+            .collect();
+        assert!(
+            !node_dirs.is_empty(),
+            "the node's directory holds its files"
+        );
+        assert!(remove_namespace_files(&ns).unwrap() > 0);
+        assert!(namespace_files(&ns).is_empty());
+        for dir in &node_dirs {
+            assert!(!dir.exists(), "{} is left", dir.display());
+        }
     }
 }
