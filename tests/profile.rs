@@ -129,6 +129,8 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
         "raw_round_trip_p50_us",
         "ticks_per_s_unprofiled",
         "crossing_us_per_tick",
+        "raw_team_p99_us",
+        "ratio_p99_team",
     ] {
         assert!(
             line[key].as_f64().is_some_and(f64::is_finite),
@@ -143,6 +145,16 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
     assert_eq!(count("raw"), 200, "one flight per exchange");
     assert_eq!(count("raw_round_trip"), 200);
     assert_eq!(count("raw_event"), 200);
+    assert_eq!(
+        count("raw_team"),
+        2 * 200,
+        "the team's floor: one flight per echo"
+    );
+    assert_eq!(
+        count("raw_team_round_trip"),
+        200,
+        "one per round, the last answer"
+    );
     let ticks = line["ticks"].as_u64().unwrap();
     assert_eq!(count("sensation"), ticks * 2);
     assert_percentiles_in_order(&report);
@@ -152,8 +164,9 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
         .filter(|p| p.0.starts_with("raw "))
         .count();
     assert_eq!(
-        probes, 4,
-        "two probe pairs: the team's wake-up, and events alone"
+        probes, 7,
+        "two probe pairs (the team's wake-up, and events alone), and the team's floor: a \
+         ping and an echo per robot"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -7,11 +7,21 @@
 //!    `--ticks` times, profiled: once with the team's own wake-up (look for up to
 //!    `protocol::ipc::DEFAULT_SPIN_US`, then sleep until the event: stages `raw` and
 //!    `raw_round_trip`), once woken by events alone (`raw_event`, `raw_event_round_trip`);
+//!    With `--robots` N > 1 it also runs **the team's floor**: a ping and N echoes, the
+//!    ping waiting for every echo's answer as a lockstep world waits for its robots, with
+//!    the team's wake-up (`raw_team`, `raw_team_round_trip`): N + 1 processes, as many as
+//!    the team, and no work in any. On a machine with fewer cores than that, this is the
+//!    part of a flight that is waiting for a core.
 //! 2. **the team, profiled**: a world-server and `--robots` robot-agents, every one with
 //!    `--profile`;
 //! 3. **the team, not profiled**, for the profile's own cost (2 and 3 swap places every
 //!    other repeat, so that neither always runs first);
-//! 4. **the same episode in-process** (`episode::run`), for what crossing processes
+//! 4. **the team profiled by turns** (`--profile-by-turns`, [`PROFILE_TURN_TICKS`]):
+//!    profiled for a turn of ticks, not for the next, and so on, into `repeat-K/turns/`;
+//!    the world times each kind of turn. Profiled and unprofiled ticks then share one
+//!    episode and one state of the machine, which runs 2 and 3 cannot: on a shared
+//!    machine their speeds drift apart by more than the profile costs;
+//! 5. **the same episode in-process** (`episode::run`), for what crossing processes
 //!    costs a lockstep tick: the process tick period minus the in-process one.
 //!
 //! In realtime (`--speedup`) the clock sets the tick rate, so 3 and 4 are left out and
@@ -35,6 +45,11 @@ use crate::episode::{self, RobotConfig};
 use crate::launcher;
 use crate::output::{self, markdown_table};
 use crate::processes::{self, ExtraFlags};
+
+/// The ticks of a turn in the run profiled by turns: long enough that the switches cost
+/// nothing, short enough for a dozen turns of each kind in an episode of the default
+/// field.
+pub const PROFILE_TURN_TICKS: u64 = 64;
 
 /// How long a probe pair may take before it is abandoned.
 const PROBE_TIMEOUT: Duration = Duration::from_secs(300);
@@ -71,9 +86,20 @@ pub struct Repeat {
     pub raw_event_p99_us: f64,
     pub raw_event_round_trip_p50_us: f64,
     pub raw_event_round_trip_mean_us: f64,
+    /// The team's floor (N echoes; with one robot, the pair's floor).
+    pub raw_team_p50_us: f64,
+    pub raw_team_p99_us: f64,
+    pub raw_team_round_trip_mean_us: f64,
     pub ticks_per_s: f64,
     pub ticks_per_s_unprofiled: f64,
     pub ticks_per_s_in_process: f64,
+    /// The run profiled by turns: ticks per second in its profiled turns, and in the
+    /// others.
+    pub ticks_per_s_profiled_turns: f64,
+    pub ticks_per_s_unprofiled_turns: f64,
+    /// The profile's cost, %: the median over the run's (profiled turn, unprofiled turn)
+    /// pairs.
+    pub profiling_cost_pct_turn_pairs: f64,
     /// Realtime: ticks stepped without a robot's command, over every robot.
     pub missed_deadlines: u64,
 }
@@ -111,12 +137,20 @@ pub struct Outcome {
     pub raw_event_p99_us: f64,
     pub raw_event_round_trip_p50_us: f64,
     pub raw_event_round_trip_mean_us: f64,
+    /// The team's floor: a ping and `robots` echoes, the team's wake-up.
+    pub raw_team_p99_us: f64,
+    /// Sensation p99 over the team floor's p99.
+    pub ratio_p99_team: f64,
+    pub raw_team_round_trip_mean_us: f64,
     pub crossing_us_per_tick: f64,
     /// Crossing per tick over the mean raw round trip (same wake-up mechanism).
     pub crossing_over_round_trip: f64,
     /// Crossing per tick over the mean raw round trip woken by events alone.
     pub crossing_over_event_round_trip: f64,
     pub profiling_overhead_pct: f64,
+    /// The same, from the run profiled by turns: each repeat's median over its
+    /// (profiled turn, unprofiled turn) pairs.
+    pub profiling_overhead_pct_by_turns: f64,
     /// The profile's cost per tick over the messages of a tick (a sensation and a
     /// command per robot).
     pub profiling_us_per_message: f64,
@@ -147,13 +181,13 @@ pub fn run(study: &LatencyStudy, out: &Path) -> Result<Outcome, String> {
 
 fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, String> {
     let tag = format!("lat{index}");
-    run_probes(
-        study.ticks,
-        protocol::ipc::DEFAULT_SPIN_US,
-        dir,
-        &format!("{tag}s"),
-    )?;
-    run_probes(study.ticks, 0, dir, &format!("{tag}e"))?;
+    let spin = protocol::ipc::DEFAULT_SPIN_US;
+    run_probes(study.ticks, spin, 1, dir, &format!("{tag}s"))?;
+    run_probes(study.ticks, 0, 1, dir, &format!("{tag}e"))?;
+    let team_size = study.field.robots.len();
+    if team_size > 1 {
+        run_probes(study.ticks, spin, team_size, dir, &format!("{tag}t"))?;
+    }
     let robots = RobotConfig {
         policy: study.policy.clone(),
         budget: study.budget,
@@ -176,6 +210,19 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         .concat(),
         robot: vec!["--profile".into(), dir.as_os_str().to_owned()],
     };
+    let turns_dir = dir.join("turns");
+    let turn_flags = |profile: &Path| -> Vec<std::ffi::OsString> {
+        vec![
+            "--profile".into(),
+            profile.as_os_str().to_owned(),
+            "--profile-by-turns".into(),
+            PROFILE_TURN_TICKS.to_string().into(),
+        ]
+    };
+    let by_turns = ExtraFlags {
+        world: turn_flags(&turns_dir),
+        robot: turn_flags(&turns_dir),
+    };
     let plain = ExtraFlags {
         world: clock,
         robot: Vec::new(),
@@ -195,6 +242,25 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         let b = run(&plain, "u")?;
         (run(&profiled, "p")?, Some(b))
     };
+    let (profiled_turns, unprofiled_turns, turn_pairs) = if lockstep {
+        run(&by_turns, "t")?;
+        let turns = profile::merge(&turns_dir)?;
+        let parameter = |name: &str| {
+            turns
+                .parameters
+                .iter()
+                .find(|(n, _)| n == name)
+                .and_then(|(_, v)| v.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
+        (
+            parameter("ticks_per_s_profiled_turns"),
+            parameter("ticks_per_s_unprofiled_turns"),
+            parameter("profile_cost_pct_turn_pairs"),
+        )
+    } else {
+        (f64::NAN, f64::NAN, f64::NAN)
+    };
     let ticks_per_s_in_process = if lockstep {
         let started = Instant::now();
         let in_process = episode::run(spec.build(study.seed), &robots)?;
@@ -206,6 +272,12 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
     let stage = |name: &str| report.stage(name).cloned();
     let figure =
         |name: &str, f: fn(&profile::StageStats) -> f64| stage(name).map_or(f64::NAN, |s| f(&s));
+    // With one robot the team's floor is the pair's.
+    let (team_one_way, team_round_trip) = if team_size > 1 {
+        ("raw_team", "raw_team_round_trip")
+    } else {
+        ("raw", "raw_round_trip")
+    };
     Ok(Repeat {
         ticks: with_profile.ticks,
         status: with_profile.status.clone(),
@@ -221,9 +293,15 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         raw_event_p99_us: figure("raw_event", |s| s.p99_us),
         raw_event_round_trip_p50_us: figure("raw_event_round_trip", |s| s.p50_us),
         raw_event_round_trip_mean_us: figure("raw_event_round_trip", |s| s.mean_us),
+        raw_team_p50_us: figure(team_one_way, |s| s.p50_us),
+        raw_team_p99_us: figure(team_one_way, |s| s.p99_us),
+        raw_team_round_trip_mean_us: figure(team_round_trip, |s| s.mean_us),
         ticks_per_s: with_profile.ticks_per_s.unwrap_or(f64::NAN),
         ticks_per_s_unprofiled: without.and_then(|s| s.ticks_per_s).unwrap_or(f64::NAN),
         ticks_per_s_in_process,
+        ticks_per_s_profiled_turns: profiled_turns,
+        ticks_per_s_unprofiled_turns: unprofiled_turns,
+        profiling_cost_pct_turn_pairs: turn_pairs,
         missed_deadlines: missed(&report),
     })
 }
@@ -232,9 +310,15 @@ fn missed(report: &Report) -> u64 {
     report.deadlines.iter().map(|d| d.missed).sum()
 }
 
-/// The two probe processes: an echo and a ping of `rounds` rounds, looking for up to
+/// The probe processes: `echoes` echoes and a ping of `rounds` rounds, looking for up to
 /// `spin_us` before they sleep, profiled into `dir`.
-fn run_probes(rounds: u64, spin_us: u64, dir: &Path, tag: &str) -> Result<(), String> {
+fn run_probes(
+    rounds: u64,
+    spin_us: u64,
+    echoes: usize,
+    dir: &Path,
+    tag: &str,
+) -> Result<(), String> {
     let namespace = Namespace::new(&format!("lab-{}-{tag}-raw", std::process::id()))
         .map_err(|e| e.to_string())?;
     // The forage-lab binary beside the team's (not necessarily this executable: a test).
@@ -250,7 +334,10 @@ fn run_probes(rounds: u64, spin_us: u64, dir: &Path, tag: &str) -> Result<(), St
         namespace: namespace.clone(),
         children: Vec::new(),
     };
-    for role in ["echo", "ping"] {
+    let roles = (0..echoes)
+        .map(|robot| ("echo", robot))
+        .chain([("ping", 0)]);
+    for (role, robot) in roles {
         let child = launcher::command(&me)
             .args([
                 "latency-probe",
@@ -259,6 +346,10 @@ fn run_probes(rounds: u64, spin_us: u64, dir: &Path, tag: &str) -> Result<(), St
                 "--namespace",
                 namespace.as_str(),
             ])
+            .arg("--robot")
+            .arg(robot.to_string())
+            .arg("--echoes")
+            .arg(echoes.to_string())
             .arg("--rounds")
             .arg(rounds.to_string())
             .arg("--spin-us")
@@ -272,7 +363,8 @@ fn run_probes(rounds: u64, spin_us: u64, dir: &Path, tag: &str) -> Result<(), St
         probes.children.push(child);
     }
     let deadline = Instant::now() + PROBE_TIMEOUT;
-    for (child, role) in probes.children.iter_mut().zip(["echo", "ping"]) {
+    let roles = std::iter::repeat_n("echo", echoes).chain(["ping"]);
+    for (child, role) in probes.children.iter_mut().zip(roles) {
         match launcher::wait_until(child, deadline) {
             Ok(Some(status)) if status.success() => {}
             Ok(Some(status)) => return Err(format!("the {role} probe failed: {status}")),
@@ -302,8 +394,16 @@ impl Drop for Probes {
     }
 }
 
-/// A probe's process, as its profile names it.
-pub fn probe_process(role: &str, spin_us: u64) -> profile::Process {
+/// A probe's process, as its profile names it: `raw ping`, `raw echo (events)`, `raw
+/// team echo 2`, ….
+pub fn probe_process(role: &str, spin_us: u64, robot: usize, echoes: usize) -> profile::Process {
+    if echoes > 1 {
+        let (name, order) = match role {
+            "echo" => (format!("raw team echo {robot}"), 5 + robot as u32),
+            _ => (format!("raw team {role}"), 4),
+        };
+        return profile::Process::Other { name, order };
+    }
     let woken = if spin_us > 0 { "" } else { " (events)" };
     profile::Process::Other {
         name: format!("raw {role}{woken}"),
@@ -311,21 +411,35 @@ pub fn probe_process(role: &str, spin_us: u64) -> profile::Process {
     }
 }
 
+/// One probe of the raw floor: its role, and where it stands.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    /// `ping` (where the world stands) or `echo` (where robot `robot` does).
+    pub role: String,
+    pub namespace: String,
+    pub rounds: u64,
+    pub spin_us: u64,
+    pub robot: usize,
+    /// How many echoes the ping waits for: 1 for the pair's floor, N for a team's.
+    pub echoes: usize,
+}
+
 /// `forage-lab latency-probe`: one side of the raw floor, in its own process.
-pub fn probe(role: &str, namespace: &str, rounds: u64, spin_us: u64) -> Result<(), String> {
-    let namespace = Namespace::new(namespace).map_err(|e| format!("--namespace: {e}"))?;
-    let spin = Duration::from_micros(spin_us);
-    let (one_way, round_trip) = if spin_us > 0 {
-        ("raw", "raw_round_trip")
-    } else {
-        ("raw_event", "raw_event_round_trip")
+pub fn probe(probe: &Probe) -> Result<(), String> {
+    let namespace = Namespace::new(&probe.namespace).map_err(|e| format!("--namespace: {e}"))?;
+    let spin = Duration::from_micros(probe.spin_us);
+    let (one_way, round_trip) = match (probe.echoes > 1, probe.spin_us > 0) {
+        (true, _) => ("raw_team", "raw_team_round_trip"),
+        (false, true) => ("raw", "raw_round_trip"),
+        (false, false) => ("raw_event", "raw_event_round_trip"),
     };
-    match role {
-        "ping" => protocol::ipc::floor::ping(&namespace, rounds, spin, |sent, back| {
+    let (rounds, echoes, robot) = (probe.rounds, probe.echoes, probe.robot);
+    match probe.role.as_str() {
+        "ping" => protocol::ipc::floor::ping(&namespace, rounds, echoes, spin, |sent, back| {
             profile::flight(round_trip, sent, back)
         })
         .map_err(|e| e.to_string()),
-        "echo" => protocol::ipc::floor::echo(&namespace, spin, |sent, taken| {
+        "echo" => protocol::ipc::floor::echo(&namespace, robot, spin, |sent, taken| {
             profile::flight(one_way, sent, taken)
         })
         .map(|_| ())
@@ -362,10 +476,14 @@ fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
         raw_event_p99_us: m(|r| r.raw_event_p99_us),
         raw_event_round_trip_p50_us: m(|r| r.raw_event_round_trip_p50_us),
         raw_event_round_trip_mean_us: m(|r| r.raw_event_round_trip_mean_us),
+        raw_team_p99_us: m(|r| r.raw_team_p99_us),
+        ratio_p99_team: m(|r| r.sensation_p99_us / r.raw_team_p99_us),
+        raw_team_round_trip_mean_us: m(|r| r.raw_team_round_trip_mean_us),
         crossing_us_per_tick: m(Repeat::crossing_us),
         crossing_over_round_trip: m(|r| r.crossing_us() / r.raw_round_trip_mean_us),
         crossing_over_event_round_trip: m(|r| r.crossing_us() / r.raw_event_round_trip_mean_us),
         profiling_overhead_pct: m(|r| 100.0 * (1.0 - r.ticks_per_s / r.ticks_per_s_unprofiled)),
+        profiling_overhead_pct_by_turns: m(|r| r.profiling_cost_pct_turn_pairs),
         profiling_us_per_message: profiling_us / (2 * robots) as f64,
         missed_deadlines: repeats.iter().map(|r| r.missed_deadlines).sum(),
     }
@@ -379,6 +497,7 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         "ticks",
         "sensation p99",
         "raw p99",
+        "team floor p99",
         "raw RT p50",
         "raw RT mean",
         "event RT p50",
@@ -387,6 +506,9 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         "ticks/s profiled",
         "ticks/s",
         "ticks/s in-process",
+        "turns: profiled ticks/s",
+        "turns: unprofiled ticks/s",
+        "turns: cost % (median pair)",
         "crossing µs/tick",
         "missed",
     ];
@@ -399,6 +521,7 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
                 r.ticks.to_string(),
                 f(r.sensation_p99_us),
                 f(r.raw_p99_us),
+                f(r.raw_team_p99_us),
                 f(r.raw_round_trip_p50_us),
                 f(r.raw_round_trip_mean_us),
                 f(r.raw_event_round_trip_p50_us),
@@ -407,6 +530,9 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
                 k(r.ticks_per_s),
                 k(r.ticks_per_s_unprofiled),
                 k(r.ticks_per_s_in_process),
+                k(r.ticks_per_s_profiled_turns),
+                k(r.ticks_per_s_unprofiled_turns),
+                f(r.profiling_cost_pct_turn_pairs),
                 f(r.crossing_us()),
                 r.missed_deadlines.to_string(),
             ]
@@ -418,6 +544,7 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         o.ticks.to_string(),
         f(o.sensation_p99_us),
         f(o.raw_p99_us),
+        f(o.raw_team_p99_us),
         f(o.raw_round_trip_p50_us),
         f(o.raw_round_trip_mean_us),
         f(o.raw_event_round_trip_p50_us),
@@ -426,6 +553,9 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         k(o.ticks_per_s),
         k(o.ticks_per_s_unprofiled),
         k(o.ticks_per_s_in_process),
+        String::new(),
+        String::new(),
+        f(o.profiling_overhead_pct_by_turns),
         f(o.crossing_us_per_tick),
         o.missed_deadlines.to_string(),
     ]);
@@ -433,21 +563,28 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         "\n## Side by side, per repeat (µs)\n\n{robots} robots, policy {policy}, {clock}. \
          \"raw\" is the floor: a Sensation-sized sample between two processes over the \
          team's own iceoryx2 services, with the team's wake-up (look for up to \
-         {spin} µs, then sleep until the event); \"event\" the same woken by events alone. \
-         RT = round trip. Crossing = the process tick period (not profiled) minus the \
+         {spin} µs, then sleep until the event); \"event\" the same woken by events alone; \
+         \"team floor\" a ping and {robots} echoes (the team's processes, no work in \
+         any), the team's wake-up. RT = round trip. Crossing = the process tick period (not profiled) minus the \
          in-process one.\n\n{table}\n\
-         Medians: sensation p99 / raw p99 = {ratio:.2}; crossing / raw RT mean = \
+         Medians: sensation p99 / raw p99 = {ratio:.2}, / team floor p99 = {ratio_team:.2}; \
+         crossing / raw RT mean = \
          {crossing:.2}, / event RT mean = {event:.2}; profiling costs {pct:.1} % of \
-         ticks/s, {msg:.2} µs per message.\n",
+         ticks/s, {msg:.2} µs per message (runs side by side); {turns:.1} % within one \
+         episode profiled by turns of {turn_ticks} ticks (the median over its pairs of a \
+         profiled turn and the unprofiled one after it).\n",
         robots = o.robots,
         policy = o.policy,
         clock = o.clock,
         spin = protocol::ipc::DEFAULT_SPIN_US,
         table = markdown_table(&header, &rows),
         ratio = o.ratio_p99,
+        ratio_team = o.ratio_p99_team,
         crossing = o.crossing_over_round_trip,
         event = o.crossing_over_event_round_trip,
         pct = o.profiling_overhead_pct,
         msg = o.profiling_us_per_message,
+        turns = o.profiling_overhead_pct_by_turns,
+        turn_ticks = PROFILE_TURN_TICKS,
     )
 }

@@ -306,6 +306,12 @@ enum Command {
         spin_us: u64,
         #[arg(long)]
         profile: PathBuf,
+        /// The echo's robot id (its command service).
+        #[arg(long, default_value_t = 0)]
+        robot: usize,
+        /// How many echoes the ping waits for.
+        #[arg(long, default_value_t = 1)]
+        echoes: usize,
     },
 }
 
@@ -567,8 +573,17 @@ fn dispatch(command: &Command) -> Result<(), String> {
             namespace,
             rounds,
             spin_us,
+            robot,
+            echoes,
             ..
-        } => forage_lab::latency::probe(role, namespace, *rounds, *spin_us),
+        } => forage_lab::latency::probe(&forage_lab::latency::Probe {
+            role: role.clone(),
+            namespace: namespace.clone(),
+            rounds: *rounds,
+            spin_us: *spin_us,
+            robot: *robot,
+            echoes: *echoes,
+        }),
     }
 }
 
@@ -599,9 +614,11 @@ fn main() -> ExitCode {
             role,
             profile,
             spin_us,
+            robot,
+            echoes,
             ..
         } => {
-            let process = forage_lab::latency::probe_process(role, *spin_us);
+            let process = forage_lab::latency::probe_process(role, *spin_us, *robot, *echoes);
             match telemetry::profile::Profile::new(profile, process) {
                 Ok(profile) => Some(profile),
                 Err(message) => return fail(&message),

@@ -60,6 +60,10 @@ pub struct Cli {
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
     pub profile: Option<std::path::PathBuf>,
+    /// With --profile: profile turns of this many ticks, every other one from tick 0, as
+    /// the world does with the same flag.
+    #[arg(long, value_name = "TICKS", requires = "profile")]
+    pub profile_by_turns: Option<u64>,
     /// Lossy links: the sensation half (`drop=0.2,delay=0.1,…,seed=7`, as world-server's
     /// --link-faults, which takes the commands' half): a lost or late sensation leaves the
     /// robot acting on its last view.

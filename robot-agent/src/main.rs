@@ -74,6 +74,12 @@ fn main() -> ExitCode {
     if let Err(e) = within("--spin-us", cli.spin_us, SPIN_US) {
         return bad_input(&e.to_string());
     }
+    if let Some(Err(e)) = cli
+        .profile_by_turns
+        .map(|ticks| within("--profile-by-turns", ticks, profile::TURN_TICKS))
+    {
+        return bad_input(&e.to_string());
+    }
     let options = match cli.policy_options() {
         Ok(options) => options,
         Err(message) => return bad_input(&message),
@@ -140,6 +146,7 @@ fn flag_range(flag: &str) -> Option<String> {
         "--budget-ms" => Some(range_text(&BUDGET_MS)),
         "--world-timeout-s" => Some(range_text(&WORLD_TIMEOUT_S)),
         "--spin-us" => Some(range_text(&SPIN_US)),
+        "--profile-by-turns" => Some(range_text(&profile::TURN_TICKS)),
         "--noise-sigma" => Some(range_text(&SIGMA_M)),
         "--miss-probability" | "--role-misread-probability" => Some(range_text(&PROBABILITY)),
         "--brain-seed" => Some(range_text(&(0..=u64::MAX))),
@@ -186,6 +193,8 @@ struct IpcRobotLink {
     taken: Option<(u64, u64, u64)>,
     /// Lossy links' sensation half, if asked for.
     faults: Option<SensationFaults>,
+    /// `--profile-by-turns`: the ticks of a turn.
+    profile_turns: Option<u64>,
     id: usize,
 }
 
@@ -193,18 +202,30 @@ impl RobotLink for IpcRobotLink {
     type Error = IpcError;
 
     fn newest_sensation(&mut self) -> Result<Option<Sensation>, IpcError> {
-        let mut newest = None;
+        // Only the newest sample is copied out of shared memory, once it is taken: its
+        // flight ends at its receipt, as the raw floor's does.
+        let mut newest_sample = None;
         while let Some(sample) = self
             .sensations
             .receive()
             .map_err(|e| ipc_error("receive sensation")(&e))?
         {
-            newest = Some(*sample.payload());
+            newest_sample = Some(sample);
         }
-        if let Some(sensation) = &newest {
-            let stamp = sensation.stamp;
-            self.taken = Some((stamp.tick, stamp.monotonic_ns, clock::monotonic_ns()));
+        let stamp = newest_sample.as_ref().map(|sample| sample.payload().stamp);
+        if let Some(stamp) = stamp {
+            if let Some(every) = self.profile_turns {
+                profile::set_recording(profile::turn_is_profiled(stamp.tick, every));
+            }
+            // The clock is read for the profile alone.
+            let taken_ns = if profile::is_on() {
+                clock::monotonic_ns()
+            } else {
+                0
+            };
+            self.taken = Some((stamp.tick, stamp.monotonic_ns, taken_ns));
         }
+        let newest = newest_sample.map(|sample| *sample.payload());
         Ok(match (&mut self.faults, newest) {
             (Some(faults), Some(sensation)) => Some(faults.apply(self.id, sensation).sensation),
             (_, newest) => newest,
@@ -248,8 +269,10 @@ fn open_link(
     id: usize,
     secret: RobotSecret,
     faults: Option<LinkFaults>,
+    profile_turns: Option<u64>,
 ) -> Result<IpcRobotLink, IpcError> {
     Ok(IpcRobotLink {
+        profile_turns,
         secret,
         taken: None,
         faults: faults.map(SensationFaults::new),
@@ -287,7 +310,7 @@ fn run(
 ) -> Result<Exit, IpcError> {
     let id = cli.id;
     let node = services::node(namespace, &namespace.robot_node(id))?;
-    let mut link = open_link(&node, namespace, id, secret, faults)?;
+    let mut link = open_link(&node, namespace, id, secret, faults, cli.profile_by_turns)?;
     let wake = services::sensation_event(&node, namespace)?
         .listener_builder()
         .create()

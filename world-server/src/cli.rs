@@ -91,6 +91,11 @@ pub struct Cli {
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
     profile: Option<PathBuf>,
+    /// With --profile: profile turns of this many ticks, every other one (from tick 0;
+    /// the robots must be given the same), and report the ticks per second of each kind:
+    /// what the profile costs, measured within one episode.
+    #[arg(long, value_name = "TICKS", requires = "profile")]
+    profile_by_turns: Option<u64>,
     /// Record the episode to FILE, streamed tick by tick: every sensation as published,
     /// every command as received, the team channel (`forage-lab replay FILE` checks it,
     /// `forage-lab view FILE` shows it). With --resume, the recording goes on at the end
@@ -124,6 +129,7 @@ pub fn flag_range(flag: &str) -> Option<String> {
         "--speedup" => Some(range_text(&SPEEDUP)),
         "--spin-us" => Some(range_text(&protocol::ipc::SPIN_US)),
         "--snapshot-every" => Some(range_text(&SNAPSHOT_EVERY)),
+        "--profile-by-turns" => Some(range_text(&telemetry::profile::TURN_TICKS)),
         "--team-size" | "--expect-robots" => Some(range_text(&TEAM_SIZE)),
         "--lockstep-timeout-s" => Some(range_text(&LOCKSTEP_TIMEOUT_S)),
         "--startup-timeout-s" => Some(range_text(&STARTUP_TIMEOUT_S)),
@@ -177,6 +183,8 @@ pub struct Setup {
     pub link_faults: protocol::faults::LinkFaults,
     /// `--record`: where the episode is recorded, and what its header says.
     pub record: Option<RecordTo>,
+    /// `--profile-by-turns`: the ticks of a turn.
+    pub profile_turns: Option<u64>,
 }
 
 impl Setup {
@@ -334,12 +342,18 @@ impl Cli {
         }
         let spin_us =
             within("--spin-us", self.spin_us, protocol::ipc::SPIN_US).map_err(|e| e.to_string())?;
+        let profile_turns = self
+            .profile_by_turns
+            .map(|ticks| within("--profile-by-turns", ticks, telemetry::profile::TURN_TICKS))
+            .transpose()
+            .map_err(|e| e.to_string())?;
         let scenario = spec.build(seed);
         let resume = match &self.resume {
             Some(path) => Some(resumable(path, &scenario, clock, &link_faults)?),
             None => None,
         };
         Ok(Setup {
+            profile_turns,
             snapshots: self.snapshot.clone().map(|path| (path, snapshot_every)),
             resume,
             spin: Duration::from_micros(spin_us),

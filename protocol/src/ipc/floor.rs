@@ -11,6 +11,10 @@
 //! [`Command`] (`send_copy`) and a notification. The sensation's stamp carries the
 //! round's tick and send time; the command's, the echo's. With a zero `spin` both sides
 //! only sleep and are woken by events.
+//!
+//! With several echoes (`echoes` > 1, echo K standing where robot K does, on robot K's
+//! command service) the ping waits for every echo's answer, as a lockstep world waits for
+//! every robot's: the floor of a team of that many processes, with no work in any.
 
 use std::time::{Duration, Instant};
 
@@ -21,6 +25,7 @@ use super::{
     spin_until, wait_for_sensation, IpcError,
 };
 use crate::clock::monotonic_ns;
+use crate::limits::MAX_ROBOTS;
 use crate::messages::{Command, Sensation};
 use crate::names::Namespace;
 use crate::Stamp;
@@ -32,15 +37,23 @@ const PATIENCE: Duration = Duration::from_secs(30);
 /// How often the ping looks again while it waits for an answer.
 const RETRY: Duration = Duration::from_millis(20);
 
-/// Runs `rounds` exchanges against an [`echo`] in `namespace` (after a first one that
-/// waits for the echo to be up), calling `round_trip(sent_ns, answered_ns)` for each: the
-/// sensation's send time and when its answer was taken. Tells the echo to stop at the end.
+/// Runs `rounds` exchanges against `echoes` [`echo`]es in `namespace`, robots 0 to
+/// `echoes` − 1 (after a first one that waits for every echo to be up), calling
+/// `round_trip(sent_ns, answered_ns)` for each: the sensation's send time and when the
+/// last echo's answer was taken. Tells the echoes to stop at the end.
 pub fn ping(
     namespace: &Namespace,
     rounds: u64,
+    echoes: usize,
     spin: Duration,
     mut round_trip: impl FnMut(u64, u64),
 ) -> Result<(), IpcError> {
+    if echoes == 0 || echoes > MAX_ROBOTS {
+        return Err(IpcError {
+            what: "--echoes".into(),
+            detail: format!("{echoes} is outside the allowed range [1, {MAX_ROBOTS}]"),
+        });
+    }
     let node = node(namespace, &namespace.world_node())?;
     let publisher = sensation_service(&node, namespace)?
         .publisher_builder()
@@ -50,10 +63,15 @@ pub fn ping(
         .notifier_builder()
         .create()
         .map_err(|e| ipc_error("create the ping's notifier")(&e))?;
-    let answers = command_service(&node, namespace, 0)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| ipc_error("create the ping's subscriber")(&e))?;
+    let answers = (0..echoes)
+        .map(|robot| {
+            command_service(&node, namespace, robot)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| ipc_error("create the ping's subscriber")(&e))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let any_answer = || answers.iter().any(|a| a.has_samples().unwrap_or(true));
     let answered = command_event(&node, namespace)?
         .listener_builder()
         .create()
@@ -76,24 +94,43 @@ pub fn ping(
             .map_err(|e| ipc_error("notify the echo")(&e))?;
         Ok(sent_ns)
     };
+    let mut heard = vec![false; echoes];
     for tick in 0..=rounds {
         let started = Instant::now();
         let sent_ns = send(tick)?;
+        heard.fill(false);
+        let take_answers = |heard: &mut [bool]| -> Result<bool, IpcError> {
+            for (answers, heard) in answers.iter().zip(heard.iter_mut()) {
+                while let Some(sample) = answers
+                    .receive()
+                    .map_err(|e| ipc_error("receive an echo")(&e))?
+                {
+                    *heard |= sample.payload().stamp.tick == tick;
+                }
+            }
+            Ok(heard.iter().all(|&h| h))
+        };
         if tick > 0 {
-            spin_until(spin, || answers.has_samples().unwrap_or(true));
+            // Each look takes what came, until every echo answered or the spin is over.
+            let mut failed = None;
+            spin_until(spin, || {
+                any_answer()
+                    && take_answers(&mut heard).unwrap_or_else(|e| {
+                        failed = Some(e);
+                        true
+                    })
+            });
+            if let Some(e) = failed {
+                return Err(e);
+            }
         }
         loop {
-            answered
-                .timed_wait(|_| {}, RETRY)
-                .map_err(|e| ipc_error("wait for the echo")(&e))?;
-            let mut heard = false;
-            while let Some(sample) = answers
-                .receive()
-                .map_err(|e| ipc_error("receive an echo")(&e))?
-            {
-                heard |= sample.payload().stamp.tick == tick;
+            if !heard.iter().all(|&h| h) {
+                answered
+                    .timed_wait(|_| {}, RETRY)
+                    .map_err(|e| ipc_error("wait for the echo")(&e))?;
             }
-            if heard {
+            if take_answers(&mut heard)? {
                 // Round 0 only finds the echo up.
                 if tick > 0 {
                     round_trip(sent_ns, monotonic_ns());
@@ -115,20 +152,30 @@ pub fn ping(
     Ok(())
 }
 
-/// Answers a [`ping`] in `namespace` until it says stop (or a SIGINT/SIGTERM, or nothing
-/// for 30 s), calling `flight(sent_ns, taken_ns)` for every sensation of a round: its
-/// stamp and when it was taken. Returns the rounds answered.
+/// Answers a [`ping`] in `namespace` as robot `robot` until it says stop (or a
+/// SIGINT/SIGTERM, or nothing for 30 s), calling `flight(sent_ns, taken_ns)` for every
+/// sensation of a round: its stamp and when it was taken. Returns the rounds answered.
 pub fn echo(
     namespace: &Namespace,
+    robot: usize,
     spin: Duration,
     mut flight: impl FnMut(u64, u64),
 ) -> Result<u64, IpcError> {
-    let node = node(namespace, &namespace.robot_node(0))?;
+    if robot >= MAX_ROBOTS {
+        return Err(IpcError {
+            what: "--robot".into(),
+            detail: format!(
+                "{robot} is outside the allowed range [0, {}]",
+                MAX_ROBOTS - 1
+            ),
+        });
+    }
+    let node = node(namespace, &namespace.robot_node(robot))?;
     let sensations = sensation_service(&node, namespace)?
         .subscriber_builder()
         .create()
         .map_err(|e| ipc_error("create the echo's subscriber")(&e))?;
-    let answers = command_service(&node, namespace, 0)?
+    let answers = command_service(&node, namespace, robot)?
         .publisher_builder()
         .create()
         .map_err(|e| ipc_error("create the echo's publisher")(&e))?;
@@ -176,7 +223,7 @@ pub fn echo(
             flight(stamp.monotonic_ns, taken_ns);
             rounds += 1;
         }
-        let mut command = Command::drive(0, [0.0; 2]);
+        let mut command = Command::drive(robot, [0.0; 2]);
         command.stamp = Stamp {
             tick: stamp.tick,
             monotonic_ns: monotonic_ns(),

@@ -9,16 +9,22 @@
 //!   `let _span = tracing::trace_span!(target: "profile", "plan").entered();`. A process
 //!   that is not profiled has them as disabled callsites: nothing is recorded and the
 //!   cost is one relaxed load. A profiled one ([`crate::init_profiled`]) records each
-//!   span's start and duration on its thread's track, and its duration in the stage's
-//!   histogram. A tracing span costs about 370 ns when recorded here (most of it the
-//!   span registry's bookkeeping and the per-layer filters: `cargo run --release -p
-//!   telemetry --example span_cost`), so the stages of every tick (physics, publish,
-//!   decide, …) use [`span`] instead, which records the same into the same place for
-//!   about 50 ns; the brain's (a plan, NP, DP: once per plan, in a library that knows
-//!   only tracing) are tracing spans.
+//!   span's start and duration on its thread's track; the stages' histograms are built
+//!   from them when the part is taken. A tracing span costs several hundred ns when
+//!   recorded here (most of it the span registry's bookkeeping and the per-layer
+//!   filters: `cargo run --release -p telemetry --example span_cost on`), so the stages
+//!   of every tick (physics, publish, decide, …) use [`span`] instead, which records the
+//!   same into the same place for the price of its two clock reads and a push onto the
+//!   thread's own batch (the process's lock is taken once per 256 records); the brain's
+//!   (a plan, NP, DP: once per plan, in a library that knows only tracing) are tracing
+//!   spans.
 //! - **Flights** ([`flight`]) are a message's time from its stamp to its receipt (or a
 //!   tick's, from its publication to its last command): a histogram of the stage, and a
 //!   bar on the receiver's track.
+//! - **By turns** ([`turn_is_profiled`], `--profile-by-turns N`): every process records
+//!   for N ticks, then not for N, from the tick alone, so that one episode holds
+//!   profiled and unprofiled ticks side by side: what the profile costs, measured
+//!   without the drift between two runs.
 //! - Each profiled process writes one **part**, `DIR/parts/<process>.json`, when its
 //!   [`ProfileGuard`] is finished (or dropped); [`merge`] then makes the team's files of
 //!   `DIR`: `trace.json` (Chrome trace events, one track per process, for Perfetto),
@@ -36,7 +42,9 @@ use std::path::{Path, PathBuf};
 
 pub use part::{Deadline, Part, RunMeta};
 pub use process::{Process, PARTS_DIR, TARGET};
-pub use recorder::{flight, is_on, span, SpanGuard, StageLayer};
+pub use recorder::{
+    flight, is_on, set_recording, span, turn_is_profiled, SpanGuard, StageLayer, TURN_TICKS,
+};
 pub use report::{merge, merge_into, Report, StageStats, STAGES};
 
 /// Where a process writes its part, checked before it starts.

@@ -35,6 +35,8 @@ pub const STAGES: &[(&str, &str, &str)] = &[
     ("raw_round_trip", "probe", "raw iceoryx2 floor, the team's wake-up: a Sensation there, a Command back"),
     ("raw_event", "probe", "raw iceoryx2 floor, woken by events alone: a Sensation's one-way flight"),
     ("raw_event_round_trip", "probe", "raw iceoryx2 floor, woken by events alone: a Sensation there, a Command back"),
+    ("raw_team", "probe", "the team's floor: a ping and one echo per robot (as many processes as the team, no work), the team's wake-up: a Sensation's one-way flight"),
+    ("raw_team_round_trip", "probe", "the team's floor: a Sensation to every echo, until the last one's Command is back"),
 ];
 
 /// One stage's figures, µs.

@@ -44,6 +44,7 @@ mod deaths;
 mod nodes;
 mod record;
 mod rejoin;
+pub mod turns;
 
 pub use record::Recorder;
 
@@ -65,6 +66,8 @@ pub struct Outcome {
     pub interrupted: bool,
     /// Each robot's deadlines: in lockstep none is ever missed.
     pub deadlines: Vec<Deadline>,
+    /// `--profile-by-turns`: which ticks were profiled, and how fast each turn ran.
+    pub turns: Option<turns::Turns>,
 }
 
 impl Outcome {
@@ -162,6 +165,8 @@ struct Session<'a> {
     snapshot_deposits: usize,
     /// When the first and the last step were taken.
     steps: Option<(Instant, Instant, u64)>,
+    /// `--profile-by-turns`: which ticks are profiled, and their rates.
+    turns: Option<turns::Turns>,
     deadlines: Vec<Deadline>,
     /// `--record`: the recording, written once a tick.
     recorder: Option<Recorder>,
@@ -223,6 +228,7 @@ pub fn run(setup: &Setup, recorder: Option<Recorder>) -> Result<Outcome, IpcErro
         pids: vec![None; robots],
         snapshot_deposits: first_deposits,
         steps: None,
+        turns: setup.profile_turns.map(turns::Turns::new),
         deadlines: (0..robots)
             .map(|robot| Deadline {
                 robot,
@@ -344,6 +350,7 @@ impl Session<'_> {
     /// Steps the referee; a live robot whose command for the tick is not in missed it.
     fn step(&mut self) {
         let tick = self.referee.tick();
+        let stepped = tick;
         if self.liveness.awaits(tick) {
             for robot in self.liveness.waiting_on(tick) {
                 self.deadlines[robot].missed += 1;
@@ -369,6 +376,9 @@ impl Session<'_> {
             }
         }
         let now = Instant::now();
+        if let Some(turns) = &mut self.turns {
+            turns.stepped(stepped, now);
+        }
         self.steps = Some(match self.steps {
             None => (now, now, 1),
             Some((first, _, steps)) => (first, now, steps + 1),
@@ -423,6 +433,9 @@ impl Session<'_> {
         let tick = self.referee.tick();
         if self.published_tick != Some(tick) {
             self.published_tick = Some(tick);
+            if let Some(turns) = &self.turns {
+                turns.begin(tick);
+            }
             self.first_published_ns = clock::monotonic_ns();
             // The first tick's reaction is the robots' start-up: not a tick's.
             self.tick_published_ns = (tick != self.first_tick).then_some(self.first_published_ns);
@@ -574,7 +587,12 @@ impl Session<'_> {
     /// Profiles an accepted command: its flight, a late one, and the tick's reaction time
     /// once the last live robot's command for it is in.
     fn note_answer(&mut self, robot: usize, tick: u64, stamp_ns: u64) {
-        let received_ns = clock::monotonic_ns();
+        // The clock is read for the profile alone.
+        let received_ns = if profile::is_on() {
+            clock::monotonic_ns()
+        } else {
+            0
+        };
         profile::flight("command", stamp_ns, received_ns);
         let current = self.referee.tick();
         if tick < current {
@@ -630,6 +648,7 @@ impl Session<'_> {
             summary,
             interrupted: self.interrupted,
             deadlines: self.deadlines,
+            turns: self.turns,
         })
     }
 }
