@@ -97,8 +97,8 @@ pub struct Repeat {
     /// others.
     pub ticks_per_s_profiled_turns: f64,
     pub ticks_per_s_unprofiled_turns: f64,
-    /// The profile's cost, %: the median over the run's (profiled turn, unprofiled turn)
-    /// pairs.
+    /// The profile's cost, %: the median over the run's unprofiled turns, each against
+    /// the profiled turns around it.
     pub profiling_cost_pct_turn_pairs: f64,
     /// Realtime: ticks stepped without a robot's command, over every robot.
     pub missed_deadlines: u64,
@@ -148,8 +148,7 @@ pub struct Outcome {
     /// Crossing per tick over the mean raw round trip woken by events alone.
     pub crossing_over_event_round_trip: f64,
     pub profiling_overhead_pct: f64,
-    /// The same, from the run profiled by turns: each repeat's median over its
-    /// (profiled turn, unprofiled turn) pairs.
+    /// The same, from the run profiled by turns (each repeat's median over its turns).
     pub profiling_overhead_pct_by_turns: f64,
     /// The profile's cost per tick over the messages of a tick (a sensation and a
     /// command per robot).
@@ -508,7 +507,7 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         "ticks/s in-process",
         "turns: profiled ticks/s",
         "turns: unprofiled ticks/s",
-        "turns: cost % (median pair)",
+        "turns: cost %",
         "crossing µs/tick",
         "missed",
     ];
@@ -571,8 +570,8 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
          crossing / raw RT mean = \
          {crossing:.2}, / event RT mean = {event:.2}; profiling costs {pct:.1} % of \
          ticks/s, {msg:.2} µs per message (runs side by side); {turns:.1} % within one \
-         episode profiled by turns of {turn_ticks} ticks (the median over its pairs of a \
-         profiled turn and the unprofiled one after it).\n",
+         episode profiled by turns of {turn_ticks} ticks (the median over its unprofiled \
+         turns, each against the profiled turns around it).\n",
         robots = o.robots,
         policy = o.policy,
         clock = o.clock,

@@ -1,10 +1,12 @@
 //! `--profile-by-turns`: the profile on for one turn of ticks, off for the next, and what
 //! that costs, measured within one episode (see `telemetry::profile::turn_is_profiled`).
 //!
-//! Each turn's ticks and wall time are kept, and each profiled turn is compared with the
-//! unprofiled turn after it: the median over those pairs is the profile's cost. A median
-//! over pairs, not a ratio of totals, because a tick's work is lumpy: a plan of the whole
-//! team, a few hundred ms, lands in whichever turn its tick is in.
+//! Each turn's ticks and wall time are kept, and each unprofiled turn is compared with
+//! the two profiled turns around it, taken together: the median over those is the
+//! profile's cost. Around it, because an episode speeds up as its objects are deposited
+//! (a profiled turn only before would make the profile look dearer); a median, not a
+//! ratio of totals, because a tick's work is lumpy: a plan of the whole team, a few
+//! hundred ms, lands in whichever turn its tick is in.
 
 use std::time::{Duration, Instant};
 
@@ -61,13 +63,17 @@ impl Turns {
         (rate(kinds[0]), rate(kinds[1]))
     }
 
-    /// The profile's cost, %: the median over (profiled turn, the unprofiled turn after
-    /// it) of 100 · (1 − its ticks/s over the other's). `None` without a whole pair.
+    /// The profile's cost, %: the median over the unprofiled turns of 100 · (1 − the
+    /// ticks/s of the profiled turns before and after it, together, over its own).
+    /// `None` without an unprofiled turn between two profiled ones.
     pub fn median_cost_pct(&self) -> Option<f64> {
-        let mut costs: Vec<f64> = self
-            .timed
-            .chunks_exact(2)
-            .filter_map(|pair| Some(100.0 * (1.0 - rate(pair[0])? / rate(pair[1])?)))
+        let mut costs: Vec<f64> = (1..self.timed.len().saturating_sub(1))
+            .step_by(2)
+            .filter_map(|off| {
+                let (before, after) = (self.timed[off - 1], self.timed[off + 1]);
+                let around = (before.0 + after.0, before.1 + after.1);
+                Some(100.0 * (1.0 - rate(around)? / rate(self.timed[off])?))
+            })
             .collect();
         if costs.is_empty() {
             return None;
@@ -116,31 +122,48 @@ mod tests {
         assert_eq!(Turns::new(2).rates(), (None, None));
     }
 
+    /// Steps `ticks` ticks per turn, turn k's ticks each taking `tick_ms(k)` ms.
+    fn turns_of(every: u64, count: u64, tick_ms: impl Fn(u64) -> f64) -> Turns {
+        let mut turns = Turns::new(every);
+        let start = Instant::now();
+        let mut at = 0.0;
+        turns.stepped(0, start);
+        for tick in 1..every * count {
+            at += tick_ms(tick / every);
+            turns.stepped(tick, start + Duration::from_secs_f64(at / 1000.0));
+        }
+        turns
+    }
+
     #[test]
-    fn the_cost_is_the_median_over_pairs_so_one_lumpy_turn_does_not_make_it() {
-        // Pairs of 2-tick turns: 10 ms vs 10 ms (0 %), 11 vs 10 (a tenth slower: 9.1 %),
-        // and one with a 500 ms plan in the profiled turn.
-        let turns = stepped_at(
-            2,
-            &[
-                (0, 0),
-                (1, 10),
-                (2, 20),
-                (3, 30),
-                (4, 41),
-                (5, 52),
-                (6, 62),
-                (7, 72),
-                (8, 572),
-                (9, 582),
-                (10, 592),
-                (11, 602),
-            ],
-        );
-        // Pairs: (ticks 1 | 2-3): 1 tick in 10 ms vs 2 in 20 ms: 0 %; (4-5 | 6-7): 2 in
-        // 22 vs 2 in 20: 9.1 %; (8-9 | 10-11): 2 in 510 vs 2 in 20: 96 %.
+    fn a_profile_that_costs_a_tenth_is_measured_as_a_tenth() {
+        // Profiled turns (even) 10 % slower: 1.1 ms a tick against 1.0.
+        let turns = turns_of(4, 9, |turn| if turn % 2 == 0 { 1.1 } else { 1.0 });
         let cost = turns.median_cost_pct().unwrap();
-        assert!((cost - 100.0 * (1.0 - 20.0 / 22.0)).abs() < 1e-6, "{cost}");
-        assert_eq!(stepped_at(2, &[(0, 0), (1, 10)]).median_cost_pct(), None);
+        assert!((cost - 100.0 * (1.0 - 1.0 / 1.1)).abs() < 1e-6, "{cost}");
+    }
+
+    #[test]
+    fn an_episode_that_speeds_up_shows_no_cost_where_there_is_none() {
+        // Every turn a little faster than the one before, profiled or not.
+        let turns = turns_of(4, 11, |turn| 2.0 - 0.1 * turn as f64);
+        let cost = turns.median_cost_pct().unwrap();
+        assert!(cost.abs() < 0.2, "{cost}");
+        // A profiled turn against the unprofiled one after it would say 4-10 %.
+        let after =
+            |on: usize| 1.0 - rate(turns.timed[on]).unwrap() / rate(turns.timed[on + 1]).unwrap();
+        assert!((0..10).step_by(2).all(|on| after(on) > 0.04), "{turns:?}");
+    }
+
+    #[test]
+    fn one_lumpy_turn_does_not_make_the_cost() {
+        // No cost, but turn 4 (profiled) holds a 500 ms plan.
+        let turns = turns_of(4, 11, |turn| if turn == 4 { 125.0 } else { 1.0 });
+        let cost = turns.median_cost_pct().unwrap();
+        assert!(cost.abs() < 1e-6, "{cost}");
+        assert_eq!(
+            stepped_at(2, &[(0, 0), (1, 10), (2, 20)]).median_cost_pct(),
+            None
+        );
     }
 }
