@@ -196,6 +196,14 @@ fn spin_us_and_profile_are_refused_naming_flag_value_and_range() {
             "invalid value 'many' for '--spin-us <SPIN_US>': invalid digit found in string; the allowed range is [0, 100000] (see --help)",
         ),
         (
+            vec!["--id", "0", "--profile", "/tmp/thinkalike-turns-never-created", "--profile-by-turns", "2000000"],
+            "--profile-by-turns: 2000000 is outside the allowed range [1, 1000000]",
+        ),
+        (
+            vec!["--id", "0", "--profile-by-turns", "64"],
+            "the following required arguments were not provided: --profile <DIR> (see --help)",
+        ),
+        (
             vec!["--id", "0", "--profile", "/dev/null/x"],
             "--profile /dev/null/x: cannot create it: /dev/null is not a directory",
         ),

@@ -247,6 +247,30 @@ fn spin_us_is_refused_outside_its_range_naming_flag_value_and_range() {
 }
 
 #[test]
+fn profile_by_turns_is_refused_outside_its_range_or_without_a_profile() {
+    let dir = std::env::temp_dir().join(format!("ws-turns-{}", std::process::id()));
+    let dir = dir.to_str().unwrap();
+    refused(
+        &["--profile", dir, "--profile-by-turns", "0", "--check"],
+        "--profile-by-turns: 0 is outside the allowed range [1, 1000000]",
+    );
+    refused(
+        &["--profile", dir, "--profile-by-turns", "x", "--check"],
+        "invalid value 'x' for '--profile-by-turns <TICKS>': invalid digit found in string; the allowed range is [1, 1000000] (see --help)",
+    );
+    refused(
+        &["--profile-by-turns", "64", "--check"],
+        "the following required arguments were not provided: --profile <DIR> (see --help)",
+    );
+    let (code, stderr) = world_server(&["--profile", dir, "--profile-by-turns", "64", "--check"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        !std::path::Path::new(dir).exists(),
+        "a check writes no part"
+    );
+}
+
+#[test]
 fn a_profile_directory_that_cannot_be_created_is_refused_before_anything_starts() {
     let error = "--profile /dev/null/x: cannot create it: /dev/null is not a directory";
     refused(&["--profile", "/dev/null/x"], error);
