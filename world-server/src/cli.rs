@@ -91,10 +91,15 @@ pub struct Cli {
     /// `forage-lab profile DIR`, which merges a team's parts).
     #[arg(long, value_name = "DIR")]
     profile: Option<PathBuf>,
-    /// With --profile: profile turns of this many ticks, every other one (from tick 0;
-    /// the robots must be given the same), and report the ticks per second of each kind:
-    /// what the profile costs, measured within one episode.
-    #[arg(long, value_name = "TICKS", requires = "profile")]
+    /// With --profile, in lockstep: profile turns of this many ticks, every other one
+    /// (from tick 0; the robots must be given the same), and report the ticks per second
+    /// of each kind: what the profile costs, measured within one episode.
+    #[arg(
+        long,
+        value_name = "TICKS",
+        requires = "profile",
+        conflicts_with = "realtime"
+    )]
     profile_by_turns: Option<u64>,
     /// Record the episode to FILE, streamed tick by tick: every sensation as published,
     /// every command as received, the team channel (`forage-lab replay FILE` checks it,

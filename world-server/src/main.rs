@@ -118,14 +118,17 @@ fn run_meta(setup: &cli::Setup, outcome: &server::Outcome) -> RunMeta {
         .with("ticks", summary.ticks)
         .with("wall_time_s", format!("{:.3}", summary.wall_time_s))
         .with("ticks_per_s", ticks_per_s);
-    let rate = |rate: Option<f64>| rate.map_or_else(|| "-".to_owned(), |t| format!("{t:.1}"));
+    let figure = |value: Option<f64>| value.map_or_else(|| "-".to_owned(), |v| format!("{v:.1}"));
     let meta = match &outcome.turns {
         Some(turns) => {
             let (profiled, unprofiled) = turns.rates();
             meta.with("profile_by_turns", setup.profile_turns.unwrap_or_default())
-                .with("ticks_per_s_profiled_turns", rate(profiled))
-                .with("ticks_per_s_unprofiled_turns", rate(unprofiled))
-                .with("profile_cost_pct_turn_pairs", rate(turns.median_cost_pct()))
+                .with("ticks_per_s_profiled_turns", figure(profiled))
+                .with("ticks_per_s_unprofiled_turns", figure(unprofiled))
+                .with(
+                    "profile_cost_pct_turn_pairs",
+                    figure(turns.median_cost_pct()),
+                )
         }
         None => meta,
     };

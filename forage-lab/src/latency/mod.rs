@@ -241,7 +241,14 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         (run(&profiled, "p")?, Some(b))
     };
     let (profiled_turns, unprofiled_turns, turn_pairs) = if lockstep {
-        run(&by_turns, "t")?;
+        let turned = run(&by_turns, "t")?;
+        if turned.status != with_profile.status || turned.ticks != with_profile.ticks {
+            return Err(format!(
+                "the run profiled by turns ended otherwise than the profiled one ({} after {} \
+                 ticks, against {} after {}): its figures would not compare",
+                turned.status, turned.ticks, with_profile.status, with_profile.ticks
+            ));
+        }
         let turns = profile::merge(&turns_dir)?;
         let parameter = |name: &str| {
             turns

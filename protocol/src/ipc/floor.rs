@@ -94,62 +94,72 @@ pub fn ping(
             .map_err(|e| ipc_error("notify the echo")(&e))?;
         Ok(sent_ns)
     };
-    let mut heard = vec![false; echoes];
-    for tick in 0..=rounds {
-        let started = Instant::now();
-        let sent_ns = send(tick)?;
-        heard.fill(false);
-        let take_answers = |heard: &mut [bool]| -> Result<bool, IpcError> {
-            for (answers, heard) in answers.iter().zip(heard.iter_mut()) {
-                while let Some(sample) = answers
-                    .receive()
-                    .map_err(|e| ipc_error("receive an echo")(&e))?
-                {
-                    *heard |= sample.payload().stamp.tick == tick;
+    // The echoes are told to stop however the rounds end: else each would wait out its
+    // patience.
+    let mut rounds_run = || -> Result<(), IpcError> {
+        let mut heard = vec![false; echoes];
+        for tick in 0..=rounds {
+            let started = Instant::now();
+            let mut resent = started;
+            let sent_ns = send(tick)?;
+            heard.fill(false);
+            let take_answers = |heard: &mut [bool]| -> Result<bool, IpcError> {
+                for (answers, heard) in answers.iter().zip(heard.iter_mut()) {
+                    while let Some(sample) = answers
+                        .receive()
+                        .map_err(|e| ipc_error("receive an echo")(&e))?
+                    {
+                        *heard |= sample.payload().stamp.tick == tick;
+                    }
                 }
-            }
-            Ok(heard.iter().all(|&h| h))
-        };
-        if tick > 0 {
-            // Each look takes what came, until every echo answered or the spin is over.
-            let mut failed = None;
-            spin_until(spin, || {
-                any_answer()
-                    && take_answers(&mut heard).unwrap_or_else(|e| {
-                        failed = Some(e);
-                        true
-                    })
-            });
-            if let Some(e) = failed {
-                return Err(e);
-            }
-        }
-        loop {
-            if !heard.iter().all(|&h| h) {
-                answered
-                    .timed_wait(|_| {}, RETRY)
-                    .map_err(|e| ipc_error("wait for the echo")(&e))?;
-            }
-            if take_answers(&mut heard)? {
-                // Round 0 only finds the echo up.
-                if tick > 0 {
-                    round_trip(sent_ns, monotonic_ns());
-                }
-                break;
-            }
-            if started.elapsed() > PATIENCE {
-                return Err(IpcError {
-                    what: "wait for the echo".into(),
-                    detail: format!("no answer to round {tick} in {PATIENCE:?}"),
+                Ok(heard.iter().all(|&h| h))
+            };
+            if tick > 0 {
+                // Each look takes what came, until every echo answered or the spin is over.
+                let mut failed = None;
+                spin_until(spin, || {
+                    any_answer()
+                        && take_answers(&mut heard).unwrap_or_else(|e| {
+                            failed = Some(e);
+                            true
+                        })
                 });
+                if let Some(e) = failed {
+                    return Err(e);
+                }
             }
-            if tick == 0 {
-                send(0)?; // the echo may have subscribed after the first one
+            loop {
+                if !heard.iter().all(|&h| h) {
+                    answered
+                        .timed_wait(|_| {}, RETRY)
+                        .map_err(|e| ipc_error("wait for the echo")(&e))?;
+                }
+                if take_answers(&mut heard)? {
+                    // Round 0 only finds the echo up.
+                    if tick > 0 {
+                        round_trip(sent_ns, monotonic_ns());
+                    }
+                    break;
+                }
+                if started.elapsed() > PATIENCE {
+                    return Err(IpcError {
+                        what: "wait for the echo".into(),
+                        detail: format!("no answer to round {tick} in {PATIENCE:?}"),
+                    });
+                }
+                // An echo may have subscribed after the first one: sent again, at most
+                // every RETRY (each answer of an echo already up wakes the ping).
+                if tick == 0 && resent.elapsed() >= RETRY {
+                    send(0)?;
+                    resent = Instant::now();
+                }
             }
         }
-    }
-    send(STOP)?;
-    Ok(())
+        Ok(())
+    };
+    let rounds = rounds_run();
+    let stopped = send(STOP).map(|_| ());
+    rounds.and(stopped)
 }
 
 /// Answers a [`ping`] in `namespace` as robot `robot` until it says stop (or a

@@ -1,5 +1,6 @@
-//! What a profiled process records: the spans' starts and durations per thread, and a
-//! histogram per stage (span name or flight), behind one lock taken once per span.
+//! What a profiled process records: the spans' starts and durations per thread, batched
+//! per thread (the process's lock is taken once per batch), and a histogram per stage
+//! (span name or flight), built from them when the part is taken.
 
 use std::cell::{Cell, RefCell};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -144,6 +145,8 @@ impl State {
 
 static NEXT_THREAD: AtomicU32 = AtomicU32::new(0);
 static ON: AtomicBool = AtomicBool::new(false);
+/// Set once the part is taken: recording never starts again.
+static TAKEN: AtomicBool = AtomicBool::new(false);
 static GLOBAL: OnceLock<Shared> = OnceLock::new();
 
 /// The records a thread keeps before it takes the process's lock, once for all of them.
@@ -245,7 +248,7 @@ pub fn turn_is_profiled(tick: u64, every: u64) -> bool {
 /// does nothing): what `--profile-by-turns` calls at every tick. A span that started
 /// while recording is still recorded when it ends.
 pub fn set_recording(on: bool) {
-    if GLOBAL.get().is_some() {
+    if GLOBAL.get().is_some() && !TAKEN.load(Ordering::Relaxed) {
         ON.store(on, Ordering::Relaxed);
     }
 }
@@ -313,6 +316,7 @@ pub(crate) fn has_records(shared: &Shared) -> bool {
 /// thread's batch, and the others' that were full or whose threads ended (a thread still
 /// running keeps its last, unflushed records).
 pub(crate) fn take(shared: &Shared, process: &Process, meta: RunMeta) -> Part {
+    TAKEN.store(true, Ordering::Relaxed);
     ON.store(false, Ordering::Relaxed);
     flush_this_thread(shared);
     let mut state = std::mem::replace(&mut *lock(shared), State::new());
@@ -330,6 +334,8 @@ pub(crate) fn take(shared: &Shared, process: &Process, meta: RunMeta) -> Part {
 /// The tracing layer that records profile spans (install it with [`super::filter`]).
 pub struct StageLayer {
     shared: Shared,
+    /// The process's layer records only while recording is on ([`set_recording`]).
+    gated: bool,
 }
 
 impl StageLayer {
@@ -342,6 +348,7 @@ impl StageLayer {
         (
             Self {
                 shared: shared.clone(),
+                gated: true,
             },
             shared,
         )
@@ -354,6 +361,7 @@ impl StageLayer {
         (
             Self {
                 shared: shared.clone(),
+                gated: false,
             },
             shared,
         )
@@ -365,6 +373,10 @@ where
     S: Subscriber + for<'a> LookupSpan<'a>,
 {
     fn on_enter(&self, id: &Id, _ctx: Context<'_, S>) {
+        // Not entered, not recorded: `on_exit` finds no start.
+        if self.gated && !is_on() {
+            return;
+        }
         let start = monotonic_ns();
         ENTERED.with(|entered| entered.borrow_mut().push((id.into_u64(), start)));
     }
@@ -439,6 +451,8 @@ mod tests {
         );
         assert_eq!(part.spans.len(), BATCH + 5);
         assert!(!is_on(), "taking the part stops recording");
+        set_recording(true);
+        assert!(!is_on(), "for good");
     }
 
     #[test]

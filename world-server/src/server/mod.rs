@@ -350,7 +350,6 @@ impl Session<'_> {
     /// Steps the referee; a live robot whose command for the tick is not in missed it.
     fn step(&mut self) {
         let tick = self.referee.tick();
-        let stepped = tick;
         if self.liveness.awaits(tick) {
             for robot in self.liveness.waiting_on(tick) {
                 self.deadlines[robot].missed += 1;
@@ -377,7 +376,7 @@ impl Session<'_> {
         }
         let now = Instant::now();
         if let Some(turns) = &mut self.turns {
-            turns.stepped(stepped, now);
+            turns.stepped(tick, now);
         }
         self.steps = Some(match self.steps {
             None => (now, now, 1),
@@ -427,15 +426,19 @@ impl Session<'_> {
     }
 
     fn publish_sensation(&mut self) -> Result<(), IpcError> {
+        let tick = self.referee.tick();
+        let first_publication = self.published_tick != Some(tick);
+        if first_publication {
+            if let Some(turns) = &self.turns {
+                // Before the tick's first span: the whole tick is in its turn.
+                turns.begin(tick);
+            }
+        }
         let _span = profile::span("publish");
         // A re-send (housekeeping, start-up) keeps the tick's first publication as its
         // stamp: a robot that takes it late shows its whole wait.
-        let tick = self.referee.tick();
-        if self.published_tick != Some(tick) {
+        if first_publication {
             self.published_tick = Some(tick);
-            if let Some(turns) = &self.turns {
-                turns.begin(tick);
-            }
             self.first_published_ns = clock::monotonic_ns();
             // The first tick's reaction is the robots' start-up: not a tick's.
             self.tick_published_ns = (tick != self.first_tick).then_some(self.first_published_ns);

@@ -71,6 +71,11 @@ impl Turns {
             .step_by(2)
             .filter_map(|off| {
                 let (before, after) = (self.timed[off - 1], self.timed[off + 1]);
+                // Both sides, or the trend is not cancelled (a resumed episode's first
+                // turns hold no tick).
+                if before.0 == 0 || after.0 == 0 {
+                    return None;
+                }
                 let around = (before.0 + after.0, before.1 + after.1);
                 Some(100.0 * (1.0 - rate(around)? / rate(self.timed[off])?))
             })
