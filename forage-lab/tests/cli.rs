@@ -493,3 +493,38 @@ fn a_recorded_episode_replays_and_a_damaged_one_is_named_by_byte() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_latency_probe_refuses_a_bad_floor_naming_the_flag_and_the_range() {
+    let dir = out_dir("probe-flags");
+    let dir = dir.to_str().unwrap();
+    let base = [
+        "latency-probe",
+        "--namespace",
+        "probe-flags-test",
+        "--rounds",
+        "1",
+    ];
+    for (args, error) in [
+        (
+            vec!["--role", "ping", "--spin-us", "1000", "--echoes", "0"],
+            "--echoes: 0 is outside the allowed range [1, 32]",
+        ),
+        (
+            vec!["--role", "echo", "--spin-us", "1000", "--robot", "40"],
+            "--robot: 40 is outside the allowed range [0, 31]",
+        ),
+        (
+            vec!["--role", "ping", "--spin-us", "0", "--echoes", "3"],
+            "--echoes 3: a team's floor has the team's wake-up: --spin-us must be above 0",
+        ),
+    ] {
+        let mut all = base.to_vec();
+        all.extend(args);
+        all.extend(["--profile", dir]);
+        let (code, _, stderr) = forage_lab(&all);
+        assert_eq!(code, Some(2), "{all:?}: {stderr}");
+        assert_eq!(stderr.trim(), format!("forage-lab: {error}"), "{all:?}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

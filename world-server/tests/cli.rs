@@ -259,7 +259,14 @@ fn profile_by_turns_is_refused_outside_its_range_or_without_a_profile() {
         "invalid value 'x' for '--profile-by-turns <TICKS>': invalid digit found in string; the allowed range is [1, 1000000] (see --help)",
     );
     refused(
-        &["--profile", dir, "--profile-by-turns", "64", "--realtime", "--check"],
+        &[
+            "--profile",
+            dir,
+            "--profile-by-turns",
+            "64",
+            "--realtime",
+            "--check",
+        ],
         "the argument '--profile-by-turns <TICKS>' cannot be used with '--realtime' (see --help)",
     );
     refused(

@@ -242,20 +242,17 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
     };
     let (profiled_turns, unprofiled_turns, turn_pairs) = if lockstep {
         let turned = run(&by_turns, "t")?;
-        if turned.status != with_profile.status || turned.ticks != with_profile.ticks {
-            return Err(format!(
-                "the run profiled by turns ended otherwise than the profiled one ({} after {} \
-                 ticks, against {} after {}): its figures would not compare",
-                turned.status, turned.ticks, with_profile.status, with_profile.ticks
-            ));
-        }
         let turns = profile::merge(&turns_dir)?;
+        // A run that ended otherwise (a robot declared dead on a loaded host, say) is not
+        // the same episode: its figures are left out of this repeat, not the study.
+        let comparable = turned.status == with_profile.status && turned.ticks == with_profile.ticks;
         let parameter = |name: &str| {
             turns
                 .parameters
                 .iter()
                 .find(|(n, _)| n == name)
                 .and_then(|(_, v)| v.parse::<f64>().ok())
+                .filter(|_| comparable)
                 .unwrap_or(f64::NAN)
         };
         (
