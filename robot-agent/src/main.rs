@@ -215,15 +215,9 @@ impl RobotLink for IpcRobotLink {
         let stamp = newest_sample.as_ref().map(|sample| sample.payload().stamp);
         if let Some(stamp) = stamp {
             if let Some(every) = self.profile_turns {
-                profile::set_recording(profile::turn_is_profiled(stamp.tick, every));
+                profile::follow_turn(stamp.tick, every);
             }
-            // The clock is read for the profile alone.
-            let taken_ns = if profile::is_on() {
-                clock::monotonic_ns()
-            } else {
-                0
-            };
-            self.taken = Some((stamp.tick, stamp.monotonic_ns, taken_ns));
+            self.taken = Some((stamp.tick, stamp.monotonic_ns, profile::receipt_ns()));
         }
         let newest = newest_sample.map(|sample| *sample.payload());
         Ok(match (&mut self.faults, newest) {

@@ -125,10 +125,7 @@ fn run_meta(setup: &cli::Setup, outcome: &server::Outcome) -> RunMeta {
             meta.with("profile_by_turns", setup.profile_turns.unwrap_or_default())
                 .with("ticks_per_s_profiled_turns", figure(profiled))
                 .with("ticks_per_s_unprofiled_turns", figure(unprofiled))
-                .with(
-                    "profile_cost_pct_turn_pairs",
-                    figure(turns.median_cost_pct()),
-                )
+                .with("profile_cost_pct_by_turns", figure(turns.median_cost_pct()))
         }
         None => meta,
     };

@@ -24,8 +24,8 @@
 //! 5. **the same episode in-process** (`episode::run`), for what crossing processes
 //!    costs a lockstep tick: the process tick period minus the in-process one.
 //!
-//! In realtime (`--speedup`) the clock sets the tick rate, so 3 and 4 are left out and
-//! the figures of interest are the flights and each robot's deadlines.
+//! In realtime (`--speedup`) the clock sets the tick rate, so 3, 4 and 5 are left out
+//! and the figures of interest are the flights and each robot's deadlines.
 //!
 //! `--out` gets `repeat-K/` (each repeat's profile: parts, trace, latency.csv and .md),
 //! and over all repeats: `trace.json` (every process of every repeat, on the shared
@@ -98,7 +98,7 @@ pub struct Repeat {
     pub ticks_per_s_unprofiled_turns: f64,
     /// The profile's cost, %: the median over the run's unprofiled turns, each against
     /// the profiled turns around it.
-    pub profiling_cost_pct_turn_pairs: f64,
+    pub profiling_cost_pct_by_turns: f64,
     /// Realtime: ticks stepped without a robot's command, over every robot.
     pub missed_deadlines: u64,
 }
@@ -240,7 +240,7 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         let b = run(&plain, "u")?;
         (run(&profiled, "p")?, Some(b))
     };
-    let (profiled_turns, unprofiled_turns, turn_pairs) = if lockstep {
+    let (profiled_turns, unprofiled_turns, turn_cost) = if lockstep {
         let turned = run(&by_turns, "t")?;
         let turns = profile::merge(&turns_dir)?;
         // A run that ended otherwise (a robot declared dead on a loaded host, say) is not
@@ -258,7 +258,7 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         (
             parameter("ticks_per_s_profiled_turns"),
             parameter("ticks_per_s_unprofiled_turns"),
-            parameter("profile_cost_pct_turn_pairs"),
+            parameter("profile_cost_pct_by_turns"),
         )
     } else {
         (f64::NAN, f64::NAN, f64::NAN)
@@ -303,7 +303,7 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         ticks_per_s_in_process,
         ticks_per_s_profiled_turns: profiled_turns,
         ticks_per_s_unprofiled_turns: unprofiled_turns,
-        profiling_cost_pct_turn_pairs: turn_pairs,
+        profiling_cost_pct_by_turns: turn_cost,
         missed_deadlines: missed(&report),
     })
 }
@@ -347,7 +347,7 @@ fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
         crossing_over_round_trip: m(|r| r.crossing_us() / r.raw_round_trip_mean_us),
         crossing_over_event_round_trip: m(|r| r.crossing_us() / r.raw_event_round_trip_mean_us),
         profiling_overhead_pct: m(|r| 100.0 * (1.0 - r.ticks_per_s / r.ticks_per_s_unprofiled)),
-        profiling_overhead_pct_by_turns: m(|r| r.profiling_cost_pct_turn_pairs),
+        profiling_overhead_pct_by_turns: m(|r| r.profiling_cost_pct_by_turns),
         profiling_us_per_message: profiling_us / (2 * robots) as f64,
         missed_deadlines: repeats.iter().map(|r| r.missed_deadlines).sum(),
     }
@@ -396,7 +396,7 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
                 k(r.ticks_per_s_in_process),
                 k(r.ticks_per_s_profiled_turns),
                 k(r.ticks_per_s_unprofiled_turns),
-                f(r.profiling_cost_pct_turn_pairs),
+                f(r.profiling_cost_pct_by_turns),
                 f(r.crossing_us()),
                 r.missed_deadlines.to_string(),
             ]

@@ -6,6 +6,8 @@ use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
+use protocol::bounds::{within, OutOfRange};
+use protocol::limits::MAX_ROBOTS;
 use protocol::Namespace;
 use telemetry::profile;
 
@@ -131,6 +133,9 @@ pub struct Probe {
 /// `forage-lab latency-probe`: one side of the raw floor, in its own process.
 pub fn probe(probe: &Probe) -> Result<(), String> {
     let namespace = Namespace::new(&probe.namespace).map_err(|e| format!("--namespace: {e}"))?;
+    let bounded = |e: OutOfRange| e.to_string();
+    within("--echoes", probe.echoes, 1..=MAX_ROBOTS).map_err(bounded)?;
+    within("--robot", probe.robot, 0..=MAX_ROBOTS - 1).map_err(bounded)?;
     let spin = Duration::from_micros(probe.spin_us);
     let (one_way, round_trip) = match (probe.echoes > 1, probe.spin_us > 0) {
         (true, false) => {

@@ -25,7 +25,6 @@ use super::{
     spin_until, wait_for_sensation, IpcError,
 };
 use crate::clock::monotonic_ns;
-use crate::limits::MAX_ROBOTS;
 use crate::messages::{Command, Sensation};
 use crate::names::Namespace;
 use crate::Stamp;
@@ -40,7 +39,8 @@ const RETRY: Duration = Duration::from_millis(20);
 /// Runs `rounds` exchanges against `echoes` [`echo`]es in `namespace`, robots 0 to
 /// `echoes` − 1 (after a first one that waits for every echo to be up), calling
 /// `round_trip(sent_ns, answered_ns)` for each: the sensation's send time and when the
-/// last echo's answer was taken. Tells the echoes to stop at the end.
+/// last echo's answer was taken. Tells the echoes to stop at the end. `echoes` is in
+/// `1..=MAX_ROBOTS` (the caller checks its flags: `forage-lab latency-probe`).
 pub fn ping(
     namespace: &Namespace,
     rounds: u64,
@@ -48,12 +48,6 @@ pub fn ping(
     spin: Duration,
     mut round_trip: impl FnMut(u64, u64),
 ) -> Result<(), IpcError> {
-    if echoes == 0 || echoes > MAX_ROBOTS {
-        return Err(IpcError {
-            what: "--echoes".into(),
-            detail: format!("{echoes} is outside the allowed range [1, {MAX_ROBOTS}]"),
-        });
-    }
     let node = node(namespace, &namespace.world_node())?;
     let publisher = sensation_service(&node, namespace)?
         .publisher_builder()
@@ -165,21 +159,13 @@ pub fn ping(
 /// Answers a [`ping`] in `namespace` as robot `robot` until it says stop (or a
 /// SIGINT/SIGTERM, or nothing for 30 s), calling `flight(sent_ns, taken_ns)` for every
 /// sensation of a round: its stamp and when it was taken. Returns the rounds answered.
+/// `robot` is below `MAX_ROBOTS` (the caller checks its flags).
 pub fn echo(
     namespace: &Namespace,
     robot: usize,
     spin: Duration,
     mut flight: impl FnMut(u64, u64),
 ) -> Result<u64, IpcError> {
-    if robot >= MAX_ROBOTS {
-        return Err(IpcError {
-            what: "--robot".into(),
-            detail: format!(
-                "{robot} is outside the allowed range [0, {}]",
-                MAX_ROBOTS - 1
-            ),
-        });
-    }
     let node = node(namespace, &namespace.robot_node(robot))?;
     let sensations = sensation_service(&node, namespace)?
         .subscriber_builder()

@@ -43,7 +43,8 @@ use std::path::{Path, PathBuf};
 pub use part::{Deadline, Part, RunMeta};
 pub use process::{Process, PARTS_DIR, TARGET};
 pub use recorder::{
-    flight, is_on, set_recording, span, turn_is_profiled, SpanGuard, StageLayer, TURN_TICKS,
+    flight, follow_turn, is_on, receipt_ns, set_recording, span, turn_is_profiled, SpanGuard,
+    StageLayer, TURN_TICKS,
 };
 pub use report::{merge, merge_into, Report, StageStats, STAGES};
 

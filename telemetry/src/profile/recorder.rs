@@ -253,6 +253,22 @@ pub fn set_recording(on: bool) {
     }
 }
 
+/// Records, or not, as the turn of tick `tick` says (`--profile-by-turns`, turns of
+/// `every` ticks): what every process of a team calls as a tick begins.
+pub fn follow_turn(tick: u64, every: u64) {
+    set_recording(turn_is_profiled(tick, every));
+}
+
+/// The receipt time of a message, for its [`flight`]: the clock, read only while
+/// recording (0 otherwise, which `flight` ignores).
+pub fn receipt_ns() -> u64 {
+    if is_on() {
+        monotonic_ns()
+    } else {
+        0
+    }
+}
+
 /// Records a flight of `stage`: something sent (stamped) at `sent_ns` and received at
 /// `received_ns`, both `protocol::clock::monotonic_ns`. Does nothing when the process is
 /// not profiled, nor for a stamp that is not from this host's clock (zero, or later than

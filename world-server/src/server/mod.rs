@@ -590,12 +590,7 @@ impl Session<'_> {
     /// Profiles an accepted command: its flight, a late one, and the tick's reaction time
     /// once the last live robot's command for it is in.
     fn note_answer(&mut self, robot: usize, tick: u64, stamp_ns: u64) {
-        // The clock is read for the profile alone.
-        let received_ns = if profile::is_on() {
-            clock::monotonic_ns()
-        } else {
-            0
-        };
+        let received_ns = profile::receipt_ns();
         profile::flight("command", stamp_ns, received_ns);
         let current = self.referee.tick();
         if tick < current {

@@ -32,7 +32,7 @@ impl Turns {
 
     /// Tick `tick` is about to be published: records it, or not, as its turn says.
     pub fn begin(&self, tick: u64) {
-        profile::set_recording(profile::turn_is_profiled(tick, self.every));
+        profile::follow_turn(tick, self.every);
     }
 
     /// Tick `tick` was stepped at `now`: the time since the last step is its.
