@@ -10,7 +10,8 @@ use geometry::distance;
 use protocol::team::TeamGoal;
 use protocol::Role;
 
-use crate::model::{PlanAction, SweepTargets, TeamModel};
+use crate::model::{PlanAction, TeamModel};
+use crate::plan_geometry::PlanGeometry;
 
 pub const EXACT_OBJECT_LIMIT: u32 = 8;
 
@@ -28,7 +29,7 @@ pub fn optimum(model: &TeamModel) -> Option<Optimum> {
         return None;
     }
     let mut search = Search {
-        targets: SweepTargets::of(model),
+        geometry: PlanGeometry::of(model),
         best: f64::INFINITY,
         best_actions: Vec::new(),
         path: Vec::new(),
@@ -44,8 +45,8 @@ pub fn optimum(model: &TeamModel) -> Option<Optimum> {
 }
 
 struct Search {
-    /// The model's sweep targets: entities do not move, so one list serves every node.
-    targets: SweepTargets,
+    /// The model's geometry: entities do not move, so one serves every node.
+    geometry: PlanGeometry,
     best: f64,
     best_actions: Vec<PlanAction>,
     path: Vec<PlanAction>,
@@ -68,14 +69,14 @@ impl Search {
             return;
         }
         let mut actions = Vec::new();
-        model.write_actions(&self.targets, &mut actions);
+        model.write_actions(&self.geometry, &mut actions);
         for action in actions {
             // Switching back and forth only loses time; one switch per direction suffices.
             if self.path.contains(&action) && matches!(action, PlanAction::Switch { .. }) {
                 continue;
             }
             let mut next = model.clone();
-            if next.apply(&action).is_none() {
+            if next.apply_in(&self.geometry, &action).is_none() {
                 continue;
             }
             self.path.push(action);

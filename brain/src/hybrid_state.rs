@@ -24,17 +24,33 @@ pub struct HybridState {
 /// 255, far above any entity a pick radius holds), then the three role counts. Held
 /// inline up to 29 entities (every region of a plan at scale), so that a new state
 /// allocates nothing.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct StateKey(SmallVec<[u8; 32]>);
+
+/// By slice: SmallVec's own clone copies item by item, and the learner clones a key for
+/// every state it adds to its table.
+impl Clone for StateKey {
+    fn clone(&self) -> Self {
+        Self(SmallVec::from_slice(&self.0))
+    }
+}
 
 impl StateKey {
     /// Rewrites the key for entity counts `objects` and role counts `roles`, reusing its
     /// allocation (the learner rewrites one key every step).
     pub fn write(&mut self, objects: impl ExactSizeIterator<Item = u32>, roles: [u32; 3]) {
         let byte = |v: u32| v.min(255) as u8;
-        // Sized first, then filled: pushing byte by byte costs more than the bytes.
-        self.0.resize(objects.len() + roles.len(), 0);
-        for (slot, count) in self.0.iter_mut().zip(objects.chain(roles)) {
+        let entities = objects.len();
+        // Sized first (within a learning run it never changes), then filled: pushing
+        // byte by byte costs more than the bytes.
+        if self.0.len() != entities + roles.len() {
+            self.0.resize(entities + roles.len(), 0);
+        }
+        let (counts, tail) = self.0.split_at_mut(entities);
+        for (slot, count) in counts.iter_mut().zip(objects) {
+            *slot = byte(count);
+        }
+        for (slot, count) in tail.iter_mut().zip(roles) {
             *slot = byte(count);
         }
     }

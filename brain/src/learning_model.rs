@@ -7,15 +7,18 @@ use std::rc::Rc;
 use protocol::Role;
 
 use crate::hybrid_state::StateKey;
-use crate::model::{PlanAction, SweepTargets, TeamModel};
+use crate::model::{PlanAction, TeamModel};
+use crate::plan_geometry::PlanGeometry;
 use crate::q_learning::Environment;
 
-/// The team model with its reward scale and its sweep targets (computed once).
+/// The team model with its reward scale and its geometry (computed once).
 #[derive(Clone)]
 pub struct ScaledModel {
     model: TeamModel,
     scale: f64,
-    targets: Rc<SweepTargets>,
+    geometry: Rc<PlanGeometry>,
+    /// The model is complete: known after each step, asked several times a step.
+    complete: bool,
 }
 
 impl ScaledModel {
@@ -23,32 +26,33 @@ impl ScaledModel {
     /// object collected alone by the first robot able to), an upper estimate of any
     /// sensible plan's objective.
     pub fn whole(model: &TeamModel) -> Self {
-        let targets = SweepTargets::of(model);
-        let scale = naive(model, &targets).objective().max(1.0);
+        let geometry = PlanGeometry::of(model);
+        let scale = naive(model, &geometry).objective().max(1.0);
         Self {
             model: model.clone(),
             scale,
-            targets: Rc::new(targets),
+            geometry: Rc::new(geometry),
+            complete: model.is_complete(),
         }
     }
 }
 
 /// `model` after the naive plan: every entity collected by whoever can, switching
 /// flexible sweepers to pickers.
-fn naive(model: &TeamModel, targets: &SweepTargets) -> TeamModel {
+fn naive(model: &TeamModel, geometry: &PlanGeometry) -> TeamModel {
     let mut naive = model.clone();
-    complete_naively(&mut naive, targets);
+    complete_naively(&mut naive, geometry);
     naive
 }
 
 /// Completes `model` the naive way: the first collect possible, or else a flexible
 /// sweeper's switch to picking, until nothing is left or nothing is possible. Returns the
 /// actions taken.
-pub fn complete_naively(model: &mut TeamModel, targets: &SweepTargets) -> Vec<PlanAction> {
+pub fn complete_naively(model: &mut TeamModel, geometry: &PlanGeometry) -> Vec<PlanAction> {
     let mut taken = Vec::new();
     let mut actions = Vec::new();
     while !model.is_complete() {
-        model.write_actions(targets, &mut actions);
+        model.write_actions(geometry, &mut actions);
         let Some(action) = actions.iter().copied().find(|a| {
             matches!(
                 a,
@@ -57,7 +61,7 @@ pub fn complete_naively(model: &mut TeamModel, targets: &SweepTargets) -> Vec<Pl
         }) else {
             break;
         };
-        model.apply(&action);
+        model.apply_in(geometry, &action);
         taken.push(action);
     }
     taken
@@ -70,14 +74,14 @@ impl Environment for ScaledModel {
         self.model.write_key(key);
     }
     fn write_actions(&self, actions: &mut Vec<PlanAction>) {
-        self.model.write_actions(&self.targets, actions);
+        self.model.write_actions(&self.geometry, actions);
     }
     fn step(&mut self, action: PlanAction) -> f64 {
-        self.model
-            .apply(&action)
-            .map_or(-1e3, |outcome| outcome.reward / self.scale)
+        let outcome = self.model.apply_in(&self.geometry, &action);
+        self.complete = self.model.is_complete();
+        outcome.map_or(-1e3, |outcome| outcome.reward / self.scale)
     }
     fn is_terminal(&self) -> bool {
-        self.model.is_complete()
+        self.complete
     }
 }

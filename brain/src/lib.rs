@@ -14,6 +14,8 @@
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
 //! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
 //!   and rewards as the negative increase of the team objective.
+//! - [`plan_geometry`]: what follows from the model's fixed entity positions (sweep
+//!   targets, drop trips), computed once per plan.
 //! - [`q_table`]: DP's Q table, Q(s, a) and the visit counts, looked up without
 //!   allocating.
 //! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
@@ -41,6 +43,7 @@ pub mod object_memory;
 pub mod perception;
 pub mod pipeline;
 pub mod plan;
+pub mod plan_geometry;
 pub mod q_learning;
 pub mod q_table;
 pub mod regions;

@@ -13,6 +13,7 @@ use protocol::team::TeamGoal;
 use protocol::{Capability, Role};
 
 use crate::hybrid_state::{HybridState, StateKey};
+use crate::plan_geometry::{DropTrip, PlanGeometry};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelRobot {
@@ -178,32 +179,89 @@ pub struct SweepModel {
 /// How many nearest entities a sweep may target; more would only slow learning down.
 const SWEEP_TARGETS: usize = 3;
 
-/// Each entity's candidate sweep targets: every other entity within the longest push,
-/// nearest first (ties by index). A sweep may target the first [`SWEEP_TARGETS`] of them
-/// that still hold objects. Entities do not move in the model (a sweep empties one and
-/// grows another in place), so the list is computed once per plan, not once per step.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct SweepTargets {
-    nearest: Vec<Vec<usize>>,
+/// The entities that still hold objects, as bit masks of 64 entities each. Built and
+/// read without a branch per entity: which entities are left is what a learner's step
+/// cannot predict, and [`TeamModel::write_actions`] asks it of every entity at every step.
+struct LiveEntities {
+    /// Entities 0..64 (every model a learner steps through), then 64 at a time.
+    masks: (u64, Vec<u64>),
+    count: usize,
 }
 
-impl SweepTargets {
-    pub fn of(model: &TeamModel) -> Self {
-        let entities = &model.entities;
-        let nearest = entities
-            .iter()
-            .enumerate()
-            .map(|(from, here)| {
-                let mut others: Vec<(f64, usize)> = (0..entities.len())
-                    .filter(|&e| e != from)
-                    .map(|e| (distance(here.position, entities[e].position), e))
-                    .filter(|&(d, _)| d <= model.params.max_push)
-                    .collect();
-                others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                others.into_iter().map(|(_, e)| e).collect()
-            })
-            .collect();
-        Self { nearest }
+impl LiveEntities {
+    fn of(entities: &[ModelEntity]) -> Self {
+        let mask = |chunk: &[ModelEntity]| {
+            let bit = |(i, e): (usize, &ModelEntity)| u64::from(e.count > 0) << i;
+            chunk
+                .iter()
+                .enumerate()
+                .map(bit)
+                .fold(0, |mask, bit| mask | bit)
+        };
+        let mut chunks = entities.chunks(64);
+        let low = chunks.next().map_or(0, mask);
+        let high: Vec<u64> = chunks.map(mask).collect();
+        let count = low.count_ones() + high.iter().map(|m| m.count_ones()).sum::<u32>();
+        Self {
+            masks: (low, high),
+            count: count as usize,
+        }
+    }
+
+    fn mask(&self, chunk: usize) -> u64 {
+        match chunk {
+            0 => self.masks.0,
+            _ => self.masks.1[chunk - 1],
+        }
+    }
+
+    fn is_live(&self, entity: usize) -> bool {
+        self.mask(entity / 64) >> (entity % 64) & 1 == 1
+    }
+
+    /// The live entities in increasing order.
+    fn iter(&self) -> LiveIter<'_> {
+        LiveIter {
+            live: self,
+            chunk: 0,
+            rest: self.masks.0,
+        }
+    }
+
+    /// The first live entities of `candidates`, in their order, into `out`; returns how
+    /// many. Each candidate is written and kept only if live, rather than tested first.
+    fn first_live(&self, candidates: &[usize], out: &mut [usize]) -> usize {
+        let mut found = 0;
+        for &candidate in candidates {
+            out[found] = candidate;
+            found += usize::from(self.is_live(candidate));
+            if found == out.len() {
+                break;
+            }
+        }
+        found
+    }
+}
+
+struct LiveIter<'l> {
+    live: &'l LiveEntities,
+    chunk: usize,
+    rest: u64,
+}
+
+impl Iterator for LiveIter<'_> {
+    type Item = usize;
+    fn next(&mut self) -> Option<usize> {
+        while self.rest == 0 {
+            self.chunk += 1;
+            if self.chunk > self.live.masks.1.len() {
+                return None;
+            }
+            self.rest = self.live.mask(self.chunk);
+        }
+        let bit = self.rest.trailing_zeros() as usize;
+        self.rest &= self.rest - 1;
+        Some(self.chunk * 64 + bit)
     }
 }
 
@@ -246,13 +304,9 @@ impl TeamModel {
     }
 
     /// Every action possible in the current state, in a fixed order, into `actions`
-    /// (cleared first), with this model's sweep targets computed beforehand.
-    pub fn write_actions(&self, targets: &SweepTargets, actions: &mut Vec<PlanAction>) {
-        debug_assert_eq!(
-            targets.nearest.len(),
-            self.entities.len(),
-            "another model's"
-        );
+    /// (cleared first), with this model's geometry computed beforehand.
+    pub fn write_actions(&self, geometry: &PlanGeometry, actions: &mut Vec<PlanAction>) {
+        debug_assert_eq!(geometry.entities(), self.entities.len(), "another model's");
         actions.clear();
         let mut has = [false; 3];
         let mut flexible = [false; 3];
@@ -260,31 +314,27 @@ impl TeamModel {
             has[robot.role.index()] = true;
             flexible[robot.role.index()] |= robot.capability == Capability::SweepOrPick1;
         }
-        let is_live = |e: usize| self.entities[e].count > 0;
-        let mut live_count = 0;
+        let live = LiveEntities::of(&self.entities);
+        // Sized once: the pushes below then never reallocate.
+        actions.reserve(live.count * (2 + SWEEP_TARGETS) + 2);
         for role in [Role::P2, Role::P1] {
             if has[role.index()] {
-                let live = (0..self.entities.len()).filter(|&e| is_live(e));
-                actions.extend(live.map(|entity| PlanAction::Collect { entity, role }));
+                for entity in live.iter() {
+                    actions.push(PlanAction::Collect { entity, role });
+                }
             }
         }
-        for from in (0..self.entities.len()).filter(|&e| is_live(e)) {
-            live_count += 1;
-            if has[Role::S.index()] {
-                let to = targets.nearest[from]
-                    .iter()
-                    .copied()
-                    .filter(|&e| is_live(e));
-                actions.extend(
-                    to.take(SWEEP_TARGETS)
-                        .map(|to| PlanAction::Sweep { from, to }),
-                );
+        if has[Role::S.index()] {
+            for from in live.iter() {
+                let mut to = [0; SWEEP_TARGETS];
+                let found = live.first_live(geometry.sweep_targets(from), &mut to);
+                actions.extend(to[..found].iter().map(|&to| PlanAction::Sweep { from, to }));
             }
         }
         if flexible[Role::S.index()] {
             actions.push(PlanAction::Switch { to: Role::P1 });
         }
-        if flexible[Role::P1.index()] && live_count >= 2 {
+        if flexible[Role::P1.index()] && live.count >= 2 {
             actions.push(PlanAction::Switch { to: Role::S });
         }
     }
@@ -311,20 +361,6 @@ impl TeamModel {
             })
     }
 
-    /// Where a robot drops: on the deposit zone's edge towards `from`.
-    fn drop_point(&self, from: Point) -> Point {
-        let p = &self.params;
-        let d = distance(from, p.deposit);
-        if d <= p.deposit_radius * 0.5 {
-            return from;
-        }
-        let k = (d - p.deposit_radius * 0.5) / d;
-        [
-            from[0] + (p.deposit[0] - from[0]) * k,
-            from[1] + (p.deposit[1] - from[1]) * k,
-        ]
-    }
-
     /// Executes `action` (EX) and returns what it did, with its reward (RS), or None if
     /// the action is not possible now.
     pub fn apply(&mut self, action: &PlanAction) -> Option<Outcome> {
@@ -332,11 +368,30 @@ impl TeamModel {
         self.apply_by(robot, action)
     }
 
+    /// [`TeamModel::apply`] with this model's geometry computed beforehand (the same
+    /// outcome, bit for bit, without computing it again).
+    pub fn apply_in(&mut self, geometry: &PlanGeometry, action: &PlanAction) -> Option<Outcome> {
+        debug_assert_eq!(geometry.entities(), self.entities.len(), "another model's");
+        let robot = self.performer(action)?;
+        self.execute(robot, action, |_, entity| geometry.drop_trip(entity))
+    }
+
     /// Executes `action` by robot `robot`, whatever its load (for a rescheduled plan).
     pub fn apply_by(&mut self, robot: usize, action: &PlanAction) -> Option<Outcome> {
+        self.execute(robot, action, |model, entity| {
+            DropTrip::from(model.entities[entity].position, &model.params)
+        })
+    }
+
+    fn execute(
+        &mut self,
+        robot: usize,
+        action: &PlanAction,
+        drop_trip: impl FnOnce(&Self, usize) -> DropTrip,
+    ) -> Option<Outcome> {
         let before = self.objective();
         let (start, end, cost, travelled) = match *action {
-            PlanAction::Collect { entity, role } => self.collect(robot, entity, role)?,
+            PlanAction::Collect { entity, role } => self.collect(robot, entity, role, drop_trip)?,
             PlanAction::Sweep { from, to } => self.sweep(robot, from, to)?,
             PlanAction::Switch { to } => {
                 let r = &mut self.robots[robot];
@@ -362,26 +417,32 @@ impl TeamModel {
         })
     }
 
-    fn collect(&mut self, robot: usize, entity: usize, role: Role) -> Option<(f64, f64, f64, f64)> {
-        let target = self.entities.get(entity).filter(|e| e.count > 0)?.clone();
-        let p = self.params.clone();
+    fn collect(
+        &mut self,
+        robot: usize,
+        entity: usize,
+        role: Role,
+        drop_trip: impl FnOnce(&Self, usize) -> DropTrip,
+    ) -> Option<(f64, f64, f64, f64)> {
+        let target = self.entities.get(entity).filter(|e| e.count > 0)?;
+        let (position, count, ready_at) = (target.position, target.count, target.ready_at);
+        let trip = drop_trip(self, entity);
+        let p = &self.params;
         let r = &self.robots[robot];
-        let to_entity = distance(r.position, target.position);
-        let drop_at = self.drop_point(target.position);
-        let back = distance(target.position, drop_at);
-        let arrive = (r.busy_until + to_entity / p.speed).max(target.ready_at);
-        let end = arrive + p.pick_time + back / p.speed + p.drop_time;
+        let to_entity = distance(r.position, position);
+        let arrive = (r.busy_until + to_entity / p.speed).max(ready_at);
+        let end = arrive + p.pick_time + trip.back / p.speed + p.drop_time;
         let start = r.busy_until;
-        self.entities[entity].count -= (role.capacity() as u32).min(target.count);
-        self.robots[robot].position = drop_at;
-        Some((start, end, end - start, to_entity + back))
+        self.entities[entity].count -= (role.capacity() as u32).min(count);
+        self.robots[robot].position = trip.at;
+        Some((start, end, end - start, to_entity + trip.back))
     }
 
     fn sweep(&mut self, robot: usize, from: usize, to: usize) -> Option<(f64, f64, f64, f64)> {
         if from == to || self.entities.get(from)?.count == 0 || self.entities.get(to)?.count == 0 {
             return None;
         }
-        let p = self.params.clone();
+        let p = &self.params;
         let (a, b) = (self.entities[from].position, self.entities[to].position);
         let (line_up, stop) = p.sweep_geometry.path(a, b);
         let r = &self.robots[robot];
@@ -392,12 +453,13 @@ impl TeamModel {
         let back_off = distance(stop, p.sweep_geometry.leave(a, b));
         // From standstill to standstill over a short way: half the top speed on average.
         let end = landed + 2.0 * back_off / p.speed;
+        let left_at = p.sweep_geometry.leave(a, b);
         let moved = self.entities[from].count;
         self.entities[from].count = 0;
         let target = &mut self.entities[to];
         target.count += moved;
         target.ready_at = target.ready_at.max(landed);
-        self.robots[robot].position = p.sweep_geometry.leave(a, b);
+        self.robots[robot].position = left_at;
         Some((start, end, end - start, approach + push + back_off))
     }
 }
@@ -475,7 +537,7 @@ pub(crate) mod tests {
 
     fn actions_of(m: &TeamModel) -> Vec<PlanAction> {
         let mut actions = Vec::new();
-        m.write_actions(&SweepTargets::of(m), &mut actions);
+        m.write_actions(&PlanGeometry::of(m), &mut actions);
         actions
     }
 
@@ -507,6 +569,40 @@ pub(crate) mod tests {
             entity: 0,
             role: Role::P1
         }));
+    }
+
+    #[test]
+    fn actions_list_the_live_entities_in_order_beyond_64_entities() {
+        // 150 entities 1 m apart in a row, every third one empty: three masks of them.
+        let entities: Vec<(Point, u32)> = (0..150)
+            .map(|e| ([e as f64, 5.0], u32::from(e % 3 != 0)))
+            .collect();
+        let m = model(
+            &[(Capability::P2, Role::P2), (Capability::S, Role::S)],
+            &entities,
+        );
+        let live: Vec<usize> = (0..150).filter(|e| e % 3 != 0).collect();
+        let actions = actions_of(&m);
+        let collects: Vec<usize> = actions
+            .iter()
+            .filter_map(|a| match *a {
+                PlanAction::Collect { entity, .. } => Some(entity),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(collects, live);
+        // Each live entity is swept onto its nearest live neighbours, at most three.
+        let onto = |from: usize| -> Vec<usize> {
+            let sweeps = actions.iter().filter_map(|a| match *a {
+                PlanAction::Sweep { from: f, to } if f == from => Some(to),
+                _ => None,
+            });
+            sweeps.collect()
+        };
+        assert_eq!(onto(1), vec![2, 4, 5]);
+        assert_eq!(onto(100), vec![101, 98, 97], "ties by index");
+        assert_eq!(onto(149), vec![148, 146, 145]);
+        assert!(onto(0).is_empty(), "an empty entity is not swept");
     }
 
     #[test]

@@ -20,9 +20,7 @@ use crate::q_table::RowId;
 /// A learning environment: the internal model pseudo-actions run in.
 ///
 /// The key and the actions are written into buffers the learner keeps, so that a step
-/// allocates nothing. Within one learning run the actions a state offers must follow from
-/// its key alone: once the learner has seen a state it takes the actions from the state's
-/// row (debug builds check that they agree).
+/// allocates nothing.
 pub trait Environment: Clone {
     type Key: Clone + Eq + Hash + Default;
     type Action: Copy + Eq;
@@ -212,7 +210,6 @@ pub fn learn<E: Environment>(
 ) -> Learned<E::Action> {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut scratch = Scratch::new(config.alpha);
-    table.begin_run();
     let began = Instant::now();
     let mut best = Learned {
         best_actions: Vec::new(),
@@ -242,23 +239,16 @@ pub fn learn<E: Environment>(
     best
 }
 
-/// The row of the state `key` and its actions, into `actions`.
+/// The state's key into `key`, its actions into `actions`, and its row.
 fn find<E: Environment>(
     env: &E,
-    table: &mut QTable<E::Key, E::Action>,
-    key: &E::Key,
+    table: &QTable<E::Key, E::Action>,
+    key: &mut E::Key,
     actions: &mut Vec<E::Action>,
 ) -> Option<RowId> {
-    let row = table.find(key, actions, |offered| env.write_actions(offered));
-    if cfg!(debug_assertions) && row.is_some() {
-        let mut offered = Vec::new();
-        env.write_actions(&mut offered);
-        assert!(
-            offered == *actions,
-            "Environment contract: a state's actions follow from its key within a run"
-        );
-    }
-    row
+    env.write_key(key);
+    env.write_actions(actions);
+    table.row(key)
 }
 
 fn episode<E: Environment>(
@@ -273,8 +263,7 @@ fn episode<E: Environment>(
     let mut taken = Vec::new();
     let mut total = 0.0;
     let s = scratch;
-    env.write_key(&mut s.key);
-    let mut row = find(&env, table, &s.key, &mut s.actions);
+    let mut row = find(&env, table, &mut s.key, &mut s.actions);
     while !env.is_terminal() && taken.len() < config.max_steps {
         if s.actions.is_empty() {
             break;
@@ -291,13 +280,12 @@ fn episode<E: Environment>(
         let (next, mut next_row) = if env.is_terminal() {
             (0.0, None)
         } else {
-            env.write_key(&mut s.next_key);
-            let next_row = find(&env, table, &s.next_key, &mut s.next_actions);
+            let next_row = find(&env, table, &mut s.next_key, &mut s.next_actions);
             (table.value_of(next_row, &s.next_actions), next_row)
         };
         let target = reward + config.gamma * next;
         let alpha = |n| s.alpha(config.alpha, n);
-        let updated = table.update(&s.key, row, &s.actions, chosen, target, alpha);
+        let updated = table.update(&s.key, row, (&s.actions, chosen), target, alpha);
         if next_row.is_none() && s.next_key == s.key && !env.is_terminal() {
             next_row = Some(updated); // back in the state whose row was just made
         }

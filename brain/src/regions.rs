@@ -139,8 +139,8 @@ pub fn learn_by_region(model: &TeamModel, config: &LearningConfig) -> Learned<Pl
 /// model as the team stands, completed, and its actions taken in `team`.
 fn complete_naively(team: &mut TeamModel, region: &[usize], actions: &mut Vec<PlanAction>) {
     let mut model = region_model(team, region);
-    let targets = crate::model::SweepTargets::of(&model);
-    for action in crate::learning_model::complete_naively(&mut model, &targets) {
+    let geometry = crate::plan_geometry::PlanGeometry::of(&model);
+    for action in crate::learning_model::complete_naively(&mut model, &geometry) {
         let action = to_whole(action, region);
         if team.apply(&action).is_some() {
             actions.push(action);
