@@ -14,6 +14,8 @@
 //! - [`hybrid_state`]: the hybrid state s̃ = [o, e] of eq. 5, with a compact key.
 //! - [`model`]: EX and RS at the planning stage — the team model pseudo-actions run in,
 //!   and rewards as the negative increase of the team objective.
+//! - [`action_space`]: the pseudo-actions possible in a state of the model, in their
+//!   fixed order.
 //! - [`plan_geometry`]: what follows from the model's fixed entity positions (sweep
 //!   targets, drop trips), computed once per plan.
 //! - [`q_table`]: DP's Q table, Q(s, a) and the visit counts, looked up without
@@ -34,6 +36,7 @@
 //!   instances, to measure the Q-learning gap.
 //! - [`pipeline`]: ES → NP → DP in one call.
 
+pub mod action_space;
 pub mod exact;
 pub mod hybrid_state;
 pub mod learning_model;
