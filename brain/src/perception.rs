@@ -156,9 +156,11 @@ fn train(
 /// index on ties).
 fn winner(neurons: &[Vector3<f64>], x: &Vector3<f64>) -> usize {
     let mut best = 0;
+    let mut best_dot = neurons[0].dot(x);
     for (j, w) in neurons.iter().enumerate().skip(1) {
-        if w.dot(x) > neurons[best].dot(x) {
-            best = j;
+        let dot = w.dot(x);
+        if dot > best_dot {
+            (best, best_dot) = (j, dot);
         }
     }
     best
