@@ -137,3 +137,149 @@ impl Iterator for LiveIter<'_> {
         Some(self.chunk * 64 + bit)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::model;
+    use geometry::Point;
+    use proptest::prelude::*;
+
+    fn actions_of(m: &TeamModel) -> Vec<PlanAction> {
+        let mut actions = Vec::new();
+        write(m, &PlanGeometry::of(m), &mut actions);
+        actions
+    }
+
+    #[test]
+    fn actions_follow_roles_and_capabilities() {
+        let m = model(
+            &[
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+            ],
+            &[([8.0, 5.0], 1), ([2.0, 5.0], 2)],
+        );
+        let actions = actions_of(&m);
+        assert!(actions.contains(&PlanAction::Collect {
+            entity: 1,
+            role: Role::P2
+        }));
+        assert!(!actions
+            .iter()
+            .any(|a| matches!(a, PlanAction::Collect { role: Role::P1, .. })));
+        assert!(actions.contains(&PlanAction::Sweep { from: 0, to: 1 }));
+        assert!(actions.contains(&PlanAction::Switch { to: Role::P1 }));
+        let mut switched = m.clone();
+        switched
+            .apply(&PlanAction::Switch { to: Role::P1 })
+            .unwrap();
+        assert_eq!(switched.state().roles, [1, 1, 0]);
+        assert!(actions_of(&switched).contains(&PlanAction::Collect {
+            entity: 0,
+            role: Role::P1
+        }));
+    }
+
+    #[test]
+    fn actions_list_the_live_entities_in_order_beyond_64_entities() {
+        // 150 entities 1 m apart in a row, every third one empty: three masks of them.
+        let entities: Vec<(Point, u32)> = (0..150)
+            .map(|e| ([e as f64, 5.0], u32::from(e % 3 != 0)))
+            .collect();
+        let m = model(
+            &[(Capability::P2, Role::P2), (Capability::S, Role::S)],
+            &entities,
+        );
+        let live: Vec<usize> = (0..150).filter(|e| e % 3 != 0).collect();
+        let actions = actions_of(&m);
+        let collects: Vec<usize> = actions
+            .iter()
+            .filter_map(|a| match *a {
+                PlanAction::Collect { entity, .. } => Some(entity),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(collects, live);
+        // Each live entity is swept onto its nearest live neighbours, at most three.
+        let onto = |from: usize| -> Vec<usize> {
+            let sweeps = actions.iter().filter_map(|a| match *a {
+                PlanAction::Sweep { from: f, to } if f == from => Some(to),
+                _ => None,
+            });
+            sweeps.collect()
+        };
+        assert_eq!(onto(1), vec![2, 4, 5]);
+        assert_eq!(onto(100), vec![101, 98, 97], "ties by index");
+        assert_eq!(onto(149), vec![148, 146, 145]);
+        assert!(onto(0).is_empty(), "an empty entity is not swept");
+    }
+
+    /// The listing as it was written before the bit masks: every entity tested in turn.
+    fn listed_entity_by_entity(m: &TeamModel, geometry: &PlanGeometry) -> Vec<PlanAction> {
+        let mut actions = Vec::new();
+        let has = |role: Role| m.robots.iter().any(|r| r.role == role);
+        let flexible = |role: Role| {
+            let flexible = |r: &&crate::model::ModelRobot| r.capability == Capability::SweepOrPick1;
+            m.robots.iter().filter(flexible).any(|r| r.role == role)
+        };
+        let is_live = |e: usize| m.entities[e].count > 0;
+        let live: Vec<usize> = (0..m.entities.len()).filter(|&e| is_live(e)).collect();
+        for role in [Role::P2, Role::P1] {
+            if has(role) {
+                actions.extend(
+                    live.iter()
+                        .map(|&entity| PlanAction::Collect { entity, role }),
+                );
+            }
+        }
+        if has(Role::S) {
+            for &from in &live {
+                let to = geometry
+                    .sweep_targets(from)
+                    .iter()
+                    .copied()
+                    .filter(|&e| is_live(e));
+                actions.extend(
+                    to.take(SWEEP_TARGETS)
+                        .map(|to| PlanAction::Sweep { from, to }),
+                );
+            }
+        }
+        if flexible(Role::S) {
+            actions.push(PlanAction::Switch { to: Role::P1 });
+        }
+        if flexible(Role::P1) && live.len() >= 2 {
+            actions.push(PlanAction::Switch { to: Role::S });
+        }
+        actions
+    }
+
+    fn capability_and_role() -> impl Strategy<Value = (Capability, Role)> {
+        prop_oneof![
+            Just((Capability::P2, Role::P2)),
+            Just((Capability::P1, Role::P1)),
+            Just((Capability::S, Role::S)),
+            Just((Capability::SweepOrPick1, Role::S)),
+            Just((Capability::SweepOrPick1, Role::P1)),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn the_listing_is_the_entity_by_entity_one(
+            robots in proptest::collection::vec(capability_and_role(), 1..6),
+            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..3), 0..150),
+            max_push in 0.5f64..30.0,
+        ) {
+            let entities: Vec<(Point, u32)> =
+                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
+            let mut m = model(&robots, &entities);
+            m.params.max_push = max_push;
+            let geometry = PlanGeometry::of(&m);
+            let mut actions = Vec::new();
+            write(&m, &geometry, &mut actions);
+            prop_assert_eq!(actions, listed_entity_by_entity(&m, &geometry));
+        }
+    }
+}

@@ -10,6 +10,7 @@ use geometry::distance;
 use protocol::team::TeamGoal;
 use protocol::Role;
 
+use crate::action_space;
 use crate::model::{PlanAction, TeamModel};
 use crate::plan_geometry::PlanGeometry;
 
@@ -69,14 +70,17 @@ impl Search {
             return;
         }
         let mut actions = Vec::new();
-        model.write_actions(&self.geometry, &mut actions);
+        action_space::write(model, &self.geometry, &mut actions);
         for action in actions {
             // Switching back and forth only loses time; one switch per direction suffices.
             if self.path.contains(&action) && matches!(action, PlanAction::Switch { .. }) {
                 continue;
             }
             let mut next = model.clone();
-            if next.apply_in(&self.geometry, &action).is_none() {
+            if next
+                .apply_with_drops(self.geometry.drop_trips(), &action)
+                .is_none()
+            {
                 continue;
             }
             self.path.push(action);

@@ -6,6 +6,7 @@ use std::rc::Rc;
 
 use protocol::Role;
 
+use crate::action_space;
 use crate::hybrid_state::StateKey;
 use crate::model::{PlanAction, TeamModel};
 use crate::plan_geometry::PlanGeometry;
@@ -52,7 +53,7 @@ pub fn complete_naively(model: &mut TeamModel, geometry: &PlanGeometry) -> Vec<P
     let mut taken = Vec::new();
     let mut actions = Vec::new();
     while !model.is_complete() {
-        model.write_actions(geometry, &mut actions);
+        action_space::write(model, geometry, &mut actions);
         let Some(action) = actions.iter().copied().find(|a| {
             matches!(
                 a,
@@ -61,7 +62,7 @@ pub fn complete_naively(model: &mut TeamModel, geometry: &PlanGeometry) -> Vec<P
         }) else {
             break;
         };
-        model.apply_in(geometry, &action);
+        model.apply_with_drops(geometry.drop_trips(), &action);
         taken.push(action);
     }
     taken
@@ -74,10 +75,12 @@ impl Environment for ScaledModel {
         self.model.write_key(key);
     }
     fn write_actions(&self, actions: &mut Vec<PlanAction>) {
-        self.model.write_actions(&self.geometry, actions);
+        action_space::write(&self.model, &self.geometry, actions);
     }
     fn step(&mut self, action: PlanAction) -> f64 {
-        let outcome = self.model.apply_in(&self.geometry, &action);
+        let outcome = self
+            .model
+            .apply_with_drops(self.geometry.drop_trips(), &action);
         self.complete = self.model.is_complete();
         outcome.map_or(-1e3, |outcome| outcome.reward / self.scale)
     }

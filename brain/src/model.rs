@@ -12,9 +12,7 @@ use geometry::{distance, Point};
 use protocol::team::TeamGoal;
 use protocol::{Capability, Role};
 
-use crate::action_space;
 use crate::hybrid_state::{HybridState, StateKey};
-use crate::plan_geometry::{DropTrip, PlanGeometry};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelRobot {
@@ -68,6 +66,35 @@ impl ModelParams {
             pick_time: 1.0,
             drop_time: 0.5,
             switch_time: 2.0,
+        }
+    }
+}
+
+/// Where a robot that collected an entity drops the load, and the way there from the
+/// entity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DropTrip {
+    pub at: Point,
+    pub back: f64,
+}
+
+impl ModelParams {
+    /// The drop trip from an entity at `from`: to half the deposit zone's radius from its
+    /// centre, towards the entity (or nowhere, if the entity lies that close already).
+    pub fn drop_trip(&self, from: Point) -> DropTrip {
+        let d = distance(from, self.deposit);
+        let at = if d <= self.deposit_radius * 0.5 {
+            from
+        } else {
+            let k = (d - self.deposit_radius * 0.5) / d;
+            [
+                from[0] + (self.deposit[0] - from[0]) * k,
+                from[1] + (self.deposit[1] - from[1]) * k,
+            ]
+        };
+        DropTrip {
+            at,
+            back: distance(from, at),
         }
     }
 }
@@ -215,13 +242,6 @@ impl TeamModel {
         key.write(self.entities.iter().map(|e| e.count), self.role_counts());
     }
 
-    /// Every action possible in the current state, in a fixed order
-    /// ([`crate::action_space`]), into `actions` (cleared first), with this model's
-    /// geometry computed beforehand.
-    pub fn write_actions(&self, geometry: &PlanGeometry, actions: &mut Vec<PlanAction>) {
-        action_space::write(self, geometry, actions);
-    }
-
     /// The robot that takes an action of `role`: the one free first, ties by id. For a
     /// switch, the flexible robot in the other role.
     fn performer(&self, action: &PlanAction) -> Option<usize> {
@@ -251,18 +271,19 @@ impl TeamModel {
         self.apply_by(robot, action)
     }
 
-    /// [`TeamModel::apply`] with this model's geometry computed beforehand (the same
-    /// outcome, bit for bit, without computing it again).
-    pub fn apply_in(&mut self, geometry: &PlanGeometry, action: &PlanAction) -> Option<Outcome> {
-        debug_assert_eq!(geometry.entities(), self.entities.len(), "another model's");
+    /// [`TeamModel::apply`] with every entity's drop trip computed beforehand
+    /// ([`ModelParams::drop_trip`], in entity order: see `crate::plan_geometry`), the
+    /// same outcome bit for bit without computing the trip again.
+    pub fn apply_with_drops(&mut self, drops: &[DropTrip], action: &PlanAction) -> Option<Outcome> {
+        debug_assert_eq!(drops.len(), self.entities.len(), "another model's");
         let robot = self.performer(action)?;
-        self.execute(robot, action, |_, entity| geometry.drop_trip(entity))
+        self.execute(robot, action, |_, entity| drops[entity])
     }
 
     /// Executes `action` by robot `robot`, whatever its load (for a rescheduled plan).
     pub fn apply_by(&mut self, robot: usize, action: &PlanAction) -> Option<Outcome> {
         self.execute(robot, action, |model, entity| {
-            DropTrip::from(model.entities[entity].position, &model.params)
+            model.params.drop_trip(model.entities[entity].position)
         })
     }
 
@@ -416,76 +437,6 @@ pub(crate) mod tests {
         let landed = sweep.end - 2.0 * p.sweep_geometry.back_off / p.speed;
         assert!(arrive >= landed - 1e-9, "the collect waited for the sweep");
         assert!(m.is_complete());
-    }
-
-    fn actions_of(m: &TeamModel) -> Vec<PlanAction> {
-        let mut actions = Vec::new();
-        m.write_actions(&PlanGeometry::of(m), &mut actions);
-        actions
-    }
-
-    #[test]
-    fn actions_follow_roles_and_capabilities() {
-        let m = model(
-            &[
-                (Capability::P2, Role::P2),
-                (Capability::SweepOrPick1, Role::S),
-            ],
-            &[([8.0, 5.0], 1), ([2.0, 5.0], 2)],
-        );
-        let actions = actions_of(&m);
-        assert!(actions.contains(&PlanAction::Collect {
-            entity: 1,
-            role: Role::P2
-        }));
-        assert!(!actions
-            .iter()
-            .any(|a| matches!(a, PlanAction::Collect { role: Role::P1, .. })));
-        assert!(actions.contains(&PlanAction::Sweep { from: 0, to: 1 }));
-        assert!(actions.contains(&PlanAction::Switch { to: Role::P1 }));
-        let mut switched = m.clone();
-        switched
-            .apply(&PlanAction::Switch { to: Role::P1 })
-            .unwrap();
-        assert_eq!(switched.state().roles, [1, 1, 0]);
-        assert!(actions_of(&switched).contains(&PlanAction::Collect {
-            entity: 0,
-            role: Role::P1
-        }));
-    }
-
-    #[test]
-    fn actions_list_the_live_entities_in_order_beyond_64_entities() {
-        // 150 entities 1 m apart in a row, every third one empty: three masks of them.
-        let entities: Vec<(Point, u32)> = (0..150)
-            .map(|e| ([e as f64, 5.0], u32::from(e % 3 != 0)))
-            .collect();
-        let m = model(
-            &[(Capability::P2, Role::P2), (Capability::S, Role::S)],
-            &entities,
-        );
-        let live: Vec<usize> = (0..150).filter(|e| e % 3 != 0).collect();
-        let actions = actions_of(&m);
-        let collects: Vec<usize> = actions
-            .iter()
-            .filter_map(|a| match *a {
-                PlanAction::Collect { entity, .. } => Some(entity),
-                _ => None,
-            })
-            .collect();
-        assert_eq!(collects, live);
-        // Each live entity is swept onto its nearest live neighbours, at most three.
-        let onto = |from: usize| -> Vec<usize> {
-            let sweeps = actions.iter().filter_map(|a| match *a {
-                PlanAction::Sweep { from: f, to } if f == from => Some(to),
-                _ => None,
-            });
-            sweeps.collect()
-        };
-        assert_eq!(onto(1), vec![2, 4, 5]);
-        assert_eq!(onto(100), vec![101, 98, 97], "ties by index");
-        assert_eq!(onto(149), vec![148, 146, 145]);
-        assert!(onto(0).is_empty(), "an empty entity is not swept");
     }
 
     #[test]

@@ -6,39 +6,12 @@
 //! - Each entity's candidate sweep targets: every other entity within the longest push,
 //!   nearest first (ties by index). A sweep may target the first few of them that still
 //!   hold objects.
-//! - Each entity's drop trip: where a robot that collected it drops the load (on the
-//!   deposit zone's edge towards the entity) and how far that is from the entity.
+//! - Each entity's drop trip ([`crate::model::ModelParams::drop_trip`]): where a robot
+//!   that collected it drops the load and how far that is from the entity.
 
-use geometry::{distance, Point};
+use geometry::distance;
 
-use crate::model::{ModelParams, TeamModel};
-
-/// Where a collect of one entity drops its load, and the way there from the entity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DropTrip {
-    pub at: Point,
-    pub back: f64,
-}
-
-impl DropTrip {
-    /// The trip from an entity at `from`: to the deposit zone's edge, half its radius in.
-    pub fn from(from: Point, params: &ModelParams) -> Self {
-        let d = distance(from, params.deposit);
-        let at = if d <= params.deposit_radius * 0.5 {
-            from
-        } else {
-            let k = (d - params.deposit_radius * 0.5) / d;
-            [
-                from[0] + (params.deposit[0] - from[0]) * k,
-                from[1] + (params.deposit[1] - from[1]) * k,
-            ]
-        };
-        Self {
-            at,
-            back: distance(from, at),
-        }
-    }
-}
+use crate::model::{DropTrip, TeamModel};
 
 /// The fixed geometry of one model's entities.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -65,7 +38,7 @@ impl PlanGeometry {
             .collect();
         let drops = entities
             .iter()
-            .map(|e| DropTrip::from(e.position, &model.params))
+            .map(|e| model.params.drop_trip(e.position))
             .collect();
         Self { nearest, drops }
     }
@@ -75,8 +48,9 @@ impl PlanGeometry {
         &self.nearest[from]
     }
 
-    pub fn drop_trip(&self, entity: usize) -> DropTrip {
-        self.drops[entity]
+    /// Every entity's drop trip, in entity order (for [`TeamModel::apply_with_drops`]).
+    pub fn drop_trips(&self) -> &[DropTrip] {
+        &self.drops
     }
 
     /// The entities it describes.
@@ -89,6 +63,7 @@ impl PlanGeometry {
 mod tests {
     use super::*;
     use crate::model::tests::model;
+    use crate::model::{ModelParams, PlanAction};
     use protocol::{Capability, Role};
 
     #[test]
@@ -112,13 +87,46 @@ mod tests {
     #[test]
     fn a_drop_trip_ends_half_the_zones_radius_in() {
         let params = ModelParams::default_field(); // a 1 m zone at (5, 5)
-        let trip = DropTrip::from([9.0, 5.0], &params);
+        let trip = params.drop_trip([9.0, 5.0]);
         assert!(
             (trip.at[0] - 5.5).abs() < 1e-12 && trip.at[1] == 5.0,
             "{trip:?}"
         );
         assert!((trip.back - 3.5).abs() < 1e-12);
-        let inside = DropTrip::from([5.2, 5.0], &params);
+        let inside = params.drop_trip([5.2, 5.0]);
         assert_eq!((inside.at, inside.back), ([5.2, 5.0], 0.0), "already there");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn a_model_stepped_with_its_drop_trips_is_the_model_stepped_without(
+            entities in proptest::collection::vec(((0.0f64..12.0, 0.0f64..12.0), 1u32..4), 1..20),
+            picks in proptest::collection::vec((0u8..4, 0usize..64, 0usize..64), 1..40),
+        ) {
+            let entities: Vec<([f64; 2], u32)> =
+                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
+            let robots = [
+                (Capability::P2, Role::P2),
+                (Capability::SweepOrPick1, Role::S),
+                (Capability::P1, Role::P1),
+            ];
+            let mut with = model(&robots, &entities);
+            let mut without = with.clone();
+            let geometry = PlanGeometry::of(&with);
+            let n = entities.len();
+            // Any action, possible or not: both ways must refuse the same ones.
+            for (kind, a, b) in picks {
+                let action = match kind {
+                    0 => PlanAction::Collect { entity: a % n, role: Role::P2 },
+                    1 => PlanAction::Collect { entity: a % n, role: Role::P1 },
+                    2 => PlanAction::Sweep { from: a % n, to: b % n },
+                    _ => PlanAction::Switch { to: [Role::P1, Role::S][a % 2] },
+                };
+                let a = with.apply_with_drops(geometry.drop_trips(), &action);
+                let b = without.apply(&action);
+                proptest::prop_assert_eq!(a, b);
+                proptest::prop_assert_eq!(&with, &without);
+            }
+        }
     }
 }

@@ -26,8 +26,8 @@ pub trait Environment: Clone {
     type Action: Copy + Eq;
     /// Writes the current state's key into `key`.
     fn write_key(&self, key: &mut Self::Key);
-    /// Writes the actions possible now into `actions` (cleared first), in a fixed order
-    /// (ties between them go to the first).
+    /// Writes the actions possible now into `actions` (cleared first): distinct, in a
+    /// fixed order (ties between them go to the first).
     fn write_actions(&self, actions: &mut Vec<Self::Action>);
     /// Takes `action`; returns its reward.
     fn step(&mut self, action: Self::Action) -> f64;

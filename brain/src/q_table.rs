@@ -3,7 +3,7 @@
 //!
 //! A state's row keeps only the actions it was updated on. A learning run updates one
 //! pair a step, so the table grows by at most one entry a step, however many actions a
-//! state offers (about 40 on the default field, more at scale), and a state first met
+//! state offers (up to 45 on the default field, more at scale), and a state first met
 //! costs nothing until it is updated. The entries of every row live in one arena, each
 //! row a chain through it, so that a new pair costs no allocation of its own; a hash
 //! index (Fx: a planning model is not an adversary) finds the rows by key.
@@ -165,6 +165,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
             None => self.push(row, action, chosen),
         };
         let entry = &mut self.entries[at];
+        entry.slot = slot_of(chosen); // a warm row's slots follow the current model
         entry.visits += 1;
         let alpha = alpha(entry.visits);
         entry.q = (1.0 - alpha) * entry.q + alpha * target;
@@ -198,7 +199,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
             action,
             q: 0.0,
             visits: 0,
-            slot: u32::try_from(slot).unwrap_or(u32::MAX),
+            slot: slot_of(slot),
             next: *head,
         });
         *head = arena_index(at);
@@ -211,6 +212,12 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         self.values_of(self.row(key), actions, &mut values);
         values
     }
+}
+
+/// A position in an action list as an entry keeps it: one past any list there is, if
+/// it does not fit (the entry's action is then searched for).
+fn slot_of(position: usize) -> u32 {
+    u32::try_from(position).unwrap_or(u32::MAX)
 }
 
 /// An arena position as a chain link. A table holds at most one entry per learning step,

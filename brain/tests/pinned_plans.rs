@@ -1,0 +1,47 @@
+//! The plans this brain makes, pinned. A change meant only to speed the brain up must
+//! leave them as they are, bit for bit (docs/PERFORMANCE.md, "The brain at scale"); a
+//! change meant to change plans updates these values and says which documented figures
+//! it changes.
+
+use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
+use brain::q_learning::{Budget, QTable};
+use brain::sensation::{sense, NoiseModel};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use world_server::scenario::fields::{default_field, scaled_field};
+use world_server::scenario::ScenarioSpec;
+use world_server::world::World;
+
+/// The first plan of `spec`'s layout for `seed`, as `forage-lab plan` makes it.
+fn first_plan(spec: &ScenarioSpec, seed: u64) -> TeamPlan {
+    let world = World::new(spec.build(seed));
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let view = sense(&world.sensation(), &NoiseModel::default(), &mut rng);
+    let mut config = BrainConfig::default();
+    config.learning.budget = Budget::Episodes(400);
+    config.learning.seed = seed;
+    perceive_and_plan(&view, &config, &mut QTable::default())
+}
+
+#[test]
+fn the_default_fields_first_plans_are_pinned() {
+    // `forage-lab plan --scenario scenarios/default.toml --seed S` prints these digests.
+    let pinned = [
+        (1, 0xc64d_cf36_e544_e045),
+        (2, 0x354e_e0a6_366d_05cd),
+        (3, 0x12be_3729_695d_5307),
+    ];
+    for (seed, digest) in pinned {
+        let plan = first_plan(&default_field(), seed).plan;
+        assert_eq!(plan.digest, digest, "seed {seed}: {:016x}", plan.digest);
+    }
+}
+
+#[test]
+fn a_plan_by_regions_is_pinned() {
+    // 256 objects on the scaled field, 3 robots, as `forage-lab scale --seed 5` plans it.
+    let spec = scaled_field(256, 3).expect("a scaled field builds");
+    let plan = first_plan(&spec, 5).plan;
+    assert_eq!((plan.q_states, plan.q_updates), (69_836, 107_574));
+    assert_eq!(format!("{:.2}", plan.predicted_completion_s), "2674.90");
+}
