@@ -67,18 +67,19 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
     }
 }
 
-/// The entries of one row, newest first.
+/// The entries of one row, newest first, with their arena positions.
 struct Chain<'t, A> {
     entries: &'t [Entry<A>],
     at: u32,
 }
 
 impl<'t, A> Iterator for Chain<'t, A> {
-    type Item = &'t Entry<A>;
-    fn next(&mut self) -> Option<&'t Entry<A>> {
-        let entry = self.entries.get(self.at as usize)?;
+    type Item = (usize, &'t Entry<A>);
+    fn next(&mut self) -> Option<(usize, &'t Entry<A>)> {
+        let at = self.at as usize;
+        let entry = self.entries.get(at)?;
         self.at = entry.next;
-        Some(entry)
+        Some((at, entry))
     }
 }
 
@@ -120,7 +121,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         let Some(row) = row else {
             return;
         };
-        for entry in self.chain(row) {
+        for (_, entry) in self.chain(row) {
             if let Some(at) = entry.position_in(actions) {
                 values[at] = entry.q;
             }
@@ -135,7 +136,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         };
         let mut offered = 0;
         let mut best = f64::NEG_INFINITY;
-        for entry in self.chain(row) {
+        for (_, entry) in self.chain(row) {
             if entry.position_in(actions).is_some() {
                 offered += 1;
                 best = best.max(entry.q);
@@ -160,27 +161,19 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     ) -> RowId {
         let row = row.unwrap_or_else(|| self.insert(key));
         let action = actions[chosen];
-        let at = match self.position(row, action) {
-            Some(at) => at,
+        let found = self.chain(row).find(|(_, e)| e.action == action);
+        let at = match found.map(|(at, _)| at) {
+            Some(at) => {
+                self.entries[at].slot = slot_of(chosen); // a warm row's slot follows the model
+                at
+            }
             None => self.push(row, action, chosen),
         };
         let entry = &mut self.entries[at];
-        entry.slot = slot_of(chosen); // a warm row's slots follow the current model
         entry.visits += 1;
         let alpha = alpha(entry.visits);
         entry.q = (1.0 - alpha) * entry.q + alpha * target;
         row
-    }
-
-    fn position(&self, row: RowId, action: A) -> Option<usize> {
-        let mut at = self.heads[row.0 as usize];
-        while let Some(entry) = self.entries.get(at as usize) {
-            if entry.action == action {
-                return Some(at as usize);
-            }
-            at = entry.next;
-        }
-        None
     }
 
     fn insert(&mut self, key: &K) -> RowId {
