@@ -190,7 +190,7 @@ struct IpcRobotLink {
     /// Stamped into every command.
     secret: RobotSecret,
     /// The newest sensation taken: its tick, its stamp and when it was taken.
-    taken: Option<(u64, u64, u64)>,
+    taken: Option<(u64, u64, profile::Receipt)>,
     /// Lossy links' sensation half, if asked for.
     faults: Option<SensationFaults>,
     /// `--profile-by-turns`: the ticks of a turn.
@@ -217,7 +217,7 @@ impl RobotLink for IpcRobotLink {
             if let Some(every) = self.profile_turns {
                 profile::follow_turn(stamp.tick, every);
             }
-            self.taken = Some((stamp.tick, stamp.monotonic_ns, profile::receipt_ns()));
+            self.taken = Some((stamp.tick, stamp.monotonic_ns, profile::receipt()));
         }
         let newest = newest_sample.map(|sample| *sample.payload());
         Ok(match (&mut self.faults, newest) {
@@ -354,9 +354,9 @@ fn run(
             Turn::Answered { tick } => {
                 last_heard = Instant::now();
                 // The flight of the sensation answered: once per tick, not per re-send.
-                if let Some((taken_tick, stamp_ns, taken_ns)) = link.taken {
+                if let Some((taken_tick, stamp_ns, taken)) = link.taken {
                     if taken_tick == tick {
-                        profile::flight("sensation", stamp_ns, taken_ns);
+                        profile::flight_to("sensation", stamp_ns, taken);
                     }
                 }
             }

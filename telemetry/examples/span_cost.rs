@@ -1,13 +1,14 @@
 //! What a profile span costs: a tracing span (target "profile") and a `profile::span`
 //! guard, with profiling off and on (`cargo run --release -p telemetry --example
-//! span_cost [on]`). Wall-clock means over a million spans, on a quiet machine.
+//! span_cost [on]`). Wall-clock means over 200 000 spans of each kind (all kept for the
+//! trace), on a quiet machine.
 
 use std::time::Instant;
 
 use telemetry::profile::{self, Process, Profile};
 
 fn per_span_ns(mut make: impl FnMut()) -> f64 {
-    let n = 1_000_000;
+    let n = 200_000;
     let started = Instant::now();
     for _ in 0..n {
         make();
@@ -26,11 +27,16 @@ fn main() {
     let guard_ns = per_span_ns(|| {
         let _span = profile::span("guard");
     });
-    let flight_ns = per_span_ns(|| profile::flight("flight", 1, 2));
+    let flight_ns = per_span_ns(|| profile::flight_to("flight", 1, profile::receipt()));
     println!(
         "profiling {}: tracing span {tracing_ns:.1} ns, profile::span {guard_ns:.1} ns, \
-         flight {flight_ns:.1} ns",
-        if on { "on" } else { "off" }
+         flight with its receipt {flight_ns:.1} ns (span clock: {})",
+        if on { "on" } else { "off" },
+        if profile::reads_counter() {
+            "time-stamp counter"
+        } else {
+            "CLOCK_MONOTONIC"
+        }
     );
     drop(guard);
     let _ = std::fs::remove_dir_all(&dir);

@@ -14,8 +14,10 @@
 //!   recorded here (most of it the span registry's bookkeeping and the per-layer
 //!   filters: `cargo run --release -p telemetry --example span_cost on`), so the stages
 //!   of every tick (physics, publish, decide, …) use [`span`] instead, which records the
-//!   same into the same place for the price of its two clock reads and a push onto the
-//!   thread's own batch (the process's lock is taken once per 256 records); the brain's
+//!   same into the same place for the price of two reads of the span clock (the CPU's
+//!   time-stamp counter where the kernel keeps `CLOCK_MONOTONIC` on it, converted when
+//!   the part is taken: `span_clock`) and a push onto the thread's own batch (the
+//!   process's lock is taken once per 1 024 records); the brain's
 //!   (a plan, NP, DP: once per plan, in a library that knows only tracing) are tracing
 //!   spans.
 //! - **Flights** ([`flight`]) are a message's time from its stamp to its receipt (or a
@@ -37,14 +39,15 @@ mod part;
 mod process;
 mod recorder;
 mod report;
+mod span_clock;
 
 use std::path::{Path, PathBuf};
 
 pub use part::{Deadline, Part, RunMeta};
 pub use process::{Process, PARTS_DIR, TARGET};
 pub use recorder::{
-    flight, follow_turn, is_on, receipt_ns, set_recording, span, turn_is_profiled, SpanGuard,
-    StageLayer, TURN_TICKS,
+    flight, flight_to, follow_turn, is_on, reads_counter, receipt, set_recording, span,
+    turn_is_profiled, Receipt, SpanGuard, StageLayer, TURN_TICKS,
 };
 pub use report::{merge, merge_into, Report, StageStats, STAGES};
 

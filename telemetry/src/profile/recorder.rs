@@ -1,13 +1,12 @@
-//! What a profiled process records: the spans' starts and durations per thread, batched
-//! per thread (the process's lock is taken once per batch), and a histogram per stage
-//! (span name or flight), built from them when the part is taken.
+//! What a profiled process records: each thread's spans and flights, handed over to the
+//! process in batches (its lock is taken once per batch), and turned into the part's
+//! spans and stage histograms only when the part is taken.
 
 use std::cell::{Cell, RefCell};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use hdrhistogram::Histogram;
-use protocol::clock::monotonic_ns;
 use tracing::span::Id;
 use tracing::Subscriber;
 use tracing_subscriber::layer::Context;
@@ -16,6 +15,7 @@ use tracing_subscriber::Layer;
 
 use super::part::{Part, RunMeta, SpanRecord};
 use super::process::Process;
+use super::span_clock::{Anchor, Conversion, Source};
 
 /// Spans kept for the trace, per process; beyond it they still count in the histograms.
 /// At about 10 spans a tick per process it holds the longest episodes (100 k ticks).
@@ -26,95 +26,154 @@ const MAX_NS: u64 = 3_600_000_000_000;
 
 pub(crate) type Shared = Arc<Mutex<State>>;
 
+/// One span or flight as a thread records it.
+#[derive(Debug, Clone, Copy)]
+struct Raw {
+    name: &'static str,
+    start: u64,
+    end: u64,
+    kind: Kind,
+}
+
+/// What a record's times are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// A span: both on the span clock.
+    Span,
+    /// A flight: its stamp and its receipt, both `CLOCK_MONOTONIC` ns.
+    Flight,
+    /// A flight: its stamp in `CLOCK_MONOTONIC` ns, its receipt on the span clock.
+    Received,
+}
+
 /// What one process has recorded. Recording is on every tick's path, often with caches
-/// that another process has just cooled, so it touches little: the stage's name in a
-/// short list, then the end of the span list. The histograms are built from the spans
-/// when the part is taken; only spans beyond the list's capacity go straight into one.
+/// that another process has just cooled, so it does as little as it can: a thread's
+/// batch is kept as it was handed over, and the stages, the clock's conversion and the
+/// histograms are worked out when the part is taken. Only records beyond the trace's
+/// capacity go straight into a histogram.
 pub(crate) struct State {
-    /// Every stage seen, in the order first seen: a handful, looked up by address first
-    /// (one name is one literal), then by text.
-    names: Vec<&'static str>,
-    spans: Vec<SpanRecord>,
-    /// Per stage, the spans beyond `MAX_SPANS` (created when the list is full).
-    overflow: Vec<Option<Histogram<u64>>>,
+    /// The batches handed over, each on its thread's track.
+    batches: Vec<(u32, Vec<Raw>)>,
+    /// Records in `batches`: at most `MAX_SPANS`.
+    kept: usize,
+    /// Per stage, the records beyond `MAX_SPANS` (durations, ns).
+    overflow: Vec<(&'static str, Histogram<u64>)>,
     dropped_spans: u64,
     threads: Vec<(u32, String)>,
+    /// The span clock as recording started, to convert its counts from.
+    started: Anchor,
 }
 
 fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid histogram bounds")
 }
 
+/// The index of stage `name` in `names`, added if new. One name is one literal, so
+/// stages are looked up by address first, then by text.
+fn stage_index(names: &mut Vec<&'static str>, name: &'static str) -> usize {
+    let same = |n: &&'static str| std::ptr::eq(n.as_ptr(), name.as_ptr()) && n.len() == name.len();
+    if let Some(index) = names.iter().position(same) {
+        return index;
+    }
+    if let Some(index) = names.iter().position(|n| *n == name) {
+        return index;
+    }
+    names.push(name);
+    names.len() - 1
+}
+
+impl Raw {
+    /// Its start and duration in `CLOCK_MONOTONIC` ns; `None` for a flight whose stamp
+    /// is not from this host's clock (zero, or later than its receipt).
+    fn in_ns(&self, conversion: &Conversion) -> Option<(u64, u64)> {
+        let (start, end) = match self.kind {
+            // Both ends converted, so that a span inside another stays inside it.
+            Kind::Span => (conversion.ns(self.start), conversion.ns(self.end)),
+            Kind::Flight => (self.start, self.end),
+            Kind::Received => (self.start, conversion.ns(self.end)),
+        };
+        let foreign = self.kind != Kind::Span && (start == 0 || start > end);
+        (!foreign).then(|| (start, end.saturating_sub(start)))
+    }
+}
+
 impl State {
     fn new() -> Self {
         Self {
-            names: Vec::new(),
-            spans: Vec::with_capacity(1 << 16),
+            batches: Vec::new(),
+            kept: 0,
             overflow: Vec::new(),
             dropped_spans: 0,
             threads: Vec::new(),
+            started: Anchor::now(source()),
         }
     }
 
-    /// The index of stage `name`, added if new.
-    fn stage(&mut self, name: &'static str) -> usize {
-        let same =
-            |n: &&'static str| std::ptr::eq(n.as_ptr(), name.as_ptr()) && n.len() == name.len();
-        if let Some(index) = self.names.iter().position(same) {
-            return index;
-        }
-        if let Some(index) = self.names.iter().position(|n| *n == name) {
-            return index;
-        }
-        self.names.push(name);
-        self.names.len() - 1
-    }
-
-    /// Records a span (or a flight) on track `thread`.
-    fn record(
-        &mut self,
-        thread: u32,
-        name: &'static str,
-        start_ns: u64,
-        end_ns: u64,
-        flight: bool,
-    ) {
-        let duration = end_ns.saturating_sub(start_ns);
-        let name_index = self.stage(name);
-        if self.spans.len() >= MAX_SPANS {
-            self.dropped_spans += 1;
-            if self.overflow.len() <= name_index {
-                self.overflow.resize_with(name_index + 1, || None);
+    /// Takes in a thread's batch, recorded on track `track`: kept whole while the trace
+    /// has room, and beyond it into the stages' histograms.
+    fn hand_in(&mut self, track: u32, mut records: Vec<Raw>) {
+        let room = MAX_SPANS - self.kept;
+        if records.len() > room {
+            let conversion = Conversion::since(source(), self.started);
+            for raw in records.drain(room..) {
+                self.dropped_spans += 1;
+                let Some((_, duration)) = raw.in_ns(&conversion) else {
+                    continue;
+                };
+                let index = match self.overflow.iter().position(|(n, _)| *n == raw.name) {
+                    Some(index) => index,
+                    None => {
+                        self.overflow.push((raw.name, histogram()));
+                        self.overflow.len() - 1
+                    }
+                };
+                self.overflow[index].1.saturating_record(duration.max(1));
             }
-            self.overflow[name_index]
-                .get_or_insert_with(histogram)
-                .saturating_record(duration.max(1));
-            return;
         }
-        self.spans.push(SpanRecord {
-            name: name_index as u32,
-            thread,
-            start_ns,
-            duration_ns: duration,
-            flight,
-        });
+        if !records.is_empty() {
+            self.kept += records.len();
+            self.batches.push((track, records));
+        }
     }
 
-    /// Every stage with its histogram, in the order first seen: the spans' durations and
-    /// the overflow's.
-    fn histograms(&mut self) -> Vec<(&'static str, Histogram<u64>)> {
-        let mut stages: Vec<_> = self.names.iter().map(|&name| (name, histogram())).collect();
-        for span in &self.spans {
+    fn has_records(&self) -> bool {
+        self.kept > 0 || self.dropped_spans > 0
+    }
+
+    /// The stages in the order first recorded, each with its histogram, and the spans on
+    /// `CLOCK_MONOTONIC` (a span's `name` indexes the stages).
+    fn stages_and_spans(self) -> (Vec<(&'static str, Histogram<u64>)>, Vec<SpanRecord>) {
+        let conversion = Conversion::since(source(), self.started);
+        let mut names = Vec::new();
+        let mut spans = Vec::with_capacity(self.kept);
+        for (track, batch) in &self.batches {
+            for raw in batch {
+                let Some((start_ns, duration_ns)) = raw.in_ns(&conversion) else {
+                    continue;
+                };
+                spans.push(SpanRecord {
+                    name: stage_index(&mut names, raw.name) as u32,
+                    thread: *track,
+                    start_ns,
+                    duration_ns,
+                    flight: raw.kind != Kind::Span,
+                });
+            }
+        }
+        for (name, _) in &self.overflow {
+            stage_index(&mut names, name);
+        }
+        let mut stages: Vec<_> = names.iter().map(|&name| (name, histogram())).collect();
+        for span in &spans {
             stages[span.name as usize]
                 .1
                 .saturating_record(span.duration_ns.max(1));
         }
-        for (index, overflow) in self.overflow.iter_mut().enumerate() {
-            if let Some(overflow) = overflow.take() {
-                let _ = stages[index].1.add(overflow);
-            }
+        for (name, overflow) in &self.overflow {
+            let index = stage_index(&mut names, name);
+            let _ = stages[index].1.add(overflow);
         }
-        stages
+        (stages, spans)
     }
 
     /// This thread's track id, named after the thread the first time it records. Threads
@@ -144,32 +203,52 @@ impl State {
 }
 
 static NEXT_THREAD: AtomicU32 = AtomicU32::new(0);
-static ON: AtomicBool = AtomicBool::new(false);
-/// Set once the part is taken: recording never starts again.
-static TAKEN: AtomicBool = AtomicBool::new(false);
-static GLOBAL: OnceLock<Shared> = OnceLock::new();
 
-/// The records a thread keeps before it takes the process's lock, once for all of them.
-const BATCH: usize = 256;
-
-/// One span or flight, as [`span`] and [`flight`] hand it over.
-struct Pending {
-    name: &'static str,
-    start_ns: u64,
-    end_ns: u64,
-    flight: bool,
+/// What every record reads, on one cache line: a record on a tick's path often finds the
+/// caches cooled by another process, and every line it touches can be a miss.
+#[repr(align(64))]
+struct Recorder {
+    on: AtomicBool,
+    /// Set once the part is taken: recording never starts again.
+    taken: AtomicBool,
+    clock: OnceLock<Source>,
+    shared: OnceLock<Shared>,
 }
 
+static RECORDER: Recorder = Recorder {
+    on: AtomicBool::new(false),
+    taken: AtomicBool::new(false),
+    clock: OnceLock::new(),
+    shared: OnceLock::new(),
+};
+
+/// The span clock's source, decided the first time it is asked for.
+#[inline]
+fn source() -> Source {
+    *RECORDER.clock.get_or_init(Source::detect)
+}
+
+/// Whether this process's spans read the CPU's time-stamp counter (where the kernel's
+/// clocksource is `tsc`) rather than `CLOCK_MONOTONIC`; either way they are written on
+/// `CLOCK_MONOTONIC`.
+pub fn reads_counter() -> bool {
+    source() == Source::Counter
+}
+
+/// The records a thread keeps before it takes the process's lock, once for all of them.
+const BATCH: usize = 1024;
+
 /// A thread's records not yet in the process's [`State`], and its track: what keeps the
-/// lock (and the state's memory) off every tick's path. Flushed when full, when the part
-/// is taken (the taking thread's), and when its thread ends.
+/// lock (and the state's memory) off every tick's path. Handed over when full, when the
+/// part is taken (the taking thread's), and when its thread ends.
 struct Batch {
     track: Option<u32>,
-    records: Vec<Pending>,
+    records: Vec<Raw>,
 }
 
 impl Batch {
-    fn push(&mut self, shared: &Shared, record: Pending) {
+    #[inline]
+    fn push(&mut self, shared: &Shared, record: Raw) {
         if self.track.is_none() {
             // Once per thread, while it can still be named.
             self.track = Some(lock(shared).thread());
@@ -188,24 +267,23 @@ impl Batch {
         if self.records.is_empty() {
             return;
         }
-        let mut state = lock(shared);
-        for r in self.records.drain(..) {
-            state.record(track, r.name, r.start_ns, r.end_ns, r.flight);
-        }
+        let full = std::mem::replace(&mut self.records, Vec::with_capacity(BATCH));
+        lock(shared).hand_in(track, full);
     }
 }
 
 impl Drop for Batch {
     fn drop(&mut self) {
-        if let Some(shared) = GLOBAL.get() {
+        if let Some(shared) = RECORDER.shared.get() {
             self.flush(shared);
         }
     }
 }
 
 /// Hands a record to this thread's batch (dropped if the thread is being torn down).
-fn hand_over(record: Pending) {
-    if let Some(shared) = GLOBAL.get() {
+#[inline]
+fn hand_over(record: Raw) {
+    if let Some(shared) = RECORDER.shared.get() {
         let _ = BATCHED.try_with(|batch| batch.borrow_mut().push(shared, record));
     }
 }
@@ -228,8 +306,9 @@ thread_local! {
 }
 
 /// Whether this process is being profiled.
+#[inline]
 pub fn is_on() -> bool {
-    ON.load(Ordering::Relaxed)
+    RECORDER.on.load(Ordering::Relaxed)
 }
 
 /// `--profile-by-turns`: the ticks of a turn.
@@ -248,8 +327,8 @@ pub fn turn_is_profiled(tick: u64, every: u64) -> bool {
 /// does nothing): what `--profile-by-turns` calls at every tick. A span that started
 /// while recording is still recorded when it ends.
 pub fn set_recording(on: bool) {
-    if GLOBAL.get().is_some() && !TAKEN.load(Ordering::Relaxed) {
-        ON.store(on, Ordering::Relaxed);
+    if RECORDER.shared.get().is_some() && !RECORDER.taken.load(Ordering::Relaxed) {
+        RECORDER.on.store(on, Ordering::Relaxed);
     }
 }
 
@@ -259,58 +338,80 @@ pub fn follow_turn(tick: u64, every: u64) {
     set_recording(turn_is_profiled(tick, every));
 }
 
-/// The receipt time of a message, for its [`flight`]: the clock, read only while
-/// recording (0 otherwise, which `flight` ignores).
-pub fn receipt_ns() -> u64 {
-    if is_on() {
-        monotonic_ns()
-    } else {
-        0
-    }
+/// When a message was received, for its [`flight_to`]: the span clock, read only while
+/// recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Receipt(u64);
+
+/// Now, as the receipt of a message (nothing while not recording, which [`flight_to`]
+/// then ignores).
+#[inline]
+pub fn receipt() -> Receipt {
+    Receipt(if is_on() { source().now() } else { 0 })
 }
 
-/// Records a flight of `stage`: something sent (stamped) at `sent_ns` and received at
-/// `received_ns`, both `protocol::clock::monotonic_ns`. Does nothing when the process is
-/// not profiled, nor for a stamp that is not from this host's clock (zero, or later than
-/// its receipt).
+/// Records a flight of `stage`: something sent (stamped) at `sent_ns`
+/// (`protocol::clock::monotonic_ns`) and received at `received`. Does nothing when the
+/// process is not profiled, nor (when the part is taken) for a stamp that is not from
+/// this host's clock (zero, or later than its receipt).
+#[inline]
+pub fn flight_to(stage: &'static str, sent_ns: u64, received: Receipt) {
+    if !is_on() || received.0 == 0 {
+        return;
+    }
+    hand_over(Raw {
+        name: stage,
+        start: sent_ns,
+        end: received.0,
+        kind: Kind::Received,
+    });
+}
+
+/// Records a flight of `stage` whose two ends were read from
+/// `protocol::clock::monotonic_ns`: sent (stamped) at `sent_ns`, received at
+/// `received_ns`. Does nothing when the process is not profiled, nor for a stamp that is
+/// not from this host's clock (zero, or later than its receipt).
 pub fn flight(stage: &'static str, sent_ns: u64, received_ns: u64) {
     if !is_on() || sent_ns == 0 || sent_ns > received_ns {
         return;
     }
-    hand_over(Pending {
+    hand_over(Raw {
         name: stage,
-        start_ns: sent_ns,
-        end_ns: received_ns,
-        flight: true,
+        start: sent_ns,
+        end: received_ns,
+        kind: Kind::Flight,
     });
 }
 
 /// Starts a span of `name` on this thread's track, recorded when the guard drops: what a
 /// profile tracing span records, at a fraction of its cost (no span registry), for the
-/// stages of every tick. Off, it is one relaxed load.
+/// stages of every tick: two reads of the span clock and a push onto the thread's batch.
+/// Off, it is one relaxed load.
+#[inline]
 pub fn span(name: &'static str) -> SpanGuard {
-    let start_ns = if is_on() { monotonic_ns() } else { 0 };
-    SpanGuard { name, start_ns }
+    let start = if is_on() { source().now() } else { 0 };
+    SpanGuard { name, start }
 }
 
 /// A running [`span`].
 #[must_use = "the span ends when the guard drops"]
 pub struct SpanGuard {
     name: &'static str,
-    /// Zero when the process is not profiled.
-    start_ns: u64,
+    /// On the span clock; zero when the process is not profiled.
+    start: u64,
 }
 
 impl Drop for SpanGuard {
+    #[inline]
     fn drop(&mut self) {
-        if self.start_ns == 0 {
+        if self.start == 0 {
             return;
         }
-        hand_over(Pending {
+        hand_over(Raw {
             name: self.name,
-            start_ns: self.start_ns,
-            end_ns: monotonic_ns(),
-            flight: false,
+            start: self.start,
+            end: source().now(),
+            kind: Kind::Span,
         });
     }
 }
@@ -325,26 +426,20 @@ fn lock(shared: &Shared) -> std::sync::MutexGuard<'_, State> {
 /// Whether anything was recorded (this thread's batch included).
 pub(crate) fn has_records(shared: &Shared) -> bool {
     flush_this_thread(shared);
-    !lock(shared).names.is_empty()
+    lock(shared).has_records()
 }
 
 /// Stops recording, and hands what was recorded over as the part of `process`: this
 /// thread's batch, and the others' that were full or whose threads ended (a thread still
 /// running keeps its last, unflushed records).
 pub(crate) fn take(shared: &Shared, process: &Process, meta: RunMeta) -> Part {
-    TAKEN.store(true, Ordering::Relaxed);
-    ON.store(false, Ordering::Relaxed);
+    RECORDER.taken.store(true, Ordering::Relaxed);
+    RECORDER.on.store(false, Ordering::Relaxed);
     flush_this_thread(shared);
-    let mut state = std::mem::replace(&mut *lock(shared), State::new());
-    let stages = state.histograms();
-    Part::new(
-        process,
-        stages,
-        state.spans,
-        state.dropped_spans,
-        state.threads,
-        meta,
-    )
+    let state = std::mem::replace(&mut *lock(shared), State::new());
+    let (dropped_spans, threads) = (state.dropped_spans, state.threads.clone());
+    let (stages, spans) = state.stages_and_spans();
+    Part::new(process, stages, spans, dropped_spans, threads, meta)
 }
 
 /// The tracing layer that records profile spans (install it with [`super::filter`]).
@@ -357,10 +452,11 @@ pub struct StageLayer {
 impl StageLayer {
     /// The process's layer, which [`flight`] records into too. A process has one.
     pub(crate) fn new_global() -> (Self, Shared) {
-        let shared = GLOBAL
+        let shared = RECORDER
+            .shared
             .get_or_init(|| Arc::new(Mutex::new(State::new())))
             .clone();
-        ON.store(true, Ordering::Relaxed);
+        RECORDER.on.store(true, Ordering::Relaxed);
         (
             Self {
                 shared: shared.clone(),
@@ -393,12 +489,12 @@ where
         if self.gated && !is_on() {
             return;
         }
-        let start = monotonic_ns();
+        let start = source().now();
         ENTERED.with(|entered| entered.borrow_mut().push((id.into_u64(), start)));
     }
 
     fn on_exit(&self, id: &Id, ctx: Context<'_, S>) {
-        let end = monotonic_ns();
+        let end = source().now();
         let key = id.into_u64();
         let start = ENTERED.with(|entered| {
             let mut entered = entered.borrow_mut();
@@ -410,7 +506,13 @@ where
         };
         let mut state = lock(&self.shared);
         let track = state.thread();
-        state.record(track, metadata.name(), start, end, false);
+        let record = Raw {
+            name: metadata.name(),
+            start,
+            end,
+            kind: Kind::Span,
+        };
+        state.hand_in(track, vec![record]);
     }
 }
 
@@ -422,13 +524,21 @@ mod tests {
     #[test]
     fn spans_beyond_the_list_s_capacity_still_count_in_their_histogram() {
         let mut state = State::new();
-        for at in 0..MAX_SPANS as u64 + 5 {
-            state.record(0, "tick", at, at + 7, false);
+        let flight = |name, at| Raw {
+            name,
+            start: at + 1,
+            end: at + 8,
+            kind: Kind::Flight,
+        };
+        let ticks: Vec<Raw> = (0..MAX_SPANS as u64 + 5).map(|at| flight("tick", at)).collect();
+        for batch in ticks.chunks(BATCH) {
+            state.hand_in(0, batch.to_vec());
         }
-        state.record(0, "other", 0, 3, true);
-        assert_eq!(state.spans.len(), MAX_SPANS);
+        state.hand_in(0, vec![Raw { end: 4, ..flight("other", 0) }]);
+        assert_eq!(state.kept, MAX_SPANS);
         assert_eq!(state.dropped_spans, 6);
-        let stages = state.histograms();
+        let (stages, spans) = state.stages_and_spans();
+        assert_eq!(spans.len(), MAX_SPANS);
         assert_eq!(stages[0].0, "tick");
         assert_eq!(
             stages[0].1.len(),
@@ -437,6 +547,31 @@ mod tests {
         );
         assert_eq!(stages[0].1.max(), 7);
         assert_eq!((stages[1].0, stages[1].1.len()), ("other", 1));
+    }
+
+    #[test]
+    fn a_flight_received_on_the_span_clock_lands_on_the_monotonic_clock_and_a_foreign_stamp_does_not()
+    {
+        let mut state = State::new();
+        let source = source();
+        let sent_ns = protocol::clock::monotonic_ns();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        let received = source.now();
+        let flight = |start| Raw {
+            name: "heard",
+            start,
+            end: received,
+            kind: Kind::Received,
+        };
+        // Its own stamp; none; one from a clock ahead of this host's.
+        state.hand_in(0, vec![flight(sent_ns), flight(0), flight(u64::MAX / 2)]);
+        let (stages, spans) = state.stages_and_spans();
+        assert_eq!(spans.len(), 1, "{spans:?}");
+        assert!(spans[0].flight && spans[0].start_ns == sent_ns);
+        // 2 ms of sleep, and at most a few µs more (the conversion is exact to its
+        // anchors' brackets; the slack is the time between the reads).
+        assert!(spans[0].duration_ns >= 1_999_000, "{:?}", spans[0]);
+        assert_eq!(stages.len(), 1);
     }
 
     #[test]
@@ -493,15 +628,15 @@ mod tests {
             // Another target is not a profile span.
             let _other = tracing::info_span!("not-profiled").entered();
         });
-        let mut state = lock(&shared);
-        assert_eq!(state.spans.len(), 6);
-        let stages = state.histograms();
+        let state = std::mem::replace(&mut *lock(&shared), State::new());
+        let (stages, spans) = state.stages_and_spans();
+        assert_eq!(spans.len(), 6);
         let stage = |name: &str| &stages.iter().find(|(n, _)| *n == name).unwrap().1;
         assert_eq!(stage("outer").len(), 3);
         assert_eq!(stage("inner").len(), 3);
         assert_eq!(stages.len(), 2, "not the other target's span");
         assert!(stage("inner").min() >= 1_000_000, "slept 1 ms");
-        for pair in state.spans.chunks(2) {
+        for pair in spans.chunks(2) {
             // The inner span closes first and lies inside the outer one.
             let (inner, outer) = (&pair[0], &pair[1]);
             assert_eq!(stages[inner.name as usize].0, "inner");

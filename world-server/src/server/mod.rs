@@ -590,14 +590,14 @@ impl Session<'_> {
     /// Profiles an accepted command: its flight, a late one, and the tick's reaction time
     /// once the last live robot's command for it is in.
     fn note_answer(&mut self, robot: usize, tick: u64, stamp_ns: u64) {
-        let received_ns = profile::receipt_ns();
-        profile::flight("command", stamp_ns, received_ns);
+        let received = profile::receipt();
+        profile::flight_to("command", stamp_ns, received);
         let current = self.referee.tick();
         if tick < current {
             self.deadlines[robot].late += 1;
         } else if !self.liveness.awaits(current) {
             if let Some(published_ns) = self.tick_published_ns.take() {
-                profile::flight("tick", published_ns, received_ns);
+                profile::flight_to("tick", published_ns, received);
             }
         }
     }
