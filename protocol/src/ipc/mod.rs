@@ -94,12 +94,18 @@ pub fn spin_until(spin: Duration, mut ready: impl FnMut() -> bool) -> bool {
 }
 
 /// How a robot waits for the next sensation (and the raw floor's echo, which stands where
-/// a robot does): it looks for a sample for up to `spin` ([`spin_until`]), else sleeps on
-/// `waitset`, attached to the sensation event `wake`, for at most `timeout`; either way
-/// the wake-ups that came are drained, so that the next wait sleeps. Returns true when a
-/// SIGINT or SIGTERM that iceoryx2 caught asks the process to end: the WaitSet also
-/// reports an interrupt for any signal (a SIGCONT after a SIGSTOP, say), and only those
-/// two end it.
+/// a robot does): it looks for a sample for up to `spin` ([`spin_until`]), else drains
+/// the wake-ups of the sensation event `wake`, looks once more, and sleeps on `waitset`
+/// (attached to `wake`) for at most `timeout`. Returns true when a SIGINT or SIGTERM
+/// that iceoryx2 caught asks the process to end: the WaitSet also reports an interrupt
+/// for any signal (a SIGCONT after a SIGSTOP, say), and only those two end it.
+///
+/// A robot that found its sample by looking leaves the wake-up undrained, on purpose:
+/// iceoryx2 sends an event's datagram only to a listener that has drained the last one
+/// (`iceoryx2_cal::event::common`), so the world's next notification is an atomic in
+/// shared memory instead of a `sendto`, and the robot's look is not a `recvfrom`. The
+/// drain before sleeping, followed by one more look, keeps a sample that came meanwhile
+/// from being slept through.
 pub fn wait_for_sensation(
     node: &Node<ipc::Service>,
     waitset: &WaitSet<ipc::Service>,
@@ -108,8 +114,12 @@ pub fn wait_for_sensation(
     spin: Duration,
     timeout: Duration,
 ) -> Result<bool, IpcError> {
-    if spin_until(spin, || sensations.has_samples().unwrap_or(true)) {
-        let _ = wake.try_wait(|_| {});
+    let has_samples = || sensations.has_samples().unwrap_or(true);
+    if spin_until(spin, has_samples) {
+        return Ok(false);
+    }
+    let _ = wake.try_wait(|_| {});
+    if has_samples() {
         return Ok(false);
     }
     let result = waitset

@@ -339,10 +339,12 @@ impl Session<'_> {
         }
     }
 
-    /// Takes in whatever arrived without waiting: the robots' wake-ups (drained, or their
-    /// socket fills while nobody waits on it), their commands and the team channel.
+    /// Takes in whatever arrived without waiting: the robots' commands and the team
+    /// channel. Their wake-ups are left undrained: iceoryx2 sends a datagram only to a
+    /// listener that drained the last one, so an undrained listener costs the robots'
+    /// notifications no `sendto` and this look no `recvfrom`, and its socket never holds
+    /// more than a datagram or two.
     fn take_in(&mut self) {
-        let _ = self.ports.command_ready.try_wait(|_| {});
         self.receive_commands();
         self.receive_team_messages();
     }
@@ -484,14 +486,14 @@ impl Session<'_> {
 
     /// Looks for `tick`'s commands for up to `--spin-us` without sleeping, yielding the
     /// core between looks (a robot on it runs at once): a sleeping world is woken once per
-    /// robot, and each wake-up is a trip through the scheduler.
+    /// robot, and each wake-up is a trip through the scheduler. The robots' wake-ups are
+    /// left undrained meanwhile ([`Self::take_in`]); a wait that follows drains them
+    /// first, and returns at once if one came.
     fn spin_for_commands(&mut self, tick: u64) {
         if self.setup.spin.is_zero() {
             return;
         }
         services::spin_until(self.setup.spin, || {
-            // The robots' wake-ups pile up meanwhile: drained, or the socket fills.
-            let _ = self.ports.command_ready.try_wait(|_| {});
             self.receive_commands();
             !self.liveness.awaits(tick)
         });
