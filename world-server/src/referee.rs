@@ -292,8 +292,15 @@ impl Referee {
     /// The sensation the shell publishes now, sent at `monotonic_ns`; recorded the
     /// first time its tick goes out.
     pub fn publish(&mut self, monotonic_ns: u64) -> Sensation {
+        self.publish_stamped(|| monotonic_ns)
+    }
+
+    /// [`Self::publish`], stamped with `stamp()` once the sensation is built: the shell
+    /// reads its clock there, so that a sensation's flight starts when the message is
+    /// complete, not before the world has built it.
+    pub fn publish_stamped(&mut self, stamp: impl FnOnce() -> u64) -> Sensation {
         let mut sensation = self.sensation();
-        sensation.stamp.monotonic_ns = monotonic_ns;
+        sensation.stamp.monotonic_ns = stamp();
         if let Some(journal) = &mut self.journal {
             journal.sensation(&sensation);
         }

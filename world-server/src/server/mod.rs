@@ -437,15 +437,24 @@ impl Session<'_> {
             }
         }
         let _span = profile::span("publish");
-        // A re-send (housekeeping, start-up) keeps the tick's first publication as its
-        // stamp: a robot that takes it late shows its whole wait.
+        // Stamped once built, as the raw floor's ping stamps its Sensation: the flight is
+        // the message's, and building it is the publish span's. A re-send (housekeeping,
+        // start-up) keeps the tick's first publication as its stamp: a robot that takes
+        // it late shows its whole wait.
+        let first_stamp = self.first_published_ns;
+        let sensation = self.referee.publish_stamped(|| {
+            if first_publication {
+                clock::monotonic_ns()
+            } else {
+                first_stamp
+            }
+        });
         if first_publication {
             self.published_tick = Some(tick);
-            self.first_published_ns = clock::monotonic_ns();
+            self.first_published_ns = sensation.stamp.monotonic_ns;
             // The first tick's reaction is the robots' start-up: not a tick's.
             self.tick_published_ns = (tick != self.first_tick).then_some(self.first_published_ns);
         }
-        let sensation = self.referee.publish(self.first_published_ns);
         let sample = self
             .ports
             .sensation
