@@ -34,6 +34,49 @@ fn trace_events(dir: &Path) -> Vec<Value> {
     trace["traceEvents"].as_array().unwrap().clone()
 }
 
+/// The parts' records of `stage` as (start, end) ns, over every part whose label starts
+/// with `label`.
+fn records(dir: &Path, label: &str, stage: &str) -> Vec<(u64, u64)> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir.join(profile::PARTS_DIR)).unwrap() {
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        let part: Value = serde_json::from_str(&text).unwrap();
+        if !part["label"].as_str().unwrap().starts_with(label) {
+            continue;
+        }
+        let names = part["names"].as_array().unwrap();
+        for span in part["spans"].as_array().unwrap() {
+            if names[span["name"].as_u64().unwrap() as usize] == stage {
+                let start = span["start_ns"].as_u64().unwrap();
+                found.push((start, start + span["duration_ns"].as_u64().unwrap()));
+            }
+        }
+    }
+    found.sort_unstable();
+    found
+}
+
+/// One clock across processes: a robot's sensation flight starts at the world's stamp
+/// (`CLOCK_MONOTONIC`, read while it publishes), and the world's publish spans were
+/// read on its span clock (the time-stamp counter, converted when the part was taken).
+/// Every stamp lies in a publish span, give or take 20 µs for the conversion's anchors on
+/// a loaded machine; a wrong conversion is off by milliseconds or more.
+fn assert_stamps_lie_in_the_world_s_publish_spans(dir: &Path) {
+    const SLACK_NS: u64 = 20_000;
+    let publishes = records(dir, "world-server", "publish");
+    let stamps = records(dir, "robot", "sensation");
+    assert!(!publishes.is_empty() && !stamps.is_empty());
+    for &(stamp, _) in &stamps {
+        let before = publishes.partition_point(|&(start, _)| start <= stamp + SLACK_NS);
+        let inside = publishes[..before]
+            .iter()
+            .rev()
+            .take(2)
+            .any(|&(start, end)| start <= stamp + SLACK_NS && stamp <= end + SLACK_NS);
+        assert!(inside, "stamp {stamp} ns is in no publish span of the world");
+    }
+}
+
 #[test]
 fn a_profiled_lockstep_team_traces_every_process_and_counts_every_message() {
     let dir = scratch("profiled");
@@ -82,6 +125,7 @@ fn a_profiled_lockstep_team_traces_every_process_and_counts_every_message() {
             .count();
         assert!(spans_in_trace > 0, "{label} has spans in the trace");
     }
+    assert_stamps_lie_in_the_world_s_publish_spans(&dir);
     let csv = std::fs::read_to_string(dir.join("latency.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(
