@@ -103,9 +103,9 @@ pub fn spin_until(spin: Duration, mut ready: impl FnMut() -> bool) -> bool {
 /// A robot that found its sample by looking leaves the wake-up undrained, on purpose:
 /// iceoryx2 sends an event's datagram only to a listener that has drained the last one
 /// (`iceoryx2_cal::event::common`), so the world's next notification is an atomic in
-/// shared memory instead of a `sendto`, and the robot's look is not a `recvfrom`. The
-/// drain before sleeping, followed by one more look, keeps a sample that came meanwhile
-/// from being slept through.
+/// shared memory instead of a `sendto`, and the robot's look is not a `recvfrom`. Before
+/// sleeping it drains until a drain finds nothing ([`drain_until_quiet`]), then looks
+/// once more, so that a sample that came meanwhile is not slept through.
 pub fn wait_for_sensation(
     node: &Node<ipc::Service>,
     waitset: &WaitSet<ipc::Service>,
@@ -118,7 +118,7 @@ pub fn wait_for_sensation(
     if spin_until(spin, has_samples) {
         return Ok(false);
     }
-    let _ = wake.try_wait(|_| {});
+    drain_until_quiet(wake);
     if has_samples() {
         return Ok(false);
     }
@@ -140,6 +140,25 @@ pub fn wait_for_sensation(
             node.wait(Duration::ZERO),
             Err(NodeWaitFailure::TerminationRequest)
         ))
+}
+
+/// Drains `wake` until a drain finds no notification, before sleeping on it in a WaitSet.
+///
+/// One drain is not enough. iceoryx2 marks a listener idle before it reads the socket, so
+/// a notification that lands in between (a late one, for a sample already taken) has its
+/// datagram read by that drain and then marks the listener notified: notified with an
+/// empty socket, every later notification skips its datagram and a WaitSet, which waits
+/// on the socket, sleeps through them all. Such a notification sets its bit before it
+/// sends, so the drain that read its datagram counted it, and the next drain clears the
+/// mark. A drain that counts nothing leaves the listener idle, and the next notification
+/// sends its datagram.
+fn drain_until_quiet(wake: &Listener<ipc::Service>) {
+    // Each notification is counted once: the loop ends within the notifications that
+    // raced it (a few a tick).
+    while wake
+        .try_wait(|_| {})
+        .is_ok_and(|notifications| notifications > 0)
+    {}
 }
 
 /// Every process of the team, plus room for observers.
