@@ -73,7 +73,10 @@ fn assert_stamps_lie_in_the_world_s_publish_spans(dir: &Path) {
             .rev()
             .take(2)
             .any(|&(start, end)| start <= stamp + SLACK_NS && stamp <= end + SLACK_NS);
-        assert!(inside, "stamp {stamp} ns is in no publish span of the world");
+        assert!(
+            inside,
+            "stamp {stamp} ns is in no publish span of the world"
+        );
     }
 }
 

@@ -83,7 +83,7 @@ impl Namespace {
         format!("{}/robot/{id}/command", self.0)
     }
 
-    /// Robots → world: "a command is out" (wakes the world's WaitSet).
+    /// Robots → world: "a command is out" (wakes the world's `timed_wait`).
     pub fn command_event(&self) -> String {
         format!("{}/command-ready", self.0)
     }

@@ -20,9 +20,10 @@
 //!   process's lock is taken once per 1 024 records); the brain's
 //!   (a plan, NP, DP: once per plan, in a library that knows only tracing) are tracing
 //!   spans.
-//! - **Flights** ([`flight`]) are a message's time from its stamp to its receipt (or a
-//!   tick's, from its publication to its last command): a histogram of the stage, and a
-//!   bar on the receiver's track.
+//! - **Flights** ([`flight_to`], with the receipt read by [`receipt`] on the span clock;
+//!   [`flight`] where both ends are `CLOCK_MONOTONIC`) are a message's time from its stamp
+//!   to its receipt (or a tick's, from its publication to its last command): a histogram
+//!   of the stage, and a bar on the receiver's track.
 //! - **By turns** ([`turn_is_profiled`], `--profile-by-turns N`): every process records
 //!   for N ticks, then not for N, from the tick alone, so that one episode holds
 //!   profiled and unprofiled ticks side by side: what the profile costs, measured

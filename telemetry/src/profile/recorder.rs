@@ -15,7 +15,9 @@ use tracing_subscriber::Layer;
 
 use super::part::{Part, RunMeta, SpanRecord};
 use super::process::Process;
-use super::span_clock::{Anchor, Conversion, Source};
+use protocol::clock::monotonic_ns;
+
+use super::span_clock::{Anchor, Conversion, Source, ANCHOR_EVERY_NS};
 
 /// Spans kept for the trace, per process; beyond it they still count in the histograms.
 /// At about 10 spans a tick per process it holds the longest episodes (100 k ticks).
@@ -60,8 +62,9 @@ pub(crate) struct State {
     overflow: Vec<(&'static str, Histogram<u64>)>,
     dropped_spans: u64,
     threads: Vec<(u32, String)>,
-    /// The span clock as recording started, to convert its counts from.
-    started: Anchor,
+    /// The span clock as recording started, and then at most every `ANCHOR_EVERY_NS` as
+    /// batches come in: what its counts are converted through.
+    anchors: Vec<Anchor>,
 }
 
 fn histogram() -> Histogram<u64> {
@@ -105,21 +108,22 @@ impl State {
             overflow: Vec::new(),
             dropped_spans: 0,
             threads: Vec::new(),
-            started: Anchor::now(source()),
+            anchors: vec![Anchor::now(source())],
         }
     }
 
     /// Takes in a thread's batch, recorded on track `track`: kept whole while the trace
     /// has room, and beyond it into the stages' histograms.
     fn hand_in(&mut self, track: u32, mut records: Vec<Raw>) {
+        self.anchor_if_due();
         let room = MAX_SPANS - self.kept;
         if records.len() > room {
-            let conversion = Conversion::since(source(), self.started);
+            let conversion = Conversion::since(source(), &self.anchors);
             for raw in records.drain(room..) {
-                self.dropped_spans += 1;
                 let Some((_, duration)) = raw.in_ns(&conversion) else {
                     continue;
                 };
+                self.dropped_spans += 1;
                 let index = match self.overflow.iter().position(|(n, _)| *n == raw.name) {
                     Some(index) => index,
                     None => {
@@ -136,6 +140,16 @@ impl State {
         }
     }
 
+    /// Anchors the span clock again if the last anchor is `ANCHOR_EVERY_NS` old (the
+    /// counter only: `CLOCK_MONOTONIC` needs no conversion).
+    fn anchor_if_due(&mut self) {
+        let last_ns = self.anchors.last().map_or(0, |anchor| anchor.ns);
+        if source() == Source::Counter && monotonic_ns().saturating_sub(last_ns) >= ANCHOR_EVERY_NS
+        {
+            self.anchors.push(Anchor::now(source()));
+        }
+    }
+
     fn has_records(&self) -> bool {
         self.kept > 0 || self.dropped_spans > 0
     }
@@ -143,7 +157,7 @@ impl State {
     /// The stages in the order first recorded, each with its histogram, and the spans on
     /// `CLOCK_MONOTONIC` (a span's `name` indexes the stages).
     fn stages_and_spans(self) -> (Vec<(&'static str, Histogram<u64>)>, Vec<SpanRecord>) {
-        let conversion = Conversion::since(source(), self.started);
+        let conversion = Conversion::since(source(), &self.anchors);
         let mut names = Vec::new();
         let mut spans = Vec::with_capacity(self.kept);
         for (track, batch) in &self.batches {
@@ -530,11 +544,19 @@ mod tests {
             end: at + 8,
             kind: Kind::Flight,
         };
-        let ticks: Vec<Raw> = (0..MAX_SPANS as u64 + 5).map(|at| flight("tick", at)).collect();
+        let ticks: Vec<Raw> = (0..MAX_SPANS as u64 + 5)
+            .map(|at| flight("tick", at))
+            .collect();
         for batch in ticks.chunks(BATCH) {
             state.hand_in(0, batch.to_vec());
         }
-        state.hand_in(0, vec![Raw { end: 4, ..flight("other", 0) }]);
+        state.hand_in(
+            0,
+            vec![Raw {
+                end: 4,
+                ..flight("other", 0)
+            }],
+        );
         assert_eq!(state.kept, MAX_SPANS);
         assert_eq!(state.dropped_spans, 6);
         let (stages, spans) = state.stages_and_spans();
@@ -550,8 +572,8 @@ mod tests {
     }
 
     #[test]
-    fn a_flight_received_on_the_span_clock_lands_on_the_monotonic_clock_and_a_foreign_stamp_does_not()
-    {
+    fn a_flight_received_on_the_span_clock_lands_on_the_monotonic_clock_and_a_foreign_stamp_does_not(
+    ) {
         let mut state = State::new();
         let source = source();
         let sent_ns = protocol::clock::monotonic_ns();

@@ -5,10 +5,12 @@
 //!
 //! Why: a span reads the clock twice, on every stage of every tick. Here (a KVM guest
 //! whose clocksource is `tsc`) a `clock_gettime` through the vDSO costs about 37 ns and a
-//! `rdtsc` about 15. The counter's rate is found from two [`Anchor`]s, each a counter read
-//! between two `CLOCK_MONOTONIC` reads, one when recording starts and one when the part is
-//! taken: over a run of a second the rate is then exact to a few parts in 10⁸, and every
-//! converted time lies within its anchors' uncertainty of `CLOCK_MONOTONIC`.
+//! `rdtsc` about 15. The counter's rate is found from [`Anchor`]s, each a counter read
+//! between two `CLOCK_MONOTONIC` reads: one when recording starts, one when the part is
+//! taken, and one at most every [`ANCHOR_EVERY_NS`] in between (as a batch is handed in).
+//! Each segment between anchors has its own rate, exact to under a part per million, so
+//! a converted time lies within its anchors' uncertainty of `CLOCK_MONOTONIC`, plus what
+//! NTP may slew the monotonic clock's rate within one segment.
 //!
 //! Written here rather than taken from a crate: quanta calibrates by spinning for up to
 //! 200 ms in every process as it starts (on a 2-core machine starting 33 processes, that
@@ -63,7 +65,9 @@ impl Source {
 #[cfg(target_arch = "x86_64")]
 #[inline]
 fn counter() -> u64 {
-    // SAFETY: rdtsc has no preconditions; every x86_64 CPU has it.
+    // SAFETY: rdtsc reads a register and touches no memory; every x86_64 CPU has it (a
+    // process that asked the kernel to forbid it, PR_SET_TSC, gets a SIGSEGV, not
+    // undefined behaviour).
     unsafe { std::arch::x86_64::_rdtsc() }
 }
 
@@ -103,52 +107,70 @@ impl Anchor {
     }
 }
 
-/// Span-clock counts to `CLOCK_MONOTONIC` ns: the straight line through two anchors, or
-/// the identity when the span clock is `CLOCK_MONOTONIC`.
-#[derive(Debug, Clone, Copy)]
+/// How often, at most, a process anchors its span clock again while it records, ns: a
+/// segment this long gives its rate to better than a part per million (two anchors'
+/// uncertainties, tens of ns, over 100 ms).
+pub(crate) const ANCHOR_EVERY_NS: u64 = 100_000_000;
+
+/// Span-clock counts to `CLOCK_MONOTONIC` ns: piecewise along the straight lines between
+/// successive anchors (NTP may slew `CLOCK_MONOTONIC`'s rate during a long run, so one
+/// line for the whole run would drift by up to a quarter of the rate change times the
+/// run), or the identity when the span clock is `CLOCK_MONOTONIC`.
+#[derive(Debug, Clone)]
 pub(crate) struct Conversion {
-    from: Anchor,
-    ns_per_count: f64,
+    /// In the order taken (so by count); fewer than two: the identity.
+    anchors: Vec<Anchor>,
 }
 
 impl Conversion {
     pub(crate) const IDENTITY: Self = Self {
-        from: Anchor {
-            count: 0,
-            ns: 0,
-            uncertainty_ns: 0,
-        },
-        ns_per_count: 1.0,
+        anchors: Vec::new(),
     };
 
-    /// The conversion of a process's counts between anchors `from` and `to` (taken in
-    /// that order). Anchors too close to tell a rate (the same count) give the identity
-    /// rate from `from`.
-    pub(crate) fn between(from: Anchor, to: Anchor) -> Self {
-        let counts = to.count.saturating_sub(from.count);
-        let ns = to.ns.saturating_sub(from.ns);
-        let ns_per_count = if counts == 0 || ns == 0 {
-            1.0
-        } else {
-            ns as f64 / counts as f64
-        };
-        Self { from, ns_per_count }
+    /// The conversion through `anchors`, taken in that order.
+    pub(crate) fn through(anchors: Vec<Anchor>) -> Self {
+        Self { anchors }
     }
 
-    /// The conversion of `source`'s readings from anchor `from` to now.
-    pub(crate) fn since(source: Source, from: Anchor) -> Self {
+    /// The conversion of `source`'s readings through `anchors` and one taken now.
+    pub(crate) fn since(source: Source, anchors: &[Anchor]) -> Self {
         match source {
-            Source::Counter => Self::between(from, Anchor::now(source)),
+            Source::Counter => {
+                let mut anchors = anchors.to_vec();
+                anchors.push(Anchor::now(source));
+                Self::through(anchors)
+            }
             Source::Monotonic => Self::IDENTITY,
         }
     }
 
-    /// `CLOCK_MONOTONIC` ns of span-clock reading `count`.
+    /// `CLOCK_MONOTONIC` ns of span-clock reading `count`: on the line of the segment it
+    /// falls in, or of the first or last segment beyond them.
     pub(crate) fn ns(&self, count: u64) -> u64 {
-        let counts = count as i128 - self.from.count as i128;
-        let ns = self.from.ns as i128 + (counts as f64 * self.ns_per_count).round() as i128;
-        ns.clamp(0, u64::MAX as i128) as u64
+        let anchors = &self.anchors;
+        if anchors.len() < 2 {
+            return count;
+        }
+        let after = anchors
+            .partition_point(|anchor| anchor.count <= count)
+            .clamp(1, anchors.len() - 1);
+        on_line(anchors[after - 1], anchors[after], count)
     }
+}
+
+/// `count` on the line through `from` and `to`; anchors too close to tell a rate (the
+/// same count or the same time) give one ns per count from `from`.
+fn on_line(from: Anchor, to: Anchor, count: u64) -> u64 {
+    let counts = to.count.saturating_sub(from.count);
+    let ns = to.ns.saturating_sub(from.ns);
+    let ns_per_count = if counts == 0 || ns == 0 {
+        1.0
+    } else {
+        ns as f64 / counts as f64
+    };
+    let offset = count as i128 - from.count as i128;
+    let converted = from.ns as i128 + (offset as f64 * ns_per_count).round() as i128;
+    converted.clamp(0, u64::MAX as i128) as u64
 }
 
 #[cfg(test)]
@@ -166,7 +188,8 @@ mod tests {
     #[test]
     fn counts_convert_along_the_line_through_the_anchors() {
         // A 2.5 GHz counter: 5 counts per 2 ns.
-        let conversion = Conversion::between(anchor(1_000, 7_000), anchor(2_501_000, 1_007_000));
+        let conversion =
+            Conversion::through(vec![anchor(1_000, 7_000), anchor(2_501_000, 1_007_000)]);
         assert_eq!(conversion.ns(1_000), 7_000);
         assert_eq!(conversion.ns(2_501_000), 1_007_000);
         assert_eq!(conversion.ns(1_251_000), 507_000, "half way");
@@ -175,9 +198,29 @@ mod tests {
 
     #[test]
     fn anchors_that_cannot_tell_a_rate_convert_one_to_one() {
-        let conversion = Conversion::between(anchor(5, 100), anchor(5, 100));
+        let conversion = Conversion::through(vec![anchor(5, 100), anchor(5, 100)]);
         assert_eq!(conversion.ns(15), 110);
         assert_eq!(Conversion::IDENTITY.ns(123_456), 123_456);
+    }
+
+    #[test]
+    fn each_segment_between_anchors_has_its_own_rate() {
+        // 1 ns a count, then 2 ns a count (a clock slewed between the anchors).
+        let conversion = Conversion::through(vec![
+            anchor(0, 1_000),
+            anchor(1_000, 2_000),
+            anchor(2_000, 4_000),
+        ]);
+        assert_eq!(conversion.ns(500), 1_500);
+        assert_eq!(conversion.ns(1_000), 2_000);
+        assert_eq!(conversion.ns(1_500), 3_000);
+        assert_eq!(
+            conversion.ns(3_000),
+            6_000,
+            "beyond the last: its segment's line"
+        );
+        let nested = [conversion.ns(900), conversion.ns(1_100)];
+        assert!(nested[0] < nested[1], "monotone across a segment's end");
     }
 
     #[test]
@@ -191,7 +234,7 @@ mod tests {
         std::thread::sleep(std::time::Duration::from_millis(20));
         let to = Anchor::now(source);
         let conversion = match source {
-            Source::Counter => Conversion::between(from, to),
+            Source::Counter => Conversion::through(vec![from, to]),
             Source::Monotonic => Conversion::IDENTITY,
         };
         // The converted time is off by at most the anchors' errors (a point between them

@@ -1,8 +1,8 @@
 //! The world-server's IPC shell: runs a [`Referee`] (and its world) over iceoryx2.
 //!
 //! Each tick it publishes the sensation and wakes the robots through an event; it then
-//! waits (on a WaitSet, woken by the robots' command event) for the live robots'
-//! commands. Every received command goes to the [`Referee`], which validates it and checks
+//! looks for the live robots' commands, then waits for them on the robots' command event
+//! (`Listener::timed_wait`). Every received command goes to the [`Referee`], which validates it and checks
 //! its stamp; the shell checks that it is robot K's (see Identity below) before the
 //! referee keeps it; the referee steps the world and writes the summary. Deaths are
 //! detected two ways: iceoryx2's dead-node detection (a killed process), and the liveness
@@ -50,7 +50,7 @@ pub use record::Recorder;
 
 use nodes::sweep_dead_nodes_of;
 
-/// How long one wait on the WaitSet may last before the loop looks around again.
+/// How long one wait on the command event may last before the loop looks around again.
 const POLL: Duration = Duration::from_millis(20);
 /// Shorter waits only poll: see `wait_for_commands`.
 const MIN_WAIT: Duration = Duration::from_millis(1);
@@ -342,8 +342,8 @@ impl Session<'_> {
     /// Takes in whatever arrived without waiting: the robots' commands and the team
     /// channel. Their wake-ups are left undrained: iceoryx2 sends a datagram only to a
     /// listener that drained the last one, so an undrained listener costs the robots'
-    /// notifications no `sendto` and this look no `recvfrom`, and its socket never holds
-    /// more than a datagram or two.
+    /// notifications no `sendto` and this look no `recvfrom`, and its socket holds only
+    /// the few datagrams sent while it was being marked notified.
     fn take_in(&mut self) {
         self.receive_commands();
         self.receive_team_messages();
