@@ -73,7 +73,7 @@ impl Namespace {
         format!("{}/sensation", self.0)
     }
 
-    /// World → robots: "a new sensation is out" (wakes the robots' WaitSets).
+    /// World → robots: "a new sensation is out" (wakes the robots' waits).
     pub fn sensation_event(&self) -> String {
         format!("{}/sensation-ready", self.0)
     }

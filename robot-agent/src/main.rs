@@ -1,7 +1,8 @@
 //! robot-agent: one robot as its own process.
 //!
-//! A thin iceoryx2 shell around the `robot_agent` library. It sleeps on a WaitSet until
-//! the world's sensation event wakes it, validates the newest sensation, asks its policy
+//! A thin iceoryx2 shell around the `robot_agent` library. It looks for the next
+//! sensation, then sleeps until the world's sensation event wakes it
+//! (`protocol::ipc::wait_for_sensation`), validates the newest sensation, asks its policy
 //! for a command, and publishes the command on its own command service. It exits 0 when
 //! the episode is over, 2 on bad input, 3 when the world-server goes silent, 4 when the
 //! world declared it dead and the episode is over (while it goes on, a robot declared
@@ -18,7 +19,7 @@ use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, WaitSetBuilder};
+use iceoryx2::prelude::ipc;
 use protocol::bounds::within;
 use protocol::faults::{LinkFaults, SensationFaults};
 use protocol::ipc::{self as services, ipc_error, IpcError, SPIN_US};
@@ -37,7 +38,7 @@ use tracing::{debug, info, warn};
 /// `--world-timeout-s`, s: from a blink to an hour.
 const WORLD_TIMEOUT_S: std::ops::RangeInclusive<f64> = 0.01..=3600.0;
 
-/// How long the WaitSet sleeps before the robot looks around anyway.
+/// How long a wait for the sensation lasts before the robot looks around anyway.
 const WAKE_CHECK: Duration = Duration::from_millis(100);
 
 enum Exit {
@@ -309,12 +310,6 @@ fn run(
         .listener_builder()
         .create()
         .map_err(|e| ipc_error("create sensation listener")(&e))?;
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| ipc_error("create WaitSet")(&e))?;
-    let _guard = waitset
-        .attach_notification(&wake)
-        .map_err(|e| ipc_error("attach sensation listener")(&e))?;
     info!(robot = id, namespace = %namespace, policy = policy.name(), "robot-agent up");
 
     let mut agent = Agent::new(id, policy);
@@ -323,14 +318,8 @@ fn run(
     loop {
         // A robot that sleeps is woken through the scheduler: on a machine with fewer
         // cores than processes that trip is most of a lockstep tick.
-        let terminated = services::wait_for_sensation(
-            &node,
-            &waitset,
-            &wake,
-            &link.sensations,
-            spin,
-            WAKE_CHECK,
-        )?;
+        let terminated =
+            services::wait_for_sensation(&node, &wake, &link.sensations, spin, WAKE_CHECK)?;
         if terminated {
             info!(robot = id, "terminated by signal");
             return Ok(Exit::Terminated);

@@ -6,8 +6,8 @@
 //! [`Sensation`], notifies the sensation event, then looks for the answer for up to
 //! `spin` (yielding between looks, as a lockstep world does: `--spin-us`) before it
 //! waits on the command event's listener (`timed_wait`). The [`echo`] side stands where a
-//! robot does: it looks for a sensation for up to `spin` before it sleeps on a WaitSet
-//! attached to the sensation event, takes the newest sample, and answers with a
+//! robot does: it looks for a sensation for up to `spin` before it sleeps on the
+//! sensation event (`wait_for_sensation`), takes the newest sample, and answers with a
 //! [`Command`] (`send_copy`) and a notification. The sensation's stamp carries the
 //! round's tick and send time; the command's, the echo's. With a zero `spin` both sides
 //! only sleep and are woken by events.
@@ -17,8 +17,6 @@
 //! every robot's: the floor of a team of that many processes, with no work in any.
 
 use std::time::{Duration, Instant};
-
-use iceoryx2::prelude::WaitSetBuilder;
 
 use super::{
     command_event, command_service, ipc_error, node, sensation_event, sensation_service,
@@ -183,18 +181,12 @@ pub fn echo(
         .listener_builder()
         .create()
         .map_err(|e| ipc_error("create the echo's listener")(&e))?;
-    let waitset = WaitSetBuilder::new()
-        .create::<iceoryx2::prelude::ipc::Service>()
-        .map_err(|e| ipc_error("create the echo's WaitSet")(&e))?;
-    let _guard = waitset
-        .attach_notification(&wake)
-        .map_err(|e| ipc_error("attach the echo's listener")(&e))?;
     let mut rounds = 0;
     let mut last_heard = Instant::now();
     loop {
         // Round 0 only finds the ping up: no look before it.
         let look = if rounds > 0 { spin } else { Duration::ZERO };
-        if wait_for_sensation(&node, &waitset, &wake, &sensations, look, RETRY * 5)? {
+        if wait_for_sensation(&node, &wake, &sensations, look, RETRY * 5)? {
             return Ok(rounds);
         }
         let mut newest = None;

@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeWaitFailure};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{
@@ -37,7 +37,6 @@ use iceoryx2::prelude::{
     ServiceName,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
-use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
 use crate::clock;
 use crate::limits::{MAX_ROBOTS, TEAM_MESSAGE_BYTES_USUAL};
@@ -93,22 +92,32 @@ pub fn spin_until(spin: Duration, mut ready: impl FnMut() -> bool) -> bool {
     false
 }
 
+/// The shortest wait on an event: the socket underneath takes its timeout in whole
+/// microseconds, and a zero timeout means none at all, so a wait with less time left
+/// only looks.
+pub const SHORTEST_WAIT: Duration = Duration::from_millis(1);
+
 /// How a robot waits for the next sensation (and the raw floor's echo, which stands where
 /// a robot does): it looks for a sample for up to `spin` ([`spin_until`]), else drains
-/// the wake-ups of the sensation event `wake`, looks once more, and sleeps on `waitset`
-/// (attached to `wake`) for at most `timeout`. Returns true when a SIGINT or SIGTERM
-/// that iceoryx2 caught asks the process to end: the WaitSet also reports an interrupt
-/// for any signal (a SIGCONT after a SIGSTOP, say), and only those two end it.
+/// the wake-ups of the sensation event `wake` and sleeps on it (`Listener::timed_wait`)
+/// until a sample is there or `timeout` is over. Returns true when a SIGINT or SIGTERM
+/// that iceoryx2 caught asks the process to end: a wait is interrupted by any signal (a
+/// SIGCONT after a SIGSTOP, say), and only those two end it.
 ///
 /// A robot that found its sample by looking leaves the wake-up undrained, on purpose:
 /// iceoryx2 sends an event's datagram only to a listener that has drained the last one
 /// (`iceoryx2_cal::event::common`), so the world's next notification is an atomic in
-/// shared memory instead of a `sendto`, and the robot's look is not a `recvfrom`. Before
-/// sleeping it drains until a drain finds nothing ([`drain_until_quiet`]), then looks
-/// once more, so that a sample that came meanwhile is not slept through.
+/// shared memory instead of a `sendto`, and the robot's look is not a `recvfrom`.
+///
+/// It sleeps with `timed_wait`, not on a WaitSet, because `timed_wait` looks at the
+/// listener's state before its socket. iceoryx2 marks a listener idle before it reads the
+/// socket, so a late notification (for a sample already taken) that lands inside a drain
+/// can leave the listener marked notified with an empty socket: every later notification
+/// then skips its datagram, and a WaitSet, which waits on the socket alone, would sleep
+/// through them all. `timed_wait` returns at once on such a mark and clears it; the loop
+/// then looks, and waits again for what is left of `timeout`.
 pub fn wait_for_sensation(
     node: &Node<ipc::Service>,
-    waitset: &WaitSet<ipc::Service>,
     wake: &Listener<ipc::Service>,
     sensations: &Subscriber<ipc::Service, Sensation, ()>,
     spin: Duration,
@@ -118,47 +127,29 @@ pub fn wait_for_sensation(
     if spin_until(spin, has_samples) {
         return Ok(false);
     }
-    drain_until_quiet(wake);
-    if has_samples() {
-        return Ok(false);
+    // The wake-ups of the ticks found by looking: drained, or the first wait returns at
+    // once for them.
+    let _ = wake.try_wait(|_| {});
+    let until = Instant::now() + timeout;
+    loop {
+        if has_samples() {
+            return Ok(false);
+        }
+        let left = until.saturating_duration_since(Instant::now());
+        if left < SHORTEST_WAIT {
+            return Ok(false);
+        }
+        match wake.timed_wait(|_| {}, left) {
+            Ok(_) => {}
+            Err(ListenerWaitError::InterruptSignal) => {
+                return Ok(matches!(
+                    node.wait(Duration::ZERO),
+                    Err(NodeWaitFailure::TerminationRequest)
+                ));
+            }
+            Err(e) => return Err(ipc_error("wait for the sensation")(&e)),
+        }
     }
-    let result = waitset
-        .wait_and_process_once_with_timeout(
-            |_| {
-                let _ = wake.try_wait(|_| {});
-                CallbackProgression::Continue
-            },
-            timeout,
-        )
-        .map_err(|e| ipc_error("wait for the sensation")(&e))?;
-    let signalled = matches!(
-        result,
-        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-    );
-    Ok(signalled
-        && matches!(
-            node.wait(Duration::ZERO),
-            Err(NodeWaitFailure::TerminationRequest)
-        ))
-}
-
-/// Drains `wake` until a drain finds no notification, before sleeping on it in a WaitSet.
-///
-/// One drain is not enough. iceoryx2 marks a listener idle before it reads the socket, so
-/// a notification that lands in between (a late one, for a sample already taken) has its
-/// datagram read by that drain and then marks the listener notified: notified with an
-/// empty socket, every later notification skips its datagram and a WaitSet, which waits
-/// on the socket, sleeps through them all. Such a notification sets its bit before it
-/// sends, so the drain that read its datagram counted it, and the next drain clears the
-/// mark. A drain that counts nothing leaves the listener idle, and the next notification
-/// sends its datagram.
-fn drain_until_quiet(wake: &Listener<ipc::Service>) {
-    // Each notification is counted once: the loop ends within the notifications that
-    // raced it (a few a tick).
-    while wake
-        .try_wait(|_| {})
-        .is_ok_and(|notifications| notifications > 0)
-    {}
 }
 
 /// Every process of the team, plus room for observers.

@@ -557,6 +557,13 @@ mod tests {
                 ..flight("other", 0)
             }],
         );
+        // Beyond the capacity too, but with no stamp: not a flight of this host, and not
+        // a dropped span.
+        let foreign = Raw {
+            start: 0,
+            ..flight("foreign", 0)
+        };
+        state.hand_in(0, vec![foreign]);
         assert_eq!(state.kept, MAX_SPANS);
         assert_eq!(state.dropped_spans, 6);
         let (stages, spans) = state.stages_and_spans();
@@ -569,6 +576,7 @@ mod tests {
         );
         assert_eq!(stages[0].1.max(), 7);
         assert_eq!((stages[1].0, stages[1].1.len()), ("other", 1));
+        assert_eq!(stages.len(), 2, "no stage for the foreign flight");
     }
 
     #[test]

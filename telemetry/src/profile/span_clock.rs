@@ -8,9 +8,10 @@
 //! `rdtsc` about 15. The counter's rate is found from [`Anchor`]s, each a counter read
 //! between two `CLOCK_MONOTONIC` reads: one when recording starts, one when the part is
 //! taken, and one at most every [`ANCHOR_EVERY_NS`] in between (as a batch is handed in).
-//! Each segment between anchors has its own rate, exact to under a part per million, so
-//! a converted time lies within its anchors' uncertainty of `CLOCK_MONOTONIC`, plus what
-//! NTP may slew the monotonic clock's rate within one segment.
+//! Each segment between anchors has its own rate (exact to under a part per million for a
+//! segment of at least [`ANCHOR_EVERY_NS`]), so a converted time lies within its anchors'
+//! uncertainty of `CLOCK_MONOTONIC`, plus what NTP may slew the monotonic clock's rate
+//! within one segment.
 //!
 //! Written here rather than taken from a crate: quanta calibrates by spinning for up to
 //! 200 ms in every process as it starts (on a 2-core machine starting 33 processes, that
