@@ -305,6 +305,10 @@ fn run(
 ) -> Result<Exit, IpcError> {
     let id = cli.id;
     let node = services::node(namespace, &namespace.robot_node(id))?;
+    // iceoryx2's SIGINT/SIGTERM handler, in place before the first signal.
+    if services::termination_requested(&node) {
+        return Ok(Exit::Terminated);
+    }
     let mut link = open_link(&node, namespace, id, secret, faults, cli.profile_by_turns)?;
     let wake = services::sensation_event(&node, namespace)?
         .listener_builder()

@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use super::{
     command_event, command_service, ipc_error, node, sensation_event, sensation_service,
-    spin_until, wait_for_sensation, IpcError,
+    spin_until, termination_requested, wait_for_sensation, IpcError,
 };
 use crate::clock::monotonic_ns;
 use crate::messages::{Command, Sensation};
@@ -181,6 +181,10 @@ pub fn echo(
         .listener_builder()
         .create()
         .map_err(|e| ipc_error("create the echo's listener")(&e))?;
+    // iceoryx2's SIGINT/SIGTERM handler, in place before the first signal.
+    if termination_requested(&node) {
+        return Ok(0);
+    }
     let mut rounds = 0;
     let mut last_heard = Instant::now();
     loop {

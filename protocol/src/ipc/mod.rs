@@ -101,8 +101,11 @@ pub const SHORTEST_WAIT: Duration = Duration::from_millis(1);
 /// a robot does): it looks for a sample for up to `spin` ([`spin_until`]), else drains
 /// the wake-ups of the sensation event `wake` and sleeps on it (`Listener::timed_wait`)
 /// until a sample is there or `timeout` is over. Returns true when a SIGINT or SIGTERM
-/// that iceoryx2 caught asks the process to end: a wait is interrupted by any signal (a
-/// SIGCONT after a SIGSTOP, say), and only those two end it.
+/// that iceoryx2 caught ([`termination_requested`]) asks the process to end: it looks
+/// before every sleep, as a WaitSet did, and a signal that comes during the sleep
+/// interrupts it (any signal does, a SIGCONT after a SIGSTOP say; only those two end it).
+/// A process that waits here calls [`termination_requested`] once as it starts, so that
+/// iceoryx2's handler is in place before the first signal.
 ///
 /// A robot that found its sample by looking leaves the wake-up undrained, on purpose:
 /// iceoryx2 sends an event's datagram only to a listener that has drained the last one
@@ -135,21 +138,29 @@ pub fn wait_for_sensation(
         if has_samples() {
             return Ok(false);
         }
+        if termination_requested(node) {
+            return Ok(true);
+        }
         let left = until.saturating_duration_since(Instant::now());
         if left < SHORTEST_WAIT {
             return Ok(false);
         }
         match wake.timed_wait(|_| {}, left) {
-            Ok(_) => {}
-            Err(ListenerWaitError::InterruptSignal) => {
-                return Ok(matches!(
-                    node.wait(Duration::ZERO),
-                    Err(NodeWaitFailure::TerminationRequest)
-                ));
-            }
+            // A signal: the loop looks whether it asks to end.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
             Err(e) => return Err(ipc_error("wait for the sensation")(&e)),
         }
     }
+}
+
+/// Whether a SIGINT or SIGTERM asked this process to end since the last call. iceoryx2
+/// installs its handler for them on the first call (`Node::wait`), which takes the
+/// signal it records: a process that asks should ask from one place.
+pub fn termination_requested(node: &Node<ipc::Service>) -> bool {
+    matches!(
+        node.wait(Duration::ZERO),
+        Err(NodeWaitFailure::TerminationRequest)
+    )
 }
 
 /// Every process of the team, plus room for observers.

@@ -21,7 +21,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::{Node, NodeWaitFailure};
+use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -533,10 +533,7 @@ impl Session<'_> {
 
     /// Notes a SIGINT or SIGTERM, which iceoryx2's signal handling caught.
     fn check_termination(&mut self) {
-        let requested = matches!(
-            self.ports.node.wait(Duration::ZERO),
-            Err(NodeWaitFailure::TerminationRequest)
-        );
+        let requested = services::termination_requested(&self.ports.node);
         if requested && !self.interrupted {
             warn!("termination requested; ending the episode");
             self.interrupted = true;
