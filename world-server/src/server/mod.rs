@@ -2,12 +2,12 @@
 //!
 //! Each tick it publishes the sensation and wakes the robots through an event; it then
 //! looks for the live robots' commands, then waits for them on the robots' command event
-//! (`Listener::timed_wait`). Every received command goes to the [`Referee`], which validates it and checks
-//! its stamp; the shell checks that it is robot K's (see Identity below) before the
-//! referee keeps it; the referee steps the world and writes the summary. Deaths are
-//! detected two ways: iceoryx2's dead-node detection (a killed process), and the liveness
-//! timeouts (a robot that never starts, or stops answering: only accepted commands are
-//! answers).
+//! (`Listener::timed_wait`). Every received command goes to the [`Referee`], which
+//! validates it and checks its stamp; the shell checks that it is robot K's (see Identity
+//! below) before the referee keeps it; the referee steps the world and writes the
+//! summary. Deaths are detected two ways: iceoryx2's dead-node detection (a killed
+//! process), and the liveness timeouts (a robot that never starts, or stops answering:
+//! only accepted commands are answers).
 //!
 //! Identity: the launcher hands the world every robot's per-episode secret in
 //! `$THINKALIKE_ROBOT_SECRETS` (and robot K its own); robot K's commands are accepted
@@ -52,8 +52,6 @@ use nodes::sweep_dead_nodes_of;
 
 /// How long one wait on the command event may last before the loop looks around again.
 const POLL: Duration = Duration::from_millis(20);
-/// Shorter waits only poll: see `wait_for_commands`.
-const MIN_WAIT: Duration = Duration::from_millis(1);
 
 /// How often the world re-sends tick 0 while its robots start: a subscriber that connects
 /// after a sample was sent gets it only with the publisher's next one (iceoryx2 delivers
@@ -511,11 +509,9 @@ impl Session<'_> {
 
     /// Blocks until a robot signals a command (or `timeout`), then takes in every command.
     fn wait_for_commands(&mut self, timeout: Duration) -> Result<(), IpcError> {
-        // The socket underneath takes its timeout in whole microseconds, and a zero
-        // timeout means none at all: a wait shorter than that would block forever.
-        // A wait with (almost) no time left only looks.
+        // A wait with (almost) no time left only looks (`SHORTEST_WAIT` says why).
         let listener = &self.ports.command_ready;
-        let waited = if timeout < MIN_WAIT {
+        let waited = if timeout < services::SHORTEST_WAIT {
             listener.try_wait(|_| {})
         } else {
             listener.timed_wait(|_| {}, timeout)
