@@ -36,6 +36,7 @@
 //! Histograms are HdrHistograms with 3 significant digits (values within 0.1 % of the
 //! truth), from 1 ns to an hour: percentiles without sorting the samples.
 
+mod packed;
 mod part;
 mod process;
 mod recorder;

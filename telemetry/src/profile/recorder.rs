@@ -1,6 +1,6 @@
 //! What a profiled process records: each thread's spans and flights, handed over to the
-//! process in batches (its lock is taken once per batch), and turned into the part's
-//! spans and stage histograms only when the part is taken.
+//! process in batches (its lock is taken once per batch) and kept packed (`packed`), and
+//! turned into the part's spans and stage histograms only when the part is taken.
 
 use std::cell::{Cell, RefCell};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -13,6 +13,7 @@ use tracing_subscriber::layer::Context;
 use tracing_subscriber::registry::LookupSpan;
 use tracing_subscriber::Layer;
 
+use super::packed::{Kind, Packed, Raw};
 use super::part::{Part, RunMeta, SpanRecord};
 use super::process::Process;
 use protocol::clock::monotonic_ns;
@@ -28,38 +29,21 @@ const MAX_NS: u64 = 3_600_000_000_000;
 
 pub(crate) type Shared = Arc<Mutex<State>>;
 
-/// One span or flight as a thread records it.
-#[derive(Debug, Clone, Copy)]
-struct Raw {
-    name: &'static str,
-    start: u64,
-    end: u64,
-    kind: Kind,
-}
-
-/// What a record's times are.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    /// A span: both on the span clock.
-    Span,
-    /// A flight: its stamp and its receipt, both `CLOCK_MONOTONIC` ns.
-    Flight,
-    /// A flight: its stamp in `CLOCK_MONOTONIC` ns, its receipt on the span clock.
-    Received,
-}
-
 /// What one process has recorded. Recording is on every tick's path, often with caches
 /// that another process has just cooled, so it does as little as it can: a thread's
-/// batch is kept as it was handed over, and the stages, the clock's conversion and the
-/// histograms are worked out when the part is taken. Only records beyond the trace's
+/// batch is packed onto its track as it is handed over, and the clock's conversion and
+/// the histograms are worked out when the part is taken. Only records beyond the trace's
 /// capacity go straight into a histogram.
 pub(crate) struct State {
-    /// The batches handed over, each on its thread's track.
-    batches: Vec<(u32, Vec<Raw>)>,
-    /// Records in `batches`: at most `MAX_SPANS`.
+    /// Each thread's records, packed, by track.
+    tracks: Vec<(u32, Packed)>,
+    /// Records in `tracks`: at most `MAX_SPANS`.
     kept: usize,
-    /// Per stage, the records beyond `MAX_SPANS` (durations, ns).
-    overflow: Vec<(&'static str, Histogram<u64>)>,
+    /// The stages' names, in the order first handed in: what a packed record's stage
+    /// number indexes.
+    names: Vec<&'static str>,
+    /// Per stage number, the records beyond `MAX_SPANS` (durations, ns).
+    overflow: Vec<(u32, Histogram<u64>)>,
     dropped_spans: u64,
     threads: Vec<(u32, String)>,
     /// The span clock as recording started, and then at most every `ANCHOR_EVERY_NS` as
@@ -71,40 +55,72 @@ fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid histogram bounds")
 }
 
-/// The index of stage `name` in `names`, added if new. One name is one literal, so
+/// The number of stage `name` in `names`, added if new. One name is one literal, so
 /// stages are looked up by address first, then by text.
-fn stage_index(names: &mut Vec<&'static str>, name: &'static str) -> usize {
+fn stage_index(names: &mut Vec<&'static str>, name: &'static str) -> u32 {
     let same = |n: &&'static str| std::ptr::eq(n.as_ptr(), name.as_ptr()) && n.len() == name.len();
-    if let Some(index) = names.iter().position(same) {
-        return index;
-    }
-    if let Some(index) = names.iter().position(|n| *n == name) {
-        return index;
-    }
-    names.push(name);
-    names.len() - 1
+    let index = match names.iter().position(same) {
+        Some(index) => index,
+        None => match names.iter().position(|n| *n == name) {
+            Some(index) => index,
+            None => {
+                names.push(name);
+                names.len() - 1
+            }
+        },
+    };
+    index as u32
 }
 
-impl Raw {
-    /// Its start and duration in `CLOCK_MONOTONIC` ns; `None` for a flight whose stamp
-    /// is not from this host's clock (zero, or later than its receipt).
-    fn in_ns(&self, conversion: &Conversion) -> Option<(u64, u64)> {
-        let (start, end) = match self.kind {
-            // Both ends converted, so that a span inside another stays inside it.
-            Kind::Span => (conversion.ns(self.start), conversion.ns(self.end)),
-            Kind::Flight => (self.start, self.end),
-            Kind::Received => (self.start, conversion.ns(self.end)),
-        };
-        let foreign = self.kind != Kind::Span && (start == 0 || start > end);
-        (!foreign).then(|| (start, end.saturating_sub(start)))
+/// A record's start and duration in `CLOCK_MONOTONIC` ns; `None` for a flight whose
+/// stamp is not from this host's clock (zero, or later than its receipt).
+fn in_ns(kind: Kind, start: u64, end: u64, conversion: &Conversion) -> Option<(u64, u64)> {
+    let (start, end) = match kind {
+        // Both ends converted, so that a span inside another stays inside it.
+        Kind::Span => (conversion.ns(start), conversion.ns(end)),
+        Kind::Flight => (start, end),
+        Kind::Received => (start, conversion.ns(end)),
+    };
+    let foreign = kind != Kind::Span && (start == 0 || start > end);
+    (!foreign).then(|| (start, end.saturating_sub(start)))
+}
+
+/// The part's stage numbers, given in the order first seen among the records that count
+/// (a stage of foreign flights alone has none), with their histograms.
+struct Stages<'a> {
+    names: &'a [&'static str],
+    /// Per stage number handed in, its number in the part.
+    numbers: Vec<Option<u32>>,
+    stages: Vec<(&'static str, Histogram<u64>)>,
+}
+
+impl<'a> Stages<'a> {
+    fn new(names: &'a [&'static str]) -> Self {
+        Self {
+            names,
+            numbers: vec![None; names.len()],
+            stages: Vec::new(),
+        }
+    }
+
+    /// The histogram of stage number `stage` (as handed in), and its number in the part.
+    fn of(&mut self, stage: u32) -> (u32, &mut Histogram<u64>) {
+        let stages = &mut self.stages;
+        let name = self.names[stage as usize];
+        let number = *self.numbers[stage as usize].get_or_insert_with(|| {
+            stages.push((name, histogram()));
+            (stages.len() - 1) as u32
+        });
+        (number, &mut stages[number as usize].1)
     }
 }
 
 impl State {
     fn new() -> Self {
         Self {
-            batches: Vec::new(),
+            tracks: Vec::new(),
             kept: 0,
+            names: Vec::new(),
             overflow: Vec::new(),
             dropped_spans: 0,
             threads: Vec::new(),
@@ -112,31 +128,48 @@ impl State {
         }
     }
 
-    /// Takes in a thread's batch, recorded on track `track`: kept whole while the trace
-    /// has room, and beyond it into the stages' histograms.
-    fn hand_in(&mut self, track: u32, mut records: Vec<Raw>) {
+    /// Takes in a thread's batch, recorded on track `track`: packed onto the track while
+    /// the trace has room, and beyond it into the stages' histograms.
+    fn hand_in(&mut self, track: u32, records: &[Raw]) {
         self.anchor_if_due();
         let room = MAX_SPANS - self.kept;
-        if records.len() > room {
-            let conversion = Conversion::since(source(), &self.anchors);
-            for raw in records.drain(room..) {
-                let Some((_, duration)) = raw.in_ns(&conversion) else {
-                    continue;
-                };
-                self.dropped_spans += 1;
-                let index = match self.overflow.iter().position(|(n, _)| *n == raw.name) {
-                    Some(index) => index,
-                    None => {
-                        self.overflow.push((raw.name, histogram()));
-                        self.overflow.len() - 1
-                    }
-                };
-                self.overflow[index].1.saturating_record(duration.max(1));
+        let (kept, beyond) = records.split_at(records.len().min(room));
+        if !kept.is_empty() {
+            let at = match self.tracks.iter().position(|(t, _)| *t == track) {
+                Some(at) => at,
+                None => {
+                    self.tracks.push((track, Packed::default()));
+                    self.tracks.len() - 1
+                }
+            };
+            let packed = &mut self.tracks[at].1;
+            for raw in kept {
+                packed.push(stage_index(&mut self.names, raw.name), raw);
             }
+            self.kept += kept.len();
         }
-        if !records.is_empty() {
-            self.kept += records.len();
-            self.batches.push((track, records));
+        if !beyond.is_empty() {
+            self.count_beyond_capacity(beyond);
+        }
+    }
+
+    /// Records beyond the trace's capacity: in their stages' histograms only.
+    fn count_beyond_capacity(&mut self, records: &[Raw]) {
+        let conversion = Conversion::since(source(), &self.anchors);
+        for raw in records {
+            let Some((_, duration)) = in_ns(raw.kind, raw.start, raw.end, &conversion) else {
+                continue;
+            };
+            self.dropped_spans += 1;
+            let stage = stage_index(&mut self.names, raw.name);
+            let at = match self.overflow.iter().position(|(s, _)| *s == stage) {
+                Some(at) => at,
+                None => {
+                    self.overflow.push((stage, histogram()));
+                    self.overflow.len() - 1
+                }
+            };
+            self.overflow[at].1.saturating_record(duration.max(1));
         }
     }
 
@@ -158,36 +191,28 @@ impl State {
     /// `CLOCK_MONOTONIC` (a span's `name` indexes the stages).
     fn stages_and_spans(self) -> (Vec<(&'static str, Histogram<u64>)>, Vec<SpanRecord>) {
         let conversion = Conversion::since(source(), &self.anchors);
-        let mut names = Vec::new();
+        let mut stages = Stages::new(&self.names);
         let mut spans = Vec::with_capacity(self.kept);
-        for (track, batch) in &self.batches {
-            for raw in batch {
-                let Some((start_ns, duration_ns)) = raw.in_ns(&conversion) else {
+        for (track, packed) in &self.tracks {
+            for (stage, kind, start, end) in packed.iter() {
+                let Some((start_ns, duration_ns)) = in_ns(kind, start, end, &conversion) else {
                     continue;
                 };
+                let (name, histogram) = stages.of(stage);
+                histogram.saturating_record(duration_ns.max(1));
                 spans.push(SpanRecord {
-                    name: stage_index(&mut names, raw.name) as u32,
+                    name,
                     thread: *track,
                     start_ns,
                     duration_ns,
-                    flight: raw.kind != Kind::Span,
+                    flight: kind != Kind::Span,
                 });
             }
         }
-        for (name, _) in &self.overflow {
-            stage_index(&mut names, name);
+        for (stage, overflow) in &self.overflow {
+            let _ = stages.of(*stage).1.add(overflow);
         }
-        let mut stages: Vec<_> = names.iter().map(|&name| (name, histogram())).collect();
-        for span in &spans {
-            stages[span.name as usize]
-                .1
-                .saturating_record(span.duration_ns.max(1));
-        }
-        for (name, overflow) in &self.overflow {
-            let index = stage_index(&mut names, name);
-            let _ = stages[index].1.add(overflow);
-        }
-        (stages, spans)
+        (stages.stages, spans)
     }
 
     /// This thread's track id, named after the thread the first time it records. Threads
@@ -254,7 +279,8 @@ const BATCH: usize = 1024;
 
 /// A thread's records not yet in the process's [`State`], and its track: what keeps the
 /// lock (and the state's memory) off every tick's path. Handed over when full, when the
-/// part is taken (the taking thread's), and when its thread ends.
+/// part is taken (the taking thread's), and when its thread ends; the same memory is
+/// written again after, so that what a record touches stays in cache.
 struct Batch {
     track: Option<u32>,
     records: Vec<Raw>,
@@ -281,8 +307,8 @@ impl Batch {
         if self.records.is_empty() {
             return;
         }
-        let full = std::mem::replace(&mut self.records, Vec::with_capacity(BATCH));
-        lock(shared).hand_in(track, full);
+        lock(shared).hand_in(track, &self.records);
+        self.records.clear();
     }
 }
 
@@ -526,7 +552,7 @@ where
             end,
             kind: Kind::Span,
         };
-        state.hand_in(track, vec![record]);
+        state.hand_in(track, &[record]);
     }
 }
 
@@ -548,11 +574,11 @@ mod tests {
             .map(|at| flight("tick", at))
             .collect();
         for batch in ticks.chunks(BATCH) {
-            state.hand_in(0, batch.to_vec());
+            state.hand_in(0, batch);
         }
         state.hand_in(
             0,
-            vec![Raw {
+            &[Raw {
                 end: 4,
                 ..flight("other", 0)
             }],
@@ -563,7 +589,7 @@ mod tests {
             start: 0,
             ..flight("foreign", 0)
         };
-        state.hand_in(0, vec![foreign]);
+        state.hand_in(0, &[foreign]);
         assert_eq!(state.kept, MAX_SPANS);
         assert_eq!(state.dropped_spans, 6);
         let (stages, spans) = state.stages_and_spans();
@@ -594,7 +620,7 @@ mod tests {
             kind: Kind::Received,
         };
         // Its own stamp; none; one from a clock ahead of this host's.
-        state.hand_in(0, vec![flight(sent_ns), flight(0), flight(u64::MAX / 2)]);
+        state.hand_in(0, &[flight(sent_ns), flight(0), flight(u64::MAX / 2)]);
         let (stages, spans) = state.stages_and_spans();
         assert_eq!(spans.len(), 1, "{spans:?}");
         assert!(spans[0].flight && spans[0].start_ns == sent_ns);
