@@ -179,6 +179,7 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
         "raw_team_p99_us",
         "ratio_p99_team",
         "profiling_overhead_pct_by_turns",
+        "profiling_us_per_message_by_turns",
     ] {
         assert!(
             line[key].as_f64().is_some_and(f64::is_finite),

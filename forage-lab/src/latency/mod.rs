@@ -114,6 +114,12 @@ impl Repeat {
     pub fn profiling_us_per_tick(&self) -> f64 {
         1e6 / self.ticks_per_s - 1e6 / self.ticks_per_s_unprofiled
     }
+
+    /// The same from the run profiled by turns: its cost, as a share of its unprofiled
+    /// turns' tick period.
+    pub fn profiling_us_per_tick_by_turns(&self) -> f64 {
+        self.profiling_cost_pct_by_turns / 100.0 * 1e6 / self.ticks_per_s_unprofiled_turns
+    }
 }
 
 /// The JSON line: medians over the repeats.
@@ -152,6 +158,8 @@ pub struct Outcome {
     /// The profile's cost per tick over the messages of a tick (a sensation and a
     /// command per robot).
     pub profiling_us_per_message: f64,
+    /// The same from the run profiled by turns (one episode: not the two runs' drift).
+    pub profiling_us_per_message_by_turns: f64,
     pub missed_deadlines: u64,
 }
 
@@ -349,6 +357,8 @@ fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
         profiling_overhead_pct: m(|r| 100.0 * (1.0 - r.ticks_per_s / r.ticks_per_s_unprofiled)),
         profiling_overhead_pct_by_turns: m(|r| r.profiling_cost_pct_by_turns),
         profiling_us_per_message: profiling_us / (2 * robots) as f64,
+        profiling_us_per_message_by_turns: m(Repeat::profiling_us_per_tick_by_turns)
+            / (2 * robots) as f64,
         missed_deadlines: repeats.iter().map(|r| r.missed_deadlines).sum(),
     }
 }
