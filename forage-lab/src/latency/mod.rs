@@ -115,10 +115,10 @@ impl Repeat {
         1e6 / self.ticks_per_s - 1e6 / self.ticks_per_s_unprofiled
     }
 
-    /// The same from the run profiled by turns: its cost, as a share of its unprofiled
-    /// turns' tick period.
+    /// The same from the run profiled by turns. Its cost is 1 − (unprofiled tick period /
+    /// profiled tick period): the profiled period's share that the profile takes.
     pub fn profiling_us_per_tick_by_turns(&self) -> f64 {
-        self.profiling_cost_pct_by_turns / 100.0 * 1e6 / self.ticks_per_s_unprofiled_turns
+        self.profiling_cost_pct_by_turns / 100.0 * 1e6 / self.ticks_per_s_profiled_turns
     }
 }
 

@@ -17,7 +17,8 @@
 //!   same into the same place for the price of two reads of the span clock (the CPU's
 //!   time-stamp counter where the kernel keeps `CLOCK_MONOTONIC` on it, converted when
 //!   the part is taken: `span_clock`) and a push onto the thread's own batch (the
-//!   process's lock is taken once per 1 024 records); the brain's
+//!   process's lock is taken once per 1 024 records, and the process keeps them packed,
+//!   a few bytes each: `packed`); the brain's
 //!   (a plan, NP, DP: once per plan, in a library that knows only tracing) are tracing
 //!   spans.
 //! - **Flights** ([`flight_to`], with the receipt read by [`receipt`] on the span clock;

@@ -73,16 +73,19 @@ impl Packed {
     pub fn push(&mut self, stage: u32, raw: &Raw) {
         let (start_clock, end_clock) = raw.kind.clocks();
         let tag = (u64::from(stage) << Kind::BITS) | raw.kind as u64;
-        let start = distance(self.last[start_clock as usize], raw.start);
+        let mut last = self.last;
+        let start = distance(last[start_clock as usize], raw.start);
         // A span's or a flight's end is measured from its start, on the same clock.
-        self.last[start_clock as usize] = raw.start;
-        let end = distance(self.last[end_clock as usize], raw.end);
-        self.last[end_clock as usize] = raw.end;
+        last[start_clock as usize] = raw.start;
+        let end = distance(last[end_clock as usize], raw.end);
+        last[end_clock as usize] = raw.end;
         let mut scratch = [0u8; MAX_RECORD_BYTES];
         let mut written = tag.encode_var(&mut scratch);
         written += start.encode_var(&mut scratch[written..]);
         written += end.encode_var(&mut scratch[written..]);
         self.bytes.extend_from_slice(&scratch[..written]);
+        // Only once written: the next record is measured from this one.
+        self.last = last;
     }
 
     /// Bytes they take.
@@ -106,6 +109,7 @@ impl Packed {
             last[end_clock as usize] = end;
             Some((stage, kind, start, end))
         })
+        .fuse()
     }
 }
 
@@ -163,18 +167,26 @@ mod tests {
 
     #[test]
     fn a_tick_s_records_take_a_few_bytes_each() {
-        // What a world-server records a tick, 100 µs apart on a 2 GHz counter.
+        // What a world-server of 3 robots records a tick, in the order it records them
+        // (ticks 100 µs apart, the span clock a 2 GHz counter): the wait; rules and
+        // physics inside the step; publish; each robot's command and the tick's reaction.
         let mut packed = Packed::default();
         let ticks = 1_000u64;
         for tick in 0..ticks {
             let at = 1_000_000_000 + tick * 200_000;
             let ns = 5_000_000_000 + tick * 100_000;
-            packed.push(0, &raw(Kind::Span, at, at + 12_000));
-            packed.push(1, &raw(Kind::Span, at + 12_500, at + 30_000));
-            packed.push(2, &raw(Kind::Received, ns + 20_000, at + 60_000));
-            packed.push(3, &raw(Kind::Received, ns, at + 61_000));
+            packed.push(0, &raw(Kind::Span, at, at + 50_000));
+            packed.push(1, &raw(Kind::Span, at + 50_500, at + 51_000));
+            packed.push(2, &raw(Kind::Span, at + 51_000, at + 60_000));
+            packed.push(3, &raw(Kind::Span, at + 50_400, at + 62_000));
+            packed.push(4, &raw(Kind::Span, at + 62_100, at + 75_000));
+            for robot in 0..3 {
+                let sent = ns + 20_000 + robot * 3_000;
+                packed.push(5, &raw(Kind::Received, sent, at + 90_000 + robot * 6_000));
+            }
+            packed.push(6, &raw(Kind::Received, ns + 37_000, at + 102_000));
         }
-        let per_record = packed.bytes() as f64 / (4 * ticks) as f64;
+        let per_record = packed.bytes() as f64 / (9 * ticks) as f64;
         assert!(per_record <= 7.0, "{per_record} bytes a record");
     }
 }

@@ -187,8 +187,8 @@ impl State {
         self.kept > 0 || self.dropped_spans > 0
     }
 
-    /// The stages in the order first recorded, each with its histogram, and the spans on
-    /// `CLOCK_MONOTONIC` (a span's `name` indexes the stages).
+    /// The stages in the order first met (track by track), each with its histogram, and
+    /// the spans on `CLOCK_MONOTONIC` (a span's `name` indexes the stages).
     fn stages_and_spans(self) -> (Vec<(&'static str, Histogram<u64>)>, Vec<SpanRecord>) {
         let conversion = Conversion::since(source(), &self.anchors);
         let mut stages = Stages::new(&self.names);
@@ -307,8 +307,12 @@ impl Batch {
         if self.records.is_empty() {
             return;
         }
-        lock(shared).hand_in(track, &self.records);
-        self.records.clear();
+        // Taken out while handed in: a panic there loses this batch, as it always did,
+        // rather than leaving it to be handed in twice.
+        let mut records = std::mem::take(&mut self.records);
+        lock(shared).hand_in(track, &records);
+        records.clear();
+        self.records = records;
     }
 }
 
