@@ -39,16 +39,13 @@ fn trace_events(dir: &Path) -> Vec<Value> {
 fn records(dir: &Path, label: &str, stage: &str) -> Vec<(u64, u64)> {
     let mut found = Vec::new();
     for entry in std::fs::read_dir(dir.join(profile::PARTS_DIR)).unwrap() {
-        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
-        let part: Value = serde_json::from_str(&text).unwrap();
-        if !part["label"].as_str().unwrap().starts_with(label) {
+        let part = profile::Part::read(&entry.unwrap().path()).unwrap();
+        if !part.label.starts_with(label) {
             continue;
         }
-        let names = part["names"].as_array().unwrap();
-        for span in part["spans"].as_array().unwrap() {
-            if names[span["name"].as_u64().unwrap() as usize] == stage {
-                let start = span["start_ns"].as_u64().unwrap();
-                found.push((start, start + span["duration_ns"].as_u64().unwrap()));
+        for span in &part.spans {
+            if part.names[span.name as usize] == stage {
+                found.push((span.start_ns, span.start_ns + span.duration_ns));
             }
         }
     }

@@ -61,15 +61,21 @@ fn stage_index(names: &mut Vec<&'static str>, name: &'static str) -> u32 {
     let same = |n: &&'static str| std::ptr::eq(n.as_ptr(), name.as_ptr()) && n.len() == name.len();
     let index = match names.iter().position(same) {
         Some(index) => index,
-        None => match names.iter().position(|n| *n == name) {
-            Some(index) => index,
-            None => {
-                names.push(name);
-                names.len() - 1
-            }
-        },
+        None => position_or_push(names, |n| *n == name, || name),
     };
     index as u32
+}
+
+/// The index of the first of `items` that `matches`, pushed from `make` if there is none.
+fn position_or_push<T>(
+    items: &mut Vec<T>,
+    matches: impl Fn(&T) -> bool,
+    make: impl FnOnce() -> T,
+) -> usize {
+    items.iter().position(matches).unwrap_or_else(|| {
+        items.push(make());
+        items.len() - 1
+    })
 }
 
 /// A record's start and duration in `CLOCK_MONOTONIC` ns; `None` for a flight whose
@@ -135,13 +141,11 @@ impl State {
         let room = MAX_SPANS - self.kept;
         let (kept, beyond) = records.split_at(records.len().min(room));
         if !kept.is_empty() {
-            let at = match self.tracks.iter().position(|(t, _)| *t == track) {
-                Some(at) => at,
-                None => {
-                    self.tracks.push((track, Packed::default()));
-                    self.tracks.len() - 1
-                }
-            };
+            let at = position_or_push(
+                &mut self.tracks,
+                |(t, _)| *t == track,
+                || (track, Packed::default()),
+            );
             let packed = &mut self.tracks[at].1;
             for raw in kept {
                 packed.push(stage_index(&mut self.names, raw.name), raw);
@@ -162,13 +166,11 @@ impl State {
             };
             self.dropped_spans += 1;
             let stage = stage_index(&mut self.names, raw.name);
-            let at = match self.overflow.iter().position(|(s, _)| *s == stage) {
-                Some(at) => at,
-                None => {
-                    self.overflow.push((stage, histogram()));
-                    self.overflow.len() - 1
-                }
-            };
+            let at = position_or_push(
+                &mut self.overflow,
+                |(s, _)| *s == stage,
+                || (stage, histogram()),
+            );
             self.overflow[at].1.saturating_record(duration.max(1));
         }
     }
