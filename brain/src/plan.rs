@@ -39,7 +39,7 @@ pub fn plan(
     config: &LearningConfig,
     table: &mut QTable<crate::hybrid_state::StateKey, PlanAction>,
 ) -> Plan {
-    let learned: Learned<PlanAction> = if model.entities.len() <= regions::WHOLE_ENTITIES {
+    let learned: Learned<PlanAction> = if !regions::beyond_the_paper(model.entities.len()) {
         q_learning::learn(&ScaledModel::whole(model), config, table)
     } else {
         // The regions learn in a table of their own: a table warm from a smaller field

@@ -30,12 +30,19 @@ pub const WHOLE_ENTITIES: usize = 24;
 /// 5 % faster; regions of up to 8 did better at 256 and worse at 1024 (docs/BRAIN.md).
 pub const REGION_ENTITIES: usize = 16;
 
+/// Whether a field of `entities` is beyond the paper's sizes: the brain plans it by
+/// region, and a robot executing its plan relaxes what only costs at scale. At the
+/// paper's sizes everything stays as the paper has it.
+pub fn beyond_the_paper(entities: usize) -> bool {
+    entities > WHOLE_ENTITIES
+}
+
 /// The regions of entities centred at `centres`: lists of entity indices, each in
 /// increasing order, in the bisection tree's order (lower half first). Up to
 /// [`WHOLE_ENTITIES`], one region of them all; beyond, regions of at most
 /// [`REGION_ENTITIES`].
 pub fn regions_of(centres: &[[f64; 2]]) -> Vec<Vec<usize>> {
-    if centres.len() <= WHOLE_ENTITIES {
+    if !beyond_the_paper(centres.len()) {
         return vec![(0..centres.len()).collect()];
     }
     geometry::cells::median_cells(centres, REGION_ENTITIES)

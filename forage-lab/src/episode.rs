@@ -114,6 +114,17 @@ impl Conduct {
         let total: u32 = self.plans_made.iter().map(|p| p.saturating_sub(1)).sum();
         total as f64 / self.plans_made.len() as f64
     }
+
+    /// Robot-seconds per activity (`Activity::ALL`), summed over the team.
+    pub fn team_time_use(&self) -> [f64; Activity::ALL.len()] {
+        let mut total = [0.0; Activity::ALL.len()];
+        for robot in &self.activity_s {
+            for (sum, s) in total.iter_mut().zip(robot) {
+                *sum += s;
+            }
+        }
+        total
+    }
 }
 
 /// An episode's summary (as world-server prints it) and the robots' conduct.

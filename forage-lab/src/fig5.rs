@@ -134,20 +134,9 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
             conflicts: report.conduct.conflicts,
             orphanings: report.conduct.orphanings,
             wall_s: report.summary.wall_time_s,
-            activity_s: team_time_use(&report.conduct.activity_s),
+            activity_s: report.conduct.team_time_use(),
         })
     })
-}
-
-/// Robot-seconds per activity, summed over the team.
-fn team_time_use(per_robot: &[[f64; Activity::ALL.len()]]) -> [f64; Activity::ALL.len()] {
-    let mut total = [0.0; Activity::ALL.len()];
-    for robot in per_robot {
-        for (sum, s) in total.iter_mut().zip(robot) {
-            *sum += s;
-        }
-    }
-    total
 }
 
 /// Runs the experiment and writes fig5.csv, fig5.png/svg and fig5.md into `out`.

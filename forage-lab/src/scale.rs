@@ -25,6 +25,7 @@ use crate::episode::{self, RobotConfig};
 use crate::output::{self, markdown_table, Csv};
 use crate::plot::{self, LinePlot};
 use crate::stats::describe;
+use robot_agent::policy::Activity;
 
 /// What `scale` is asked to run.
 #[derive(Debug, Clone)]
@@ -119,6 +120,10 @@ pub struct EpisodeRow {
     pub completed: bool,
     pub relearns: f64,
     pub wall_s: f64,
+    /// The first plan's predicted completion time (the brain only).
+    pub predicted_s: Option<f64>,
+    /// Robot-seconds the team spent on each of `Activity::ALL`: where the time went.
+    pub activity_s: [f64; Activity::ALL.len()],
 }
 
 pub const POLICIES: [&str; 2] = ["hybrid-q", "greedy"];
@@ -154,7 +159,12 @@ fn run_episodes(scale: &Scale) -> Result<Vec<EpisodeRow>, String> {
                 brain_seed: seed,
                 ..RobotConfig::default()
             };
-            let report = episode::run(scale.field(o, r)?.build(seed), &robots)?;
+            let field = scale.field(o, r)?;
+            let predicted_s = (policy == "hybrid-q").then(|| {
+                let (_, first) = crate::plan::initial_plan(field.build(seed), seed, scale.budget);
+                first.plan.predicted_completion_s
+            });
+            let report = episode::run(field.build(seed), &robots)?;
             Ok(EpisodeRow {
                 objects: o,
                 robots: r,
@@ -165,6 +175,8 @@ fn run_episodes(scale: &Scale) -> Result<Vec<EpisodeRow>, String> {
                 completed: report.summary.completed,
                 relearns: report.conduct.mean_relearns(),
                 wall_s: report.summary.wall_time_s,
+                predicted_s,
+                activity_s: report.conduct.team_time_use(),
             })
         },
     )
@@ -260,7 +272,11 @@ fn save_plans(plans: &[PlanRow], out: &Path) -> Result<(), String> {
 }
 
 fn save_episodes(episodes: &[EpisodeRow], out: &Path) -> Result<(), String> {
-    let mut csv = Csv::new(&[
+    let activities: Vec<String> = Activity::ALL
+        .iter()
+        .map(|a| format!("{}_s", a.label()))
+        .collect();
+    let mut header = vec![
         "objects",
         "robots",
         "layout",
@@ -268,11 +284,14 @@ fn save_episodes(episodes: &[EpisodeRow], out: &Path) -> Result<(), String> {
         "policy",
         "completion_s",
         "completed",
+        "predicted_s",
         "relearns",
         "wall_s",
-    ]);
+    ];
+    header.extend(activities.iter().map(String::as_str));
+    let mut csv = Csv::new(&header);
     for e in episodes {
-        csv.row(&[
+        let mut fields = vec![
             e.objects.to_string(),
             e.robots.to_string(),
             e.layout.to_string(),
@@ -280,9 +299,12 @@ fn save_episodes(episodes: &[EpisodeRow], out: &Path) -> Result<(), String> {
             e.policy.into(),
             format!("{:.2}", e.completion_s),
             e.completed.to_string(),
+            e.predicted_s.map_or(String::new(), |p| format!("{p:.2}")),
             format!("{:.2}", e.relearns),
             format!("{:.3}", e.wall_s),
-        ]);
+        ];
+        fields.extend(e.activity_s.iter().map(|s| format!("{s:.1}")));
+        csv.row(&fields);
     }
     csv.save(&out.join("episodes.csv"))?;
     if episodes.is_empty() {
@@ -414,6 +436,14 @@ fn episode_table(episodes: &[EpisodeRow]) -> String {
                     .count()
             };
             let (b, g) = (describe(&brain).median, describe(&greedy).median);
+            let of_the_brain = |field: fn(&EpisodeRow) -> Option<f64>| {
+                let values: Vec<f64> = episodes
+                    .iter()
+                    .filter(|e| e.objects == o && e.robots == r && e.policy == "hybrid-q")
+                    .filter_map(field)
+                    .collect();
+                describe(&values).median
+            };
             vec![
                 o.to_string(),
                 r.to_string(),
@@ -422,6 +452,8 @@ fn episode_table(episodes: &[EpisodeRow]) -> String {
                 format!("{:.3}", b / g),
                 format!("{wins}/{}", brain.len()),
                 format!("{}/{}", done("hybrid-q"), done("greedy")),
+                format!("{:.1}", of_the_brain(|e| e.predicted_s)),
+                format!("{:.1}", of_the_brain(|e| Some(e.relearns))),
             ]
         })
         .collect();
@@ -436,6 +468,8 @@ fn episode_table(episodes: &[EpisodeRow]) -> String {
                 "brain / greedy",
                 "layouts brain ≤ greedy",
                 "completed (brain/greedy)",
+                "brain's first plan predicts, s (median)",
+                "brain: relearns per robot (median)",
             ],
             &rows,
         )

@@ -321,6 +321,29 @@ fn scale_measures_plans_beyond_the_papers_sizes_and_runs_both_policies() {
         .map(|l| l.split(',').nth(4).unwrap())
         .collect();
     assert_eq!(policies, ["hybrid-q", "greedy", "hybrid-q", "greedy"]);
+    let header: Vec<&str> = episodes.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in episodes.lines().skip(1) {
+        let row: Vec<&str> = line.split(',').collect();
+        let predicted = row[column("predicted_s")];
+        // Only the brain plans, so only its rows say what its first plan predicted.
+        assert_eq!(predicted.is_empty(), row[4] == "greedy", "{line}");
+        let robots: f64 = row[1].parse().unwrap();
+        let completion: f64 = row[column("completion_s")].parse().unwrap();
+        let accounted: f64 = header
+            .iter()
+            .zip(&row)
+            .filter(|(h, _)| {
+                h.ends_with("_s") && !["completion_s", "predicted_s", "wall_s"].contains(h)
+            })
+            .map(|(_, v)| v.parse::<f64>().unwrap())
+            .sum();
+        // Every robot-second of the episode is spent on some activity.
+        assert!(
+            (accounted - robots * completion).abs() <= 0.01 * robots * completion + 1.0,
+            "{accounted} robot-s accounted for of {robots} × {completion}: {line}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
     for (flag, value, error) in [
         (

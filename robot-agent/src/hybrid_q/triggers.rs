@@ -9,11 +9,14 @@
 //! rest off its target (pushed, still for a second, no sweeper at work near it, and
 //! either not where the plan puts it, or the objects gathered there too scattered for
 //! the picks the plan counts on: a sweep that did not land), a robot that died, a role
-//! changed other than planned, and a plan overdue by half its predicted time plus 10 s
+//! changed other than planned (beyond the paper's sizes, any switch the robot's plan
+//! makes counts as planned), and a plan overdue by half its predicted time plus 10 s
 //! with objects still out. All of these are read off the common sensation, so
 //! think-alike robots trigger together.
 
+use brain::model::PlanAction;
 use brain::pipeline::{BrainConfig, TeamPlan};
+use brain::regions::beyond_the_paper;
 use brain::relearn::{inconsistencies, Inconsistency};
 use brain::sensation::View;
 use geometry::distance;
@@ -60,6 +63,14 @@ pub(super) fn inconsistent(
         Vec::new()
     };
     let slack = config.pick_radius_factor * view.info.reach as f64 + tolerance;
+    let at_scale = beyond_the_paper(adopted.team.entities.len());
+    // Whether an inconsistency other than a displacement is a surprise to the plan.
+    let unplanned = |i: &Inconsistency| match *i {
+        Inconsistency::RoleChanged { robot, to } => {
+            !(at_scale && plan_switches_to(&adopted.team, robot, to))
+        }
+        _ => true,
+    };
     let drifted = inconsistencies(&adopted.view, view, &planned_roles, tolerance)
         .into_iter()
         .any(|i| match i {
@@ -67,14 +78,14 @@ pub(super) fn inconsistent(
                 !swept.contains(&object)
                     && !where_the_plan_puts_it(&adopted.team, view, object, slack)
             }
-            _ => true,
+            _ => unplanned(&i),
         });
     let radius = pick_radius(config, view.info.reach);
     let landed_off = landed_off(&adopted.team, view, settling, now, slack, radius);
     let changed = previous.is_some_and(|previous| {
         inconsistencies(previous, view, &planned_roles, f64::INFINITY)
             .iter()
-            .any(|i| !matches!(i, Inconsistency::Displaced { .. }))
+            .any(|i| !matches!(i, Inconsistency::Displaced { .. }) && unplanned(i))
     });
     let predicted = adopted.team.plan.predicted_completion_s;
     let overdue = now - adopted.at_time_s > predicted * 1.5 + 10.0;
@@ -164,6 +175,22 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
         .collect()
 }
 
+/// Whether the plan has `robot` switch to `role`: a role change it was told to make.
+///
+/// A flexible robot may switch twice in one plan (to S to sweep, then to P1 to collect),
+/// and against its final role alone the first switch reads as a surprise: the team
+/// relearns the moment the robot obeys. Beyond the paper's sizes such a switch is not an
+/// inconsistency: it caused half of the relearnings of a 16-robot team on 256 objects,
+/// and every relearning there reshuffles sixteen robots' work. At the paper's sizes Table
+/// I stands as it was, since dropping the relearning there changed 56 of fig5's 200 HeRe
+/// episodes, 26 for the better and 30 for the worse (docs/BRAIN.md).
+fn plan_switches_to(team: &TeamPlan, robot: usize, role: Role) -> bool {
+    team.robot_ids
+        .iter()
+        .position(|&id| id == robot)
+        .is_some_and(|slot| team.plan.tasks[slot].contains(&PlanAction::Switch { to: role }))
+}
+
 /// Whether `object` lies within `slack` of the centre of an entity the plan puts it in:
 /// the one it was perceived in, or one its sweeps push it onto. The plan is about
 /// entities, so a nudge inside its entity changes nothing the plan relies on (the pick
@@ -241,6 +268,85 @@ mod tests {
         let slack = config.pick_radius_factor * 0.35 + config.relearn_tolerance;
         let radius = pick_radius(&config, view.info.reach);
         landed_off(team, &view, &settling, s.sim_time_s, slack, radius)
+    }
+
+    /// Whether the team relearns when robot 0, an S/P1 robot whose plan over `entities`
+    /// lone objects switches it to S, sweeps and switches it back to P1, makes its first
+    /// switch.
+    fn relearns_on_a_planned_first_switch(entities: usize) -> bool {
+        let objects: Vec<[f32; 2]> = (0..entities)
+            .map(|i| [0.5 + 0.3 * (i % 30) as f32, 0.5 + 0.3 * (i / 30) as f32])
+            .collect();
+        let mut s = sensation(&[([9.0, 9.0], Capability::SweepOrPick1)], &objects);
+        s.robots[0].role = Role::P1 as u8;
+        s.robots[0].target_role = Role::P1 as u8;
+        let config = BrainConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let before = sense(&s, &config.noise, &mut rng);
+        s.robots[0].target_role = Role::S as u8;
+        s.robots[0].busy_s = 1.0;
+        s.stamp.tick += 1;
+        s.sim_time_s += 0.05;
+        let after = sense(&s, &config.noise, &mut rng);
+        let mut tasks = vec![
+            PlanAction::Switch { to: Role::S },
+            PlanAction::Sweep { from: 0, to: 1 },
+            PlanAction::Switch { to: Role::P1 },
+        ];
+        tasks.extend((1..entities).map(|entity| PlanAction::Collect {
+            entity,
+            role: Role::P1,
+        }));
+        let team = TeamPlan {
+            entities: before
+                .objects
+                .iter()
+                .map(|o| brain::perception::Entity {
+                    members: vec![o.id],
+                    center: o.position,
+                })
+                .collect(),
+            object_ids: (0..entities).map(|id| vec![id]).collect(),
+            robot_ids: vec![0],
+            plan: brain::plan::Plan {
+                digest: 0,
+                predicted_completion_s: 100.0,
+                tasks: vec![tasks],
+                roles: vec![Role::P1],
+                sweeps_done_s: vec![0.0; entities],
+                learning_episodes: 1,
+                q_updates: 0,
+                q_states: 0,
+                best_actions: Vec::new(),
+            },
+        };
+        let adopted = Adopted {
+            team,
+            view: before.clone(),
+            at_time_s: 0.0,
+            sweeps_due_s: 50.0,
+        };
+        let now = s.sim_time_s;
+        inconsistent(
+            &adopted,
+            Some(&before),
+            &after,
+            now,
+            &Settling::default(),
+            &config,
+        )
+    }
+
+    #[test]
+    fn a_switch_the_plan_makes_is_no_surprise_beyond_the_paper_s_sizes_only() {
+        assert!(
+            !relearns_on_a_planned_first_switch(brain::regions::WHOLE_ENTITIES + 1),
+            "at scale the robot obeyed its plan"
+        );
+        assert!(
+            relearns_on_a_planned_first_switch(12),
+            "at the paper's sizes Table I compares with the final role, as it did"
+        );
     }
 
     #[test]
