@@ -18,6 +18,7 @@ use brain::q_learning::{Budget, QTable};
 use brain::regions::{REGION_ENTITIES, WHOLE_ENTITIES};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use robot_agent::policy::Activity;
 use world_server::scenario::fields::scaled;
 use world_server::scenario::ScenarioSpec;
 
@@ -25,7 +26,6 @@ use crate::episode::{self, RobotConfig};
 use crate::output::{self, markdown_table, Csv};
 use crate::plot::{self, LinePlot};
 use crate::stats::describe;
-use robot_agent::policy::Activity;
 
 /// What `scale` is asked to run.
 #[derive(Debug, Clone)]

@@ -327,8 +327,12 @@ fn scale_measures_plans_beyond_the_papers_sizes_and_runs_both_policies() {
         let row: Vec<&str> = line.split(',').collect();
         let predicted = row[column("predicted_s")];
         // Only the brain plans, so only its rows say what its first plan predicted.
-        assert_eq!(predicted.is_empty(), row[4] == "greedy", "{line}");
-        let robots: f64 = row[1].parse().unwrap();
+        assert_eq!(
+            predicted.is_empty(),
+            row[column("policy")] == "greedy",
+            "{line}"
+        );
+        let robots: f64 = row[column("robots")].parse().unwrap();
         let completion: f64 = row[column("completion_s")].parse().unwrap();
         let accounted: f64 = header
             .iter()

@@ -194,7 +194,7 @@ impl HybridQ {
         self.replans += 1;
     }
 
-    fn adopt_if_due(&mut self, sensation: &Sensation, me: usize) {
+    fn adopt_if_due(&mut self, sensation: &Sensation, seen: &View, me: usize) {
         let due = self
             .adopt_at
             .is_some_and(|adopt_at| sensation.stamp.tick >= adopt_at);
@@ -202,7 +202,7 @@ impl HybridQ {
             return;
         }
         self.adopt_at = None;
-        let (team, table, view) = self.planner.take().expect("due implies a plan under way");
+        let (team, table, planned_on) = self.planner.take().expect("due implies a plan under way");
         self.table = Some(table);
         let start_s = sensation.sim_time_s;
         self.queue = team
@@ -230,7 +230,8 @@ impl HybridQ {
         self.adopted = Some(Adopted {
             sweeps_due_s: sweep_deadline(start_s, last_sweep),
             team,
-            view,
+            view: planned_on,
+            roles_at_adoption: seen.robots.iter().map(|r| r.role).collect(),
             at_time_s: start_s,
         });
     }
@@ -424,7 +425,7 @@ impl Policy for HybridQ {
         };
         self.settling.observe(&view, sensation.sim_time_s);
         self.follow_membership(sensation);
-        self.adopt_if_due(sensation, me);
+        self.adopt_if_due(sensation, &view, me);
         if let Some((goal, from_tick)) = self.goal_switch {
             if sensation.stamp.tick >= from_tick {
                 self.goal_before = Some((self.config.goal, from_tick));

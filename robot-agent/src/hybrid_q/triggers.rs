@@ -28,10 +28,13 @@ use crate::motion::{to_f32, to_f64};
 use crate::settling::Settling;
 
 /// The plan being executed, with what the triggers compare against: the view it was made
-/// on, when it was adopted, and until when its sweeps may still be under way.
+/// on, the robots' roles and the time when it was adopted, and until when its sweeps may
+/// still be under way.
 pub(super) struct Adopted {
     pub(super) team: TeamPlan,
     pub(super) view: View,
+    /// Each arena robot's role at adoption, as perceived then.
+    pub(super) roles_at_adoption: Vec<Role>,
     pub(super) at_time_s: f64,
     /// Until then, the objects the plan sweeps may be anywhere on their way.
     pub(super) sweeps_due_s: f64,
@@ -67,7 +70,7 @@ pub(super) fn inconsistent(
     // Whether an inconsistency other than a displacement is a surprise to the plan.
     let unplanned = |i: &Inconsistency| match *i {
         Inconsistency::RoleChanged { robot, to } => {
-            !(at_scale && plan_switches_to(&adopted.team, robot, to))
+            !(at_scale && switched_by_this_plan(adopted, robot, to))
         }
         _ => true,
     };
@@ -175,7 +178,9 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
         .collect()
 }
 
-/// Whether the plan has `robot` switch to `role`: a role change it was told to make.
+/// Whether `robot`'s switch to `role` is one the adopted plan made: its list switches it
+/// to `role`, and it still had the role the plan saw it in when the plan was adopted (a
+/// switch made in the meantime, by the plan before, is not one this plan counted on).
 ///
 /// A flexible robot may switch twice in one plan (to S to sweep, then to P1 to collect),
 /// and against its final role alone the first switch reads as a surprise: the team
@@ -184,11 +189,15 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
 /// and every relearning there reshuffles sixteen robots' work. At the paper's sizes Table
 /// I stands as it was, since dropping the relearning there changed 56 of fig5's 200 HeRe
 /// episodes, 26 for the better and 30 for the worse (docs/BRAIN.md).
-fn plan_switches_to(team: &TeamPlan, robot: usize, role: Role) -> bool {
-    team.robot_ids
-        .iter()
-        .position(|&id| id == robot)
-        .is_some_and(|slot| team.plan.tasks[slot].contains(&PlanAction::Switch { to: role }))
+fn switched_by_this_plan(adopted: &Adopted, robot: usize, role: Role) -> bool {
+    let planned_from = adopted.view.robots.iter().find(|r| r.id == robot);
+    let unmoved_until_adoption =
+        planned_from.is_some_and(|r| adopted.roles_at_adoption.get(robot) == Some(&r.role));
+    unmoved_until_adoption
+        && adopted
+            .team
+            .tasks_of(robot)
+            .contains(&PlanAction::Switch { to: role })
 }
 
 /// Whether `object` lies within `slack` of the centre of an entity the plan puts it in:
@@ -270,82 +279,116 @@ mod tests {
         landed_off(team, &view, &settling, s.sim_time_s, slack, radius)
     }
 
-    /// Whether the team relearns when robot 0, an S/P1 robot whose plan over `entities`
-    /// lone objects switches it to S, sweeps and switches it back to P1, makes its first
-    /// switch.
-    fn relearns_on_a_planned_first_switch(entities: usize) -> bool {
-        let objects: Vec<[f32; 2]> = (0..entities)
-            .map(|i| [0.5 + 0.3 * (i % 30) as f32, 0.5 + 0.3 * (i / 30) as f32])
-            .collect();
-        let mut s = sensation(&[([9.0, 9.0], Capability::SweepOrPick1)], &objects);
-        s.robots[0].role = Role::P1 as u8;
-        s.robots[0].target_role = Role::P1 as u8;
-        let config = BrainConfig::default();
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let before = sense(&s, &config.noise, &mut rng);
-        s.robots[0].target_role = Role::S as u8;
-        s.robots[0].busy_s = 1.0;
-        s.stamp.tick += 1;
-        s.sim_time_s += 0.05;
-        let after = sense(&s, &config.noise, &mut rng);
-        let mut tasks = vec![
-            PlanAction::Switch { to: Role::S },
-            PlanAction::Sweep { from: 0, to: 1 },
-            PlanAction::Switch { to: Role::P1 },
-        ];
-        tasks.extend((1..entities).map(|entity| PlanAction::Collect {
-            entity,
-            role: Role::P1,
-        }));
-        let team = TeamPlan {
-            entities: before
-                .objects
-                .iter()
-                .map(|o| brain::perception::Entity {
-                    members: vec![o.id],
-                    center: o.position,
-                })
-                .collect(),
-            object_ids: (0..entities).map(|id| vec![id]).collect(),
-            robot_ids: vec![0],
-            plan: brain::plan::Plan {
-                digest: 0,
-                predicted_completion_s: 100.0,
-                tasks: vec![tasks],
-                roles: vec![Role::P1],
-                sweeps_done_s: vec![0.0; entities],
-                learning_episodes: 1,
-                q_updates: 0,
-                q_states: 0,
-                best_actions: Vec::new(),
-            },
-        };
-        let adopted = Adopted {
-            team,
-            view: before.clone(),
-            at_time_s: 0.0,
-            sweeps_due_s: 50.0,
-        };
-        let now = s.sim_time_s;
-        inconsistent(
-            &adopted,
-            Some(&before),
-            &after,
-            now,
-            &Settling::default(),
-            &config,
-        )
+    /// A robot's switch to S, as the relearning triggers meet it.
+    struct SwitchToS {
+        /// Lone objects in the field, one entity each.
+        entities: usize,
+        /// Whether the robot's plan switches it to S (then sweeps and switches it back
+        /// to P1) before its collects, or only collects as P1.
+        planned: bool,
+        /// The robot's role when the plan was adopted (the plan saw it in P1).
+        role_at_adoption: Role,
+    }
+
+    impl SwitchToS {
+        /// Whether the team relearns when robot 0, an S/P1 robot in P1, starts a switch
+        /// to S.
+        fn relearns(&self) -> bool {
+            let objects: Vec<[f32; 2]> = (0..self.entities)
+                .map(|i| [0.5 + 0.3 * (i % 30) as f32, 0.5 + 0.3 * (i / 30) as f32])
+                .collect();
+            let mut s = sensation(&[([9.0, 9.0], Capability::SweepOrPick1)], &objects);
+            s.robots[0].role = Role::P1 as u8;
+            s.robots[0].target_role = Role::P1 as u8;
+            let config = BrainConfig::default();
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let before = sense(&s, &config.noise, &mut rng);
+            s.robots[0].target_role = Role::S as u8;
+            s.robots[0].busy_s = 1.0;
+            s.stamp.tick += 1;
+            s.sim_time_s += 0.05;
+            let after = sense(&s, &config.noise, &mut rng);
+            let adopted = Adopted {
+                team: self.plan(&before),
+                view: before.clone(),
+                roles_at_adoption: vec![self.role_at_adoption],
+                at_time_s: 0.0,
+                sweeps_due_s: 50.0,
+            };
+            let now = s.sim_time_s;
+            let settling = Settling::default();
+            inconsistent(&adopted, Some(&before), &after, now, &settling, &config)
+        }
+
+        /// Robot 0's plan over the lone objects of `view`, leaving it in P1.
+        fn plan(&self, view: &View) -> TeamPlan {
+            let mut tasks = if self.planned {
+                vec![
+                    PlanAction::Switch { to: Role::S },
+                    PlanAction::Sweep { from: 0, to: 1 },
+                    PlanAction::Switch { to: Role::P1 },
+                ]
+            } else {
+                Vec::new()
+            };
+            tasks.extend((0..self.entities).map(|entity| PlanAction::Collect {
+                entity,
+                role: Role::P1,
+            }));
+            TeamPlan {
+                entities: view
+                    .objects
+                    .iter()
+                    .map(|o| brain::perception::Entity {
+                        members: vec![o.id],
+                        center: o.position,
+                    })
+                    .collect(),
+                object_ids: (0..self.entities).map(|id| vec![id]).collect(),
+                robot_ids: vec![0],
+                plan: brain::plan::Plan {
+                    digest: 0,
+                    predicted_completion_s: 100.0,
+                    tasks: vec![tasks],
+                    roles: vec![Role::P1],
+                    sweeps_done_s: vec![0.0; self.entities],
+                    learning_episodes: 1,
+                    q_updates: 0,
+                    q_states: 0,
+                    best_actions: Vec::new(),
+                },
+            }
+        }
     }
 
     #[test]
     fn a_switch_the_plan_makes_is_no_surprise_beyond_the_paper_s_sizes_only() {
+        let at_scale = brain::regions::WHOLE_ENTITIES + 1;
+        let obeyed = |entities| SwitchToS {
+            entities,
+            planned: true,
+            role_at_adoption: Role::P1,
+        };
         assert!(
-            !relearns_on_a_planned_first_switch(brain::regions::WHOLE_ENTITIES + 1),
+            !obeyed(at_scale).relearns(),
             "at scale the robot obeyed its plan"
         );
         assert!(
-            relearns_on_a_planned_first_switch(12),
+            obeyed(12).relearns(),
             "at the paper's sizes Table I compares with the final role, as it did"
+        );
+        let unplanned = SwitchToS {
+            planned: false,
+            ..obeyed(at_scale)
+        };
+        assert!(unplanned.relearns(), "a switch the plan does not make");
+        let switched_before = SwitchToS {
+            role_at_adoption: Role::S,
+            ..obeyed(at_scale)
+        };
+        assert!(
+            switched_before.relearns(),
+            "switched under the plan before, while this one was being learned"
         );
     }
 
