@@ -28,6 +28,8 @@ pub const WHOLE_ENTITIES: usize = 24;
 /// paper's fields learn better within the same budget: against regions of up to 24, the
 /// plans of 256 objects (3 robots, seeds 1–5) are predicted 3–9 % faster and those of 1024
 /// 5 % faster; regions of up to 8 did better at 256 and worse at 1024 (docs/BRAIN.md).
+/// That holds for small teams only: with 32 robots, regions of up to 24 predict 22 %
+/// faster plans at 256 objects (docs/PERFORMANCE.md, "Whole episodes against greedy").
 pub const REGION_ENTITIES: usize = 16;
 
 /// Whether a field of `entities` is beyond the paper's sizes: the brain plans it by
