@@ -99,7 +99,8 @@ pub fn run(any: &Anytime, out: &Path) -> Result<(), String> {
     crate::fig5::check_scenarios(&any.field, jobs.iter().map(|(_, l)| (Team::HeRe, l)))?;
     let physical = crate::parallel::run_all(&jobs, any.jobs, "anytime", |&(budget, layout)| {
         let spec = crate::fig5::scenario_for(&any.field, Team::HeRe, &layout);
-        let (_, first) = crate::plan::initial_plan(spec.build(layout.seed), layout.seed, budget);
+        let predicted_s =
+            crate::plan::predicted_completion_s(spec.build(layout.seed), layout.seed, budget);
         let robots = RobotConfig {
             budget,
             brain_seed: layout.seed,
@@ -109,7 +110,7 @@ pub fn run(any: &Anytime, out: &Path) -> Result<(), String> {
         Ok::<_, String>(Physical {
             budget,
             layout,
-            predicted_s: first.plan.predicted_completion_s,
+            predicted_s,
             measured_s: report.summary.sim_time_s,
             completed: report.summary.completed,
         })

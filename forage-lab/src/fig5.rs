@@ -115,9 +115,7 @@ pub fn run_rows(fig: &Fig5) -> Result<Vec<Row>, String> {
     crate::parallel::run_all(&jobs, fig.jobs, "fig5", |(layout, team)| {
         let spec = scenario_for(&fig.field, *team, layout);
         let predicted_s = (*team != Team::Greedy).then(|| {
-            let scenario = spec.build(layout.seed);
-            let (_, first) = crate::plan::initial_plan(scenario, layout.seed, fig.budget);
-            first.plan.predicted_completion_s
+            crate::plan::predicted_completion_s(spec.build(layout.seed), layout.seed, fig.budget)
         });
         let report = episode::run(
             spec.build(layout.seed),

@@ -58,6 +58,15 @@ pub fn initial_plan(scenario: Scenario, brain_seed: u64, budget: u32) -> (View, 
     (view, team)
 }
 
+/// The completion time the team's first plan predicts (`initial_plan`): what the brain
+/// expects before the episode runs.
+pub fn predicted_completion_s(scenario: Scenario, brain_seed: u64, budget: u32) -> f64 {
+    initial_plan(scenario, brain_seed, budget)
+        .1
+        .plan
+        .predicted_completion_s
+}
+
 pub fn run(path: &Path, seed: u64, budget: u32) -> Result<(), String> {
     if budget == 0 {
         return Err("--budget: must be at least 1 episode".into());

@@ -161,8 +161,7 @@ fn run_episodes(scale: &Scale) -> Result<Vec<EpisodeRow>, String> {
             };
             let field = scale.field(o, r)?;
             let predicted_s = (policy == "hybrid-q").then(|| {
-                let (_, first) = crate::plan::initial_plan(field.build(seed), seed, scale.budget);
-                first.plan.predicted_completion_s
+                crate::plan::predicted_completion_s(field.build(seed), seed, scale.budget)
             });
             let report = episode::run(field.build(seed), &robots)?;
             Ok(EpisodeRow {
@@ -344,10 +343,20 @@ fn cells(episodes: &[EpisodeRow]) -> Vec<(usize, usize)> {
     cells
 }
 
-fn completions(episodes: &[EpisodeRow], o: usize, r: usize, policy: &str) -> Vec<f64> {
+/// The episodes of one (objects, robots) cell run by `policy`.
+fn of_cell<'a>(
+    episodes: &'a [EpisodeRow],
+    o: usize,
+    r: usize,
+    policy: &'a str,
+) -> impl Iterator<Item = &'a EpisodeRow> {
     episodes
         .iter()
-        .filter(|e| e.objects == o && e.robots == r && e.policy == policy)
+        .filter(move |e| e.objects == o && e.robots == r && e.policy == policy)
+}
+
+fn completions(episodes: &[EpisodeRow], o: usize, r: usize, policy: &str) -> Vec<f64> {
+    of_cell(episodes, o, r, policy)
         .map(|e| e.completion_s)
         .collect()
 }
@@ -428,18 +437,14 @@ fn episode_table(episodes: &[EpisodeRow]) -> String {
             let brain = completions(episodes, o, r, "hybrid-q");
             let greedy = completions(episodes, o, r, "greedy");
             let wins = brain.iter().zip(&greedy).filter(|(b, g)| b <= g).count();
-            let done = |policy: &str| {
-                episodes
-                    .iter()
-                    .filter(|e| e.objects == o && e.robots == r && e.policy == policy)
+            let done = |policy| {
+                of_cell(episodes, o, r, policy)
                     .filter(|e| e.completed)
                     .count()
             };
             let (b, g) = (describe(&brain).median, describe(&greedy).median);
             let of_the_brain = |field: fn(&EpisodeRow) -> Option<f64>| {
-                let values: Vec<f64> = episodes
-                    .iter()
-                    .filter(|e| e.objects == o && e.robots == r && e.policy == "hybrid-q")
+                let values: Vec<f64> = of_cell(episodes, o, r, "hybrid-q")
                     .filter_map(field)
                     .collect();
                 describe(&values).median

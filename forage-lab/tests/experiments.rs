@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use common::forage_lab;
+use robot_agent::policy::Activity;
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("forage-lab-exp-{}-{name}", std::process::id()));
@@ -334,13 +335,10 @@ fn scale_measures_plans_beyond_the_papers_sizes_and_runs_both_policies() {
         );
         let robots: f64 = row[column("robots")].parse().unwrap();
         let completion: f64 = row[column("completion_s")].parse().unwrap();
-        let accounted: f64 = header
+        let accounted: f64 = Activity::ALL
             .iter()
-            .zip(&row)
-            .filter(|(h, _)| {
-                h.ends_with("_s") && !["completion_s", "predicted_s", "wall_s"].contains(h)
-            })
-            .map(|(_, v)| v.parse::<f64>().unwrap())
+            .map(|a| row[column(&format!("{}_s", a.label()))])
+            .map(|v| v.parse::<f64>().unwrap())
             .sum();
         // Every robot-second of the episode is spent on some activity.
         assert!(

@@ -9,8 +9,8 @@
 //! rest off its target (pushed, still for a second, no sweeper at work near it, and
 //! either not where the plan puts it, or the objects gathered there too scattered for
 //! the picks the plan counts on: a sweep that did not land), a robot that died, a role
-//! changed other than planned (beyond the paper's sizes, any switch the robot's plan
-//! makes counts as planned), and a plan overdue by half its predicted time plus 10 s
+//! changed other than planned (beyond the paper's sizes, a switch the robot's plan makes
+//! from the role the plan saw it in counts as planned), and a plan overdue by half its predicted time plus 10 s
 //! with objects still out. All of these are read off the common sensation, so
 //! think-alike robots trigger together.
 
@@ -185,8 +185,8 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
 /// A flexible robot may switch twice in one plan (to S to sweep, then to P1 to collect),
 /// and against its final role alone the first switch reads as a surprise: the team
 /// relearns the moment the robot obeys. Beyond the paper's sizes such a switch is not an
-/// inconsistency: it caused half of the relearnings of a 16-robot team on 256 objects,
-/// and every relearning there reshuffles sixteen robots' work. At the paper's sizes Table
+/// inconsistency: on one layout of 256 objects, 28 of a 16-robot team's 60 relearnings per
+/// robot included one, and every relearning there reshuffles sixteen robots' work. At the paper's sizes Table
 /// I stands as it was, since dropping the relearning there changed 56 of fig5's 200 HeRe
 /// episodes, 26 for the better and 30 for the worse (docs/BRAIN.md).
 fn switched_by_this_plan(adopted: &Adopted, robot: usize, role: Role) -> bool {
