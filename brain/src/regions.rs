@@ -17,20 +17,30 @@
 //! not cross a region's border.
 
 use crate::learning_model::ScaledModel;
-use crate::model::{ModelEntity, PlanAction, TeamModel};
+use crate::model::{PlanAction, TeamModel};
 use crate::q_learning::{self, Budget, Learned, LearningConfig, QTable};
 
 /// The most entities planned whole: the paper's sizes (up to 24 objects, so at most 24
 /// entities) are planned exactly as the paper plans them.
 pub const WHOLE_ENTITIES: usize = 24;
 
-/// The most entities of one region, once a field is split. Smaller regions than the
-/// paper's fields learn better within the same budget: against regions of up to 24, the
-/// plans of 256 objects (3 robots, seeds 1–5) are predicted 3–9 % faster and those of 1024
-/// 5 % faster; regions of up to 8 did better at 256 and worse at 1024 (docs/BRAIN.md).
-/// That holds for small teams only: with 32 robots, regions of up to 24 predict 22 %
-/// faster plans at 256 objects (docs/PERFORMANCE.md, "Whole episodes against greedy").
+/// The most entities of one region, once a field is split, for teams of up to as many
+/// robots. Smaller regions than the paper's fields learn better within the same budget:
+/// against regions of up to 24, the plans of 256 objects (3 robots, seeds 1–5) are
+/// predicted 3–9 % faster and those of 1024 5 % faster; regions of up to 8 did better at
+/// 256 and worse at 1024 (docs/BRAIN.md). A larger team gets larger regions
+/// ([`region_entities`]).
 pub const REGION_ENTITIES: usize = 16;
+
+/// The most entities of one region for a team of `robots`: [`REGION_ENTITIES`], or one
+/// entity a robot if the team is larger. A region is learned by the whole team, so a region
+/// with fewer entities than robots leaves most of the team nothing to do in it but walk
+/// to the next one: with 32 robots, regions of up to 32 predict plans about a fifth
+/// faster at 256 and 1024 objects than regions of up to 16, and regions of up to 48 less
+/// so (docs/PERFORMANCE.md, "Whole episodes against greedy").
+pub fn region_entities(robots: usize) -> usize {
+    REGION_ENTITIES.max(robots)
+}
 
 /// Whether a field of `entities` is beyond the paper's sizes: the brain plans it by
 /// region, and a robot executing its plan relaxes what only costs at scale. At the
@@ -39,21 +49,21 @@ pub fn beyond_the_paper(entities: usize) -> bool {
     entities > WHOLE_ENTITIES
 }
 
-/// The regions of entities centred at `centres`: lists of entity indices, each in
-/// increasing order, in the bisection tree's order (lower half first). Up to
-/// [`WHOLE_ENTITIES`], one region of them all; beyond, regions of at most
-/// [`REGION_ENTITIES`].
-pub fn regions_of(centres: &[[f64; 2]]) -> Vec<Vec<usize>> {
+/// The regions of entities centred at `centres`, for a team of `robots`: lists of entity
+/// indices, each in increasing order, in the bisection tree's order (lower half first).
+/// Up to [`WHOLE_ENTITIES`], one region of them all; beyond, regions of at most
+/// [`region_entities`].
+pub fn regions_of(centres: &[[f64; 2]], robots: usize) -> Vec<Vec<usize>> {
     if !beyond_the_paper(centres.len()) {
         return vec![(0..centres.len()).collect()];
     }
-    geometry::cells::median_cells(centres, REGION_ENTITIES)
+    geometry::cells::median_cells(centres, region_entities(robots))
 }
 
-/// The regions of `entities` ([`regions_of`] their positions).
-pub fn split(entities: &[ModelEntity]) -> Vec<Vec<usize>> {
-    let centres: Vec<[f64; 2]> = entities.iter().map(|e| e.position).collect();
-    regions_of(&centres)
+/// The regions of `model`'s entities ([`regions_of`] their positions, for its team).
+pub fn split(model: &TeamModel) -> Vec<Vec<usize>> {
+    let centres: Vec<[f64; 2]> = model.entities.iter().map(|e| e.position).collect();
+    regions_of(&centres, model.robots.len())
 }
 
 /// The model of `region` as the team stands in `team`: its entities only, renumbered in
@@ -108,7 +118,7 @@ fn region_budget(budget: Budget, regions: usize) -> Budget {
 /// first: which robot takes an action can differ from the region's model. Progressive
 /// Reschedule decides who does what in the end anyway.
 pub fn learn_by_region(model: &TeamModel, config: &LearningConfig) -> Learned<PlanAction> {
-    let regions = split(&model.entities);
+    let regions = split(model);
     let mut team = model.clone();
     let mut table = QTable::default();
     let mut whole = Learned {
@@ -187,8 +197,24 @@ mod tests {
 
     #[test]
     fn fields_up_to_the_papers_sizes_are_one_region() {
-        assert_eq!(split(&model(&TEAM, &grid(24)).entities).len(), 1);
-        assert_eq!(split(&model(&TEAM, &grid(25)).entities).len(), 2);
+        assert_eq!(split(&model(&TEAM, &grid(24))).len(), 1);
+        assert_eq!(split(&model(&TEAM, &grid(25))).len(), 2);
+    }
+
+    #[test]
+    fn a_team_larger_than_a_region_gets_regions_of_up_to_one_entity_a_robot() {
+        let sizes = |robots: usize| {
+            let team = vec![(Capability::P2, Role::P2); robots];
+            let regions = split(&model(&team, &grid(100)));
+            let largest = regions.iter().map(Vec::len).max().unwrap();
+            (regions.len(), largest)
+        };
+        // 100 entities halve to 50, 25 and 12.5: regions of up to 16 need three cuts.
+        assert_eq!(sizes(3), (8, 13));
+        assert_eq!(sizes(REGION_ENTITIES), (8, 13));
+        assert_eq!(sizes(25), (4, 25), "up to one entity a robot: two cuts");
+        assert_eq!(sizes(32), (4, 25));
+        assert_eq!(sizes(50), (2, 50));
     }
 
     #[test]
@@ -203,7 +229,7 @@ mod tests {
         assert_eq!(learned, learn_by_region(&m, &config));
         let after = replayed(&m, &learned.best_actions);
         assert!(after.is_complete());
-        assert_eq!(learned.episodes, 50 * split(&m.entities).len() as u32);
+        assert_eq!(learned.episodes, 50 * split(&m).len() as u32);
         assert!((learned.best_return + after.objective()).abs() < 1e-6);
     }
 

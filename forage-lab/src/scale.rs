@@ -74,7 +74,7 @@ pub struct PlanRow {
 /// The regions a plan's entities were learned in.
 fn regions_of(team: &brain::pipeline::TeamPlan) -> usize {
     let centres: Vec<[f64; 2]> = team.entities.iter().map(|e| e.center).collect();
-    brain::regions::regions_of(&centres).len()
+    brain::regions::regions_of(&centres, team.robot_ids.len()).len()
 }
 
 fn measure_plan(scale: &Scale, objects: usize, robots: usize) -> Result<PlanRow, String> {
@@ -368,7 +368,8 @@ fn median_completion(episodes: &[EpisodeRow], o: usize, r: usize, policy: &str) 
 fn report(scale: &Scale, plans: &[PlanRow], episodes: &[EpisodeRow], wall: f64) -> String {
     let mut text = format!(
         "# The brain at scale\n\n`{}` ({wall:.0} s wall; budget {} episodes per plan, per \
-         region of at most {REGION_ENTITIES} entities beyond {WHOLE_ENTITIES}; seed {})\n\n\
+         region of at most {REGION_ENTITIES} entities, or one per robot in a larger team, \
+         beyond {WHOLE_ENTITIES}; seed {})\n\n\
          ## One plan\n\n",
         output::command_line(),
         scale.budget,
