@@ -22,10 +22,16 @@ pub struct HybridState {
 
 /// A compact, hashable key of a hybrid state: one byte per entity count (saturating at
 /// 255, far above any entity a pick radius holds), then the three role counts. Held
-/// inline up to 29 entities (every region of a plan at scale), so that a new state
-/// allocates nothing.
+/// inline up to [`INLINE_ENTITIES`], so that a new state allocates nothing.
 #[derive(Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct StateKey(SmallVec<[u8; 32]>);
+pub struct StateKey(SmallVec<[u8; KEY_INLINE]>);
+
+/// The bytes a key holds inline (a size `smallvec` offers).
+const KEY_INLINE: usize = 36;
+
+/// The most entities a key holds inline: more than any region of a plan at scale has
+/// (`regions::region_entities` of the largest team; its tests check).
+pub const INLINE_ENTITIES: usize = KEY_INLINE - ROLES.len();
 
 /// By slice: SmallVec's own clone copies item by item, and the learner clones a key for
 /// every state it adds to its table.
@@ -72,6 +78,15 @@ impl HybridState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_key_of_inline_entities_is_held_inline() {
+        let mut key = StateKey::default();
+        key.write(std::iter::repeat_n(1, INLINE_ENTITIES), [1, 1, 1]);
+        assert!(!key.0.spilled());
+        key.write(std::iter::repeat_n(1, INLINE_ENTITIES + 1), [1, 1, 1]);
+        assert!(key.0.spilled(), "the bound is tight");
+    }
 
     #[test]
     fn keys_distinguish_states_and_only_states() {

@@ -4,7 +4,7 @@
 //! state's key grows with the entities, an episode takes about a step per entity and each
 //! step chooses among actions for every entity, so one plan costs about E³ and its Q
 //! table grows as E² per episode. Beyond the paper's sizes, above [`WHOLE_ENTITIES`]
-//! entities, the field is split into regions of at most [`REGION_ENTITIES`], by recursive
+//! entities, the field is split into regions of at most [`region_entities`], by recursive
 //! median bisection across the wider side (a k-d tree's cuts). Each region is learned as
 //! the paper learns a field, by the whole team as the regions before left it (its roles
 //! and where each robot stands, its clock reset so that the region's rewards are the
@@ -12,16 +12,19 @@
 //! π* is the regions' π* one after another, in the tree's order, and Progressive
 //! Reschedule shares it out as for any plan. A plan then costs the number of regions
 //! times one region's: linear in the entities for a budget per region, with one region's
-//! table as the peak memory. The split depends only on the entity centres, so every
-//! brain computes the same regions from the same view and think-alike holds. Sweeps do
-//! not cross a region's border.
+//! table as the peak memory. The split depends only on the entity centres and the
+//! number of robots planned for, both read off the common view, so every brain computes
+//! the same regions from the same view and think-alike holds. Sweeps do not cross a
+//! region's border.
 
 use crate::learning_model::ScaledModel;
 use crate::model::{PlanAction, TeamModel};
 use crate::q_learning::{self, Budget, Learned, LearningConfig, QTable};
 
 /// The most entities planned whole: the paper's sizes (up to 24 objects, so at most 24
-/// entities) are planned exactly as the paper plans them.
+/// entities) are planned exactly as the paper plans them. (Beyond, a team larger than the
+/// field's entities gets them all in one region: learned whole too, but as a region is,
+/// with a table of its own.)
 pub const WHOLE_ENTITIES: usize = 24;
 
 /// The most entities of one region, once a field is split, for teams of up to as many
@@ -215,6 +218,12 @@ mod tests {
         assert_eq!(sizes(25), (4, 25), "up to one entity a robot: two cuts");
         assert_eq!(sizes(32), (4, 25));
         assert_eq!(sizes(50), (2, 50));
+    }
+
+    #[test]
+    fn every_region_s_state_key_is_held_inline() {
+        let largest = region_entities(protocol::limits::MAX_ROBOTS);
+        assert!(largest.max(WHOLE_ENTITIES) <= crate::hybrid_state::INLINE_ENTITIES);
     }
 
     #[test]
