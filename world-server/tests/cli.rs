@@ -464,10 +464,21 @@ fn a_summary_file_that_fails_at_the_end_is_reported_in_status_and_exit_code() {
 #[test]
 fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
     let namespace = unique_namespace();
-    let first = lone_world(&namespace, "3", &[]);
+    // The first world waits for its robot far longer than a loaded machine takes to start
+    // the second (with a startup of 3 s it was sometimes gone by then, and the second
+    // world ran an episode of its own). It is ended by pid as soon as the second is done,
+    // before any assertion, so that a failing test leaves no world behind.
+    let first = lone_world(&namespace, "300", &[]);
     wait_until_up(&namespace);
-    let output = command(&namespace, &["--team-size", "1"]).output().unwrap();
-    let (code, stdout, stderr) = decode(output);
+    let second = command(&namespace, &["--team-size", "1"]).output();
+    // The second world found the first one's node, so it removed nothing of it.
+    let ns = Namespace::new(&namespace).unwrap();
+    let during = namespace_files(&ns);
+    // SAFETY: kill(2) with the pid of a child this test spawned and has not reaped.
+    unsafe { libc::kill(first.id() as i32, libc::SIGTERM) };
+    let (first_code, _, first_stderr) = decode(first.wait_with_output().unwrap());
+    let left = take_files(&namespace);
+    let (code, stdout, stderr) = decode(second.unwrap());
     assert_eq!(code, Some(5), "an IPC failure, not bad input: {stderr}");
     assert!(stdout.is_empty());
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
@@ -475,16 +486,15 @@ fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
         stderr.contains("is another world-server running in this namespace?"),
         "{stderr}"
     );
-    // The second world found the first one's node, so it removed nothing of it.
-    let ns = Namespace::new(&namespace).unwrap();
-    let during = namespace_files(&ns);
-    let (code, _, stderr) = decode(first.wait_with_output().unwrap());
-    let left = take_files(&namespace);
     assert!(
         !during.is_empty(),
         "the first world's files stayed while it ran"
     );
-    assert_eq!(code, Some(1), "the first world ran its episode: {stderr}");
+    assert_eq!(
+        first_code,
+        Some(130),
+        "the first world was interrupted: {first_stderr}"
+    );
     assert!(left.is_empty(), "{left:?}");
 }
 

@@ -91,8 +91,17 @@ struct Ports {
     team_out: Option<Publisher<ipc::Service, [u8], ()>>,
 }
 
-fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<Ports, IpcError> {
+/// The world's ports, and whether a SIGINT or SIGTERM came while they were opened.
+/// iceoryx2's handler for them is put in place right after the node is created: without
+/// it a signal before the first wait ended the process at once and left the namespace's
+/// shared memory behind.
+fn open_ports(
+    namespace: &Namespace,
+    robots: usize,
+    announces: bool,
+) -> Result<(Ports, bool), IpcError> {
     let node = services::node(namespace, &namespace.world_node())?;
+    let interrupted = services::termination_requested(&node);
     let sensation = services::sensation_service(&node, namespace)?
         .publisher_builder()
         .create()
@@ -126,7 +135,7 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
     } else {
         None
     };
-    Ok(Ports {
+    let ports = Ports {
         node,
         sensation,
         wake_robots,
@@ -134,7 +143,8 @@ fn open_ports(namespace: &Namespace, robots: usize, announces: bool) -> Result<P
         command_ready,
         team,
         team_out,
-    })
+    };
+    Ok((ports, interrupted))
 }
 
 /// The referee and everything the shell tracks around it.
@@ -177,7 +187,7 @@ pub fn run(setup: &Setup, recorder: Option<Recorder>) -> Result<Outcome, IpcErro
     // the sensation service's one publisher: clear it away first (only the world's:
     // robots' dead nodes are its to find during the episode).
     sweep_dead_nodes_of(&setup.namespace, Some(&setup.namespace.world_node()));
-    let ports = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
+    let (ports, interrupted) = open_ports(&setup.namespace, robots, setup.switch_goal.is_some())?;
     let timing = &setup.scenario.timing;
     let mut liveness = Liveness::new(
         robots,
@@ -217,7 +227,7 @@ pub fn run(setup: &Setup, recorder: Option<Recorder>) -> Result<Outcome, IpcErro
         liveness,
         started: Instant::now(),
         last_recheck: Instant::now(),
-        interrupted: false,
+        interrupted,
         tick_published_ns: None,
         published_tick: None,
         first_tick,
