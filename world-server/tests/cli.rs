@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use protocol::ipc::{namespace_files, remove_namespace_files};
 use protocol::Namespace;
@@ -380,13 +380,66 @@ fn lone_world(namespace: &str, startup: &str, extra: &[&str]) -> Child {
         .expect("spawn world-server")
 }
 
-/// Waits until the world-server of `namespace` has created its node and services.
-fn wait_until_up(namespace: &str) {
-    let ns = Namespace::new(namespace).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while namespace_files(&ns).is_empty() {
-        assert!(Instant::now() < deadline, "world-server never came up");
-        std::thread::sleep(Duration::from_millis(10));
+/// A lone world-server that is up: it logged "world-server up", after its ports are open
+/// and its SIGINT/SIGTERM handler is in place. It waits for its robot for 300 s, far
+/// longer than a loaded machine takes for anything a test does meanwhile, and is ended by
+/// pid: by [`UpWorld::end`], or, if the test fails first, when it is dropped.
+struct UpWorld {
+    child: Option<Child>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+}
+
+impl UpWorld {
+    fn start(namespace: &str, extra: &[&str]) -> Self {
+        let mut args = vec!["--team-size", "1", "--startup-timeout-s", "300"];
+        args.extend(extra);
+        let mut child = command(namespace, &args)
+            .env("THINKALIKE_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn world-server");
+        let (up, is_up) = std::sync::mpsc::channel();
+        let pipe = child.stderr.take().unwrap();
+        let stderr = std::thread::spawn(move || {
+            let mut all = String::new();
+            for line in std::io::BufRead::lines(std::io::BufReader::new(pipe)) {
+                let line = line.unwrap_or_default();
+                if line.contains("world-server up") {
+                    let _ = up.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        let mut world = Self {
+            child: Some(child),
+            stderr: Some(stderr),
+        };
+        if is_up.recv_timeout(Duration::from_secs(60)).is_err() {
+            let (code, _, stderr) = world.end();
+            panic!("world-server never came up ({code:?}): {stderr}");
+        }
+        world
+    }
+
+    /// Ends the world with SIGTERM: its exit code, stdout and stderr.
+    fn end(&mut self) -> (Option<i32>, String, String) {
+        let child = self.child.take().expect("ended once");
+        // SAFETY: kill(2) with the pid of a child this test spawned and has not reaped.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let (code, stdout, _) = decode(child.wait_with_output().unwrap());
+        let stderr = self.stderr.take().unwrap().join().unwrap();
+        (code, stdout, stderr)
+    }
+}
+
+impl Drop for UpWorld {
+    fn drop(&mut self) {
+        if self.child.is_some() {
+            self.end();
+        }
     }
 }
 
@@ -428,16 +481,12 @@ fn a_summary_file_that_fails_at_the_end_is_reported_in_status_and_exit_code() {
     let namespace = unique_namespace();
     let dir = scratch_dir("summary-fails");
     let summary = dir.join("summary.json");
-    let world = lone_world(
-        &namespace,
-        "2",
-        &["--summary-file", summary.to_str().unwrap()],
-    );
+    let mut world = UpWorld::start(&namespace, &["--summary-file", summary.to_str().unwrap()]);
     // Once the world runs (it checked the file's directory before it started), the path
     // becomes a directory: the summary cannot be renamed onto it.
-    wait_until_up(&namespace);
-    std::fs::create_dir(&summary).unwrap();
-    let (code, stdout, stderr) = decode(world.wait_with_output().unwrap());
+    let made = std::fs::create_dir(&summary);
+    let (code, stdout, stderr) = world.end();
+    made.unwrap();
     let left = take_files(&namespace);
     assert_eq!(code, Some(2), "{stderr}");
     let last = stderr.lines().last().unwrap_or("");
@@ -450,7 +499,7 @@ fn a_summary_file_that_fails_at_the_end_is_reported_in_status_and_exit_code() {
     );
     let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(json["status"], "summary_file_failed");
-    assert_eq!(json["episode_status"], "team_lost");
+    assert_eq!(json["episode_status"], "interrupted");
     assert_eq!(json["completed"], false);
     assert!(
         last.ends_with(json["summary_file_error"].as_str().unwrap()),
@@ -464,19 +513,12 @@ fn a_summary_file_that_fails_at_the_end_is_reported_in_status_and_exit_code() {
 #[test]
 fn a_second_world_fails_cleanly_and_the_first_cleans_up_when_it_ends() {
     let namespace = unique_namespace();
-    // The first world waits for its robot far longer than a loaded machine takes to start
-    // the second (with a startup of 3 s it was sometimes gone by then, and the second
-    // world ran an episode of its own). It is ended by pid as soon as the second is done,
-    // before any assertion, so that a failing test leaves no world behind.
-    let first = lone_world(&namespace, "300", &[]);
-    wait_until_up(&namespace);
+    let mut first = UpWorld::start(&namespace, &[]);
     let second = command(&namespace, &["--team-size", "1"]).output();
     // The second world found the first one's node, so it removed nothing of it.
     let ns = Namespace::new(&namespace).unwrap();
     let during = namespace_files(&ns);
-    // SAFETY: kill(2) with the pid of a child this test spawned and has not reaped.
-    unsafe { libc::kill(first.id() as i32, libc::SIGTERM) };
-    let (first_code, _, first_stderr) = decode(first.wait_with_output().unwrap());
+    let (first_code, _, first_stderr) = first.end();
     let left = take_files(&namespace);
     let (code, stdout, stderr) = decode(second.unwrap());
     assert_eq!(code, Some(5), "an IPC failure, not bad input: {stderr}");
