@@ -12,6 +12,11 @@ use thinkalike::harness::{deposited_by_robots, plan_sequences, robots, scenario_
 use thinkalike::observer::Observer;
 use world_server::scenario::ScenarioSpec;
 
+/// The start-up timeout of the tests whose robot 2 never starts (or starts late): long
+/// enough for robots 0 and 1 to start and answer on a loaded 2-core machine (debug
+/// binaries, other teams starting beside them), so that only robot 2 is declared dead.
+const STARTUP_FOR_ROBOT_2: &str = "10";
+
 fn assert_clean(team: Team) {
     let leftovers = team.shutdown();
     assert!(
@@ -150,7 +155,12 @@ fn a_robot_killed_while_carrying_drops_its_objects_and_the_rest_complete() {
 
 #[test]
 fn a_robot_that_never_starts_is_declared_dead_after_the_startup_timeout() {
-    let args = ["--team-size", "3", "--startup-timeout-s", "3"];
+    let args = [
+        "--team-size",
+        "3",
+        "--startup-timeout-s",
+        STARTUP_FOR_ROBOT_2,
+    ];
     let mut team = Team::start("never", &args, &[0, 1]);
     let (status, summary) = team.wait_summary();
     assert!(status.success(), "{summary:#}");
@@ -201,7 +211,12 @@ fn a_greedy_team_completes_in_realtime() {
 #[test]
 fn invalid_and_misaddressed_commands_are_dropped_and_counted() {
     // Robot 2 never starts; meanwhile an impostor uses its command service.
-    let args = ["--team-size", "3", "--startup-timeout-s", "3"];
+    let args = [
+        "--team-size",
+        "3",
+        "--startup-timeout-s",
+        STARTUP_FOR_ROBOT_2,
+    ];
     let mut team = Team::start("impostor", &args, &[0, 1]);
     let observer = Observer::new(&team.namespace);
     observer.wait_for(Duration::from_secs(60), |_| true); // the world is up
@@ -471,7 +486,7 @@ fn a_late_joiner_is_declared_dead_then_rejoins() {
         "--team-size",
         "3",
         "--startup-timeout-s",
-        "3",
+        STARTUP_FOR_ROBOT_2,
         "--realtime",
         "--speedup",
         "10",
