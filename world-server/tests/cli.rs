@@ -371,13 +371,18 @@ fn check_refuses_a_bad_scenario_with_the_error_as_its_one_line() {
 /// A world-server that waits for one robot that never comes: after `startup` it declares
 /// the team lost and ends (exit 1).
 fn lone_world(namespace: &str, startup: &str, extra: &[&str]) -> Child {
-    let mut args = vec!["--team-size", "1", "--startup-timeout-s", startup];
-    args.extend(extra);
-    command(namespace, &args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+    lone_world_command(namespace, startup, extra)
         .spawn()
         .expect("spawn world-server")
+}
+
+/// The command of [`lone_world`], its stdout and stderr piped.
+fn lone_world_command(namespace: &str, startup: &str, extra: &[&str]) -> Command {
+    let mut args = vec!["--team-size", "1", "--startup-timeout-s", startup];
+    args.extend(extra);
+    let mut command = command(namespace, &args);
+    command.stdout(Stdio::piped()).stderr(Stdio::piped());
+    command
 }
 
 /// A lone world-server that is up: it logged "world-server up", after its ports are open
@@ -391,12 +396,8 @@ struct UpWorld {
 
 impl UpWorld {
     fn start(namespace: &str, extra: &[&str]) -> Self {
-        let mut args = vec!["--team-size", "1", "--startup-timeout-s", "300"];
-        args.extend(extra);
-        let mut child = command(namespace, &args)
+        let mut child = lone_world_command(namespace, "300", extra)
             .env("THINKALIKE_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
             .spawn()
             .expect("spawn world-server");
         let (up, is_up) = std::sync::mpsc::channel();

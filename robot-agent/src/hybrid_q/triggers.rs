@@ -10,9 +10,9 @@
 //! either not where the plan puts it, or the objects gathered there too scattered for
 //! the picks the plan counts on: a sweep that did not land), a robot that died, a role
 //! changed other than planned (beyond the paper's sizes, a switch the robot's plan makes
-//! from the role the plan saw it in counts as planned), and a plan overdue by half its predicted time plus 10 s
-//! with objects still out. All of these are read off the common sensation, so
-//! think-alike robots trigger together.
+//! from the role the plan saw it in counts as planned), and a plan overdue by half its
+//! predicted time plus 10 s with objects still out. All of these are read off the common
+//! sensation, so think-alike robots trigger together.
 
 use brain::model::PlanAction;
 use brain::pipeline::{BrainConfig, TeamPlan};
@@ -186,9 +186,9 @@ fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
 /// and against its final role alone the first switch reads as a surprise: the team
 /// relearns the moment the robot obeys. Beyond the paper's sizes such a switch is not an
 /// inconsistency: on one layout of 256 objects, 28 of a 16-robot team's 60 relearnings per
-/// robot included one, and every relearning there reshuffles sixteen robots' work. At the paper's sizes Table
-/// I stands as it was, since dropping the relearning there changed 56 of fig5's 200 HeRe
-/// episodes, 26 for the better and 30 for the worse (docs/BRAIN.md).
+/// robot included one, and every relearning there reshuffles sixteen robots' work. At the
+/// paper's sizes Table I stands as it was, since dropping the relearning there changed 56
+/// of fig5's 200 HeRe episodes, 26 for the better and 30 for the worse (docs/BRAIN.md).
 fn switched_by_this_plan(adopted: &Adopted, robot: usize, role: Role) -> bool {
     let planned_from = adopted.view.robots.iter().find(|r| r.id == robot);
     let unmoved_until_adoption =
