@@ -104,6 +104,27 @@ impl TeamPlan {
             .collect()
     }
 
+    /// The entity whose members include arena object `object`, if any.
+    pub fn entity_of(&self, object: usize) -> Option<usize> {
+        self.object_ids.iter().position(|ids| ids.contains(&object))
+    }
+
+    /// Where the plan's sweeps leave the objects of `entity`: the last entity along its
+    /// chain of sweeps (itself if it is not swept). The model sweeps an entity away at
+    /// most once and never onto an emptied one, so a chain has no cycle; the bound on
+    /// its length only guards a plan made some other way.
+    pub fn swept_to(&self, entity: usize) -> usize {
+        let sweeps = self.sweeps();
+        let mut at = entity;
+        for _ in 0..sweeps.len() {
+            match sweeps.iter().find(|(from, _)| *from == at) {
+                Some(&(_, to)) => at = to,
+                None => break,
+            }
+        }
+        at
+    }
+
     /// Every object the plan's sweeps bring onto `entity`, directly or along a chain of
     /// sweeps (a pile swept onto a pile that is swept on), each with the centre of the
     /// entity it was planned in. Each entity's objects appear once, however many sweeps
@@ -310,6 +331,19 @@ mod tests {
         assert!(team(&FIELD, vec![vec![collect(0)]])
             .swept_objects()
             .is_empty());
+    }
+
+    #[test]
+    fn swept_to_follows_the_chain_to_its_end() {
+        let chain = a_chain();
+        assert_eq!(chain.swept_to(0), 2);
+        assert_eq!(chain.swept_to(1), 2);
+        assert_eq!(chain.swept_to(2), 2, "the chain's end is not swept");
+        assert_eq!(chain.swept_to(3), 3, "d is not swept");
+        let two_onto_c = team(&FIELD, vec![vec![sweep(0, 2)], vec![sweep(1, 2)]]);
+        assert_eq!((two_onto_c.swept_to(0), two_onto_c.swept_to(1)), (2, 2));
+        assert_eq!(chain.entity_of(11), Some(0));
+        assert_eq!(chain.entity_of(99), None);
     }
 
     #[test]

@@ -30,6 +30,7 @@ mod picks;
 pub mod planner;
 mod steps;
 mod triggers;
+mod work_left;
 
 use std::collections::VecDeque;
 
@@ -229,6 +230,7 @@ impl HybridQ {
         let last_sweep = team.plan.sweeps_done_s.iter().copied().fold(0.0, f64::max);
         self.adopted = Some(Adopted {
             sweeps_due_s: sweep_deadline(start_s, last_sweep),
+            takes: work_left::Takes::of(&team),
             team,
             view: planned_on,
             roles_at_adoption: seen.robots.iter().map(|r| r.role).collect(),
