@@ -25,7 +25,8 @@ pub(super) const COLLECTS_TO_SHARE: usize = 2;
 pub(super) struct Takes {
     /// Per entity, the objects a collect of it takes (`steps::expand`): its own members,
     /// and those the plan's sweeps bring onto it. An object may be in two entities'
-    /// (swept from one onto the other): that only makes a robot look busier.
+    /// (swept from one onto the other): a robot then looks busier, and at worst one
+    /// trip's objects count as two collects ahead, for one relearning too many.
     objects: Vec<Vec<usize>>,
     /// Per entity, whether the plan's sweeps bring objects onto it.
     swept_onto: Vec<bool>,

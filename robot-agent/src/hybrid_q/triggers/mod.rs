@@ -5,17 +5,17 @@
 //! from where the plan saw it (compared with the plan's view, so that slow pushes add
 //! up) and out of its entity (farther than the pick radius plus the tolerance from the
 //! entity's centre: a nudge within its entity changes nothing the plan relies on;
-//! beyond the paper's sizes, neither does one that leaves its entity's objects in the
-//! picks the plan counts on; objects the plan itself sweeps are exempt while its sweeps
-//! run), a swept pile that came to rest off its target (pushed, still for a second, no
-//! sweeper at work near it, and either not where the plan puts it, or the objects
-//! gathered there too scattered for the picks the plan counts on: a sweep that did not
-//! land), a robot that died, a role changed other than planned (beyond the paper's
-//! sizes, a switch the robot's plan makes from the role the plan saw it in counts as
-//! planned), and a plan overdue by half its predicted time plus 10 s with objects still
-//! out; beyond the paper's sizes, also a robot that has done its whole list while a
-//! teammate has two collects or more ahead ([`work_left`]). All of these are read off
-//! the common sensation, so think-alike robots trigger together.
+//! beyond the paper's sizes, neither does one within twice the slack that leaves its
+//! entity's objects in the picks the plan counts on; objects the plan itself sweeps are
+//! exempt while its sweeps run), a swept pile that came to rest off its target (pushed,
+//! still for a second, no sweeper at work near it, and either not where the plan puts
+//! it, or the objects gathered there too scattered for the picks the plan counts on: a
+//! sweep that did not land), a robot that died, a role changed other than planned
+//! (beyond the paper's sizes, a switch the robot's plan makes from the role the plan
+//! saw it in counts as planned), and a plan overdue by half its predicted time plus 10
+//! s with objects still out; beyond the paper's sizes, also a robot that has done its
+//! whole list while a teammate has two collects or more ahead ([`work_left`]). All of
+//! these are read off the common sensation, so think-alike robots trigger together.
 
 use brain::model::PlanAction;
 use brain::pipeline::{BrainConfig, TeamPlan};
@@ -123,7 +123,7 @@ pub(super) fn inconsistent(
 /// `slack` of the centre of the entity the plan puts it in (along its sweeps), and that
 /// entity's objects, as they lie now, still go in the picks the plan counts on. A collect
 /// takes its entity's members where they lie (`picks::choose`), so such a nudge
-/// lengthens a trip by a metre at most, and a relearning would reshuffle every robot's
+/// lengthens a trip by about a metre, and a relearning would reshuffle every robot's
 /// list for it: on one layout of 32 robots and 256 objects, 16 of 25 relearnings came
 /// from nudges alone, each object pushed just past the slack (0.33–0.39 m from its
 /// entity's centre against 0.33 m). At the paper's sizes Table I's displacement stands.

@@ -1,5 +1,6 @@
-//! The relearning triggers' tests: plans and views built by hand, each trigger at and
-//! beyond the paper's sizes.
+//! The relearning triggers' tests: plans and views built by hand, for the planned
+//! switch, the nudge, the swept pile that did not land and the plan that runs dry, at
+//! and beyond the paper's sizes.
 
 use super::*;
 use crate::fixtures::sensation;
