@@ -1,6 +1,11 @@
 //! Test fixtures shared by the robot library's unit tests.
 
-use protocol::{Capability, ObjectView, RobotView, Sensation};
+use brain::model::PlanAction;
+use brain::perception::Entity;
+use brain::pipeline::TeamPlan;
+use brain::plan::Plan;
+use brain::sensation::View;
+use protocol::{Capability, ObjectView, RobotView, Role, Sensation};
 
 use crate::motion::Vec2;
 
@@ -36,4 +41,45 @@ pub fn sensation(robots: &[(Vec2, Capability)], objects: &[Vec2]) -> Sensation {
         };
     }
     s
+}
+
+/// A plan made by hand over the objects of `view`: entity e holds the objects
+/// `members[e]`, centred at their centroid; robot r (arena id r) has the list `tasks[r]`
+/// and ends in `roles[r]`.
+pub fn hand_made_plan(
+    view: &View,
+    members: Vec<Vec<usize>>,
+    tasks: Vec<Vec<PlanAction>>,
+    roles: Vec<Role>,
+) -> TeamPlan {
+    let position = |o: &usize| {
+        view.objects
+            .iter()
+            .find(|seen| seen.id == *o)
+            .expect("a member is in the view")
+            .position
+    };
+    let entities = members.len();
+    TeamPlan {
+        entities: members
+            .iter()
+            .map(|ids| Entity {
+                members: ids.clone(),
+                center: geometry::centroid(ids.iter().map(position)),
+            })
+            .collect(),
+        object_ids: members,
+        robot_ids: (0..tasks.len()).collect(),
+        plan: Plan {
+            digest: 0,
+            predicted_completion_s: 100.0,
+            tasks,
+            roles,
+            sweeps_done_s: vec![0.0; entities],
+            learning_episodes: 1,
+            q_updates: 0,
+            q_states: 0,
+            best_actions: Vec::new(),
+        },
+    }
 }

@@ -48,6 +48,11 @@ impl Takes {
         }
     }
 
+    /// The objects a collect of `entity` takes.
+    pub(super) fn objects_of(&self, entity: usize) -> &[usize] {
+        &self.objects[entity]
+    }
+
     /// Per entity, how many of the objects a collect of it takes lie free in `view`.
     fn free(&self, view: &View) -> Vec<usize> {
         let mut lying = vec![false; view.objects.iter().map(|o| o.id + 1).max().unwrap_or(0)];
@@ -113,9 +118,7 @@ fn collects_ahead(tasks: &[PlanAction], free: &[usize], count: impl Fn(usize) ->
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
-    use crate::fixtures::sensation;
-    use brain::perception::Entity;
-    use brain::plan::Plan;
+    use crate::fixtures::{hand_made_plan, sensation};
     use brain::sensation::sense;
     use protocol::{Capability, Role, Sensation};
     use rand::SeedableRng;
@@ -141,29 +144,9 @@ pub(super) mod tests {
             .map(|r| ([1.0 + r as f32, 1.0], Capability::P2))
             .collect();
         let s = sensation(&robots, &positions);
-        let team = TeamPlan {
-            entities: positions
-                .iter()
-                .enumerate()
-                .map(|(id, p)| Entity {
-                    members: vec![id],
-                    center: [p[0] as f64, p[1] as f64],
-                })
-                .collect(),
-            object_ids: (0..objects).map(|id| vec![id]).collect(),
-            robot_ids: (0..lists.len()).collect(),
-            plan: Plan {
-                digest: 0,
-                predicted_completion_s: 100.0,
-                tasks: lists.to_vec(),
-                roles: vec![Role::P2; lists.len()],
-                sweeps_done_s: vec![0.0; objects],
-                learning_episodes: 1,
-                q_updates: 0,
-                q_states: 0,
-                best_actions: Vec::new(),
-            },
-        };
+        let members = (0..objects).map(|id| vec![id]).collect();
+        let roles = vec![Role::P2; lists.len()];
+        let team = hand_made_plan(&view_with_taken(&s, &[]), members, lists.to_vec(), roles);
         (team, s)
     }
 

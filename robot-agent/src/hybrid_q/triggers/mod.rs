@@ -85,7 +85,7 @@ pub(super) fn inconsistent(
     let still_planned = |object: usize| {
         swept.contains(&object)
             || where_the_plan_puts_it(&adopted.team, view, object, slack)
-            || (at_scale && nudged_only(&adopted.team, view, object, slack, radius))
+            || (at_scale && nudged_only(adopted, view, object, slack, radius))
     };
     let drifted = inconsistencies(&adopted.view, view, &planned_roles, tolerance)
         .into_iter()
@@ -120,25 +120,26 @@ pub(super) fn inconsistent(
 }
 
 /// Beyond the paper's sizes: whether `object` was only nudged. It lies within twice
-/// `slack` of the centre of the entity the plan puts it in (along its sweeps), and that
-/// entity's objects, as they lie now, still go in the picks the plan counts on. A collect
-/// takes its entity's members where they lie (`picks::choose`), so such a nudge
-/// lengthens a trip by about a metre, and a relearning would reshuffle every robot's
-/// list for it: on one layout of 32 robots and 256 objects, 16 of 25 relearnings came
-/// from nudges alone, each object pushed just past the slack (0.33–0.39 m from its
-/// entity's centre against 0.33 m). At the paper's sizes Table I's displacement stands.
-fn nudged_only(team: &TeamPlan, view: &View, object: usize, slack: f64, radius: f32) -> bool {
+/// `slack` of the centre of the entity the plan puts it in (along its sweeps), and the
+/// objects a collect of that entity takes, as they lie now, still go in the picks the
+/// plan counts on. A collect takes its entity's members where they lie
+/// (`picks::choose`), so such a nudge lengthens a trip by about a metre, and a
+/// relearning would reshuffle every robot's list for it: on one layout of 32 robots and
+/// 256 objects, 16 of 25 relearnings came from nudges alone, each object pushed just
+/// past the slack (0.33–0.39 m from its entity's centre against 0.33 m). At the paper's
+/// sizes Table I's displacement stands.
+fn nudged_only(adopted: &Adopted, view: &View, object: usize, slack: f64, radius: f32) -> bool {
+    let team = &adopted.team;
     let Some(entity) = team.entity_of(object).map(|e| team.swept_to(e)) else {
         return false;
     };
-    let seen = |o: usize| view.objects.iter().find(|seen| seen.id == o);
-    let near = seen(object)
+    let seen = |o: &usize| view.objects.iter().find(|seen| seen.id == *o);
+    let near = seen(&object)
         .is_some_and(|o| distance(o.position, team.entities[entity].center) <= 2.0 * slack);
-    let members = team.object_ids[entity]
+    let lying: Vec<[f32; 2]> = adopted
+        .takes
+        .objects_of(entity)
         .iter()
-        .copied()
-        .chain(team.swept_into(entity).into_iter().map(|(o, _)| o));
-    let lying: Vec<[f32; 2]> = members
         .filter_map(seen)
         .map(|seen| to_f32(seen.position))
         .collect();

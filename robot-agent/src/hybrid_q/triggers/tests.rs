@@ -3,7 +3,7 @@
 //! and beyond the paper's sizes.
 
 use super::*;
-use crate::fixtures::sensation;
+use crate::fixtures::{hand_made_plan, sensation};
 use crate::hybrid_q::Table;
 use brain::pipeline::perceive_and_plan;
 use brain::sensation::sense;
@@ -106,29 +106,8 @@ impl SwitchToS {
             entity,
             role: Role::P1,
         }));
-        TeamPlan {
-            entities: view
-                .objects
-                .iter()
-                .map(|o| brain::perception::Entity {
-                    members: vec![o.id],
-                    center: o.position,
-                })
-                .collect(),
-            object_ids: (0..self.entities).map(|id| vec![id]).collect(),
-            robot_ids: vec![0],
-            plan: brain::plan::Plan {
-                digest: 0,
-                predicted_completion_s: 100.0,
-                tasks: vec![tasks],
-                roles: vec![Role::P1],
-                sweeps_done_s: vec![0.0; self.entities],
-                learning_episodes: 1,
-                q_updates: 0,
-                q_states: 0,
-                best_actions: Vec::new(),
-            },
-        }
+        let members = (0..self.entities).map(|id| vec![id]).collect();
+        hand_made_plan(view, members, vec![tasks], vec![Role::P1])
     }
 }
 
@@ -190,33 +169,13 @@ fn relearns_after_nudging(object: usize, entities: usize, away: f32) -> bool {
     let after = sense(&s, &config.noise, &mut rng);
     let mut members: Vec<Vec<usize>> = vec![vec![0, 1]];
     members.extend((2..objects.len()).map(|o| vec![o]));
-    let team = TeamPlan {
-        entities: members
-            .iter()
-            .map(|ids| brain::perception::Entity {
-                members: ids.clone(),
-                center: geometry::centroid(ids.iter().map(|&o| before.objects[o].position)),
-            })
-            .collect(),
-        object_ids: members.clone(),
-        robot_ids: vec![0],
-        plan: brain::plan::Plan {
-            digest: 0,
-            predicted_completion_s: 100.0,
-            tasks: vec![(0..entities)
-                .map(|entity| PlanAction::Collect {
-                    entity,
-                    role: Role::P2,
-                })
-                .collect()],
-            roles: vec![Role::P2],
-            sweeps_done_s: vec![0.0; entities],
-            learning_episodes: 1,
-            q_updates: 0,
-            q_states: 0,
-            best_actions: Vec::new(),
-        },
-    };
+    let collects = (0..entities)
+        .map(|entity| PlanAction::Collect {
+            entity,
+            role: Role::P2,
+        })
+        .collect();
+    let team = hand_made_plan(&before, members, vec![collects], vec![Role::P2]);
     let adopted = Adopted {
         takes: Takes::of(&team),
         team,
