@@ -4,7 +4,7 @@
 //! robots.
 //!
 //! Each plan starts from an empty Q table, as a robot's first plan does, with the
-//! default budget of 400 episodes (per region, at scale).
+//! default budget of 400 episodes (per region and per pass, at scale: `brain::plan`).
 
 use std::hint::black_box;
 

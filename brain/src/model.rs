@@ -205,6 +205,14 @@ pub struct SweepModel {
 }
 
 impl TeamModel {
+    /// This model with no push allowed, so that no sweep is ever listed: every entity is
+    /// collected where it lies. (Not 0 m: two entities at one centre would be 0 m apart.)
+    pub fn without_sweeps(&self) -> TeamModel {
+        let mut model = self.clone();
+        model.params.max_push = f64::NEG_INFINITY;
+        model
+    }
+
     pub fn state(&self) -> HybridState {
         HybridState {
             objects: self.entities.iter().map(|e| e.count).collect(),

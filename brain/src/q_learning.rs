@@ -61,6 +61,17 @@ pub enum Budget {
     WallClock(Duration),
 }
 
+impl Budget {
+    /// This budget shared by `parts` learning passes: each keeps the episodes (they are
+    /// a budget per pass) and gets its share of a wall-clock limit.
+    pub fn shared_by(self, parts: usize) -> Budget {
+        match self {
+            Budget::Episodes(n) => Budget::Episodes(n),
+            Budget::WallClock(limit) => Budget::WallClock(limit / parts.max(1) as u32),
+        }
+    }
+}
+
 /// Temperature τ_k = max(min, initial × decay^k) in episode k.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Temperature {

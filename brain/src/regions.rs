@@ -15,11 +15,12 @@
 //! table as the peak memory. The split depends only on the entity centres and the
 //! number of robots planned for, both read off the common view, so every brain computes
 //! the same regions from the same view and think-alike holds. Sweeps do not cross a
-//! region's border.
+//! region's border. `plan::plan` learns the regions twice, with sweeps and without, and
+//! keeps the better plan.
 
 use crate::learning_model::ScaledModel;
 use crate::model::{PlanAction, TeamModel};
-use crate::q_learning::{self, Budget, Learned, LearningConfig, QTable};
+use crate::q_learning::{self, Learned, LearningConfig, QTable};
 
 /// The most entities planned whole: the paper's sizes (up to 24 objects, so at most 24
 /// entities) are planned exactly as the paper plans them. (Beyond, a team larger than the
@@ -103,15 +104,6 @@ fn to_whole(action: PlanAction, region: &[usize]) -> PlanAction {
     }
 }
 
-/// Each region's share of the learning budget: the episodes of the budget each, or an
-/// equal part of its wall-clock time.
-fn region_budget(budget: Budget, regions: usize) -> Budget {
-    match budget {
-        Budget::Episodes(n) => Budget::Episodes(n),
-        Budget::WallClock(limit) => Budget::WallClock(limit / regions.max(1) as u32),
-    }
-}
-
 /// DP region by region: π* of the whole model, made of the regions' π*. `q_states`
 /// counts the states of every region's table; `best_return` is −(the whole model's
 /// objective after π*), unscaled, where `q_learning::learn` returns a scaled return.
@@ -133,7 +125,7 @@ pub fn learn_by_region(model: &TeamModel, config: &LearningConfig) -> Learned<Pl
     };
     for (index, region) in regions.iter().enumerate() {
         let region_config = LearningConfig {
-            budget: region_budget(config.budget, regions.len()),
+            budget: config.budget.shared_by(regions.len()),
             seed: config.seed.wrapping_add(index as u64),
             ..config.clone()
         };
@@ -174,6 +166,7 @@ fn complete_naively(team: &mut TeamModel, region: &[usize], actions: &mut Vec<Pl
 mod tests {
     use super::*;
     use crate::model::tests::model;
+    use crate::q_learning::Budget;
     use protocol::{Capability, Role};
 
     /// `n` single-object entities on a grid of 1 m, 10 to a row.

@@ -3,6 +3,7 @@
 //! change meant to change plans updates these values and says which documented figures
 //! it changes.
 
+use brain::model::PlanAction;
 use brain::pipeline::{perceive_and_plan, BrainConfig, TeamPlan};
 use brain::q_learning::{Budget, QTable};
 use brain::sensation::{sense, NoiseModel};
@@ -42,6 +43,10 @@ fn a_plan_by_regions_is_pinned() {
     // 256 objects on the scaled field, 3 robots, as `forage-lab scale --seed 5` plans it.
     let spec = scaled_field(256, 3).expect("a scaled field builds");
     let plan = first_plan(&spec, 5).plan;
-    assert_eq!((plan.q_states, plan.q_updates), (69_836, 107_574));
+    // Learned twice, with sweeps (69 836 states, 107 574 updates) and without (55 663,
+    // 99 368); the plan with sweeps is predicted sooner (without: 2971.99 s) and kept.
+    assert_eq!((plan.q_states, plan.q_updates), (125_499, 206_942));
     assert_eq!(format!("{:.2}", plan.predicted_completion_s), "2674.90");
+    let mut actions = plan.tasks.iter().flatten();
+    assert!(actions.any(|a| matches!(a, PlanAction::Sweep { .. })));
 }

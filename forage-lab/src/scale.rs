@@ -6,8 +6,9 @@
 //! The fields are `world_server::scenario::fields::scaled`: the default field (or the
 //! one given) grown to keep 256 objects' density on 30 × 30 m, the deposit in the centre,
 //! the default team.
-//! Plans are measured one at a time on one thread (a clean clock and a clean heap
-//! count); episodes run in parallel.
+//! Plans are measured one at a time (a clean clock and a clean heap count; beyond the
+//! paper's sizes a plan's two passes, with and without sweeps, run on two threads side by
+//! side, and its updates and states are both passes'); episodes run in parallel.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -369,7 +370,7 @@ fn report(scale: &Scale, plans: &[PlanRow], episodes: &[EpisodeRow], wall: f64) 
     let mut text = format!(
         "# The brain at scale\n\n`{}` ({wall:.0} s wall; budget {} episodes per plan, per \
          region of at most {REGION_ENTITIES} entities, or one per robot in a larger team, \
-         beyond {WHOLE_ENTITIES}; seed {})\n\n\
+         and per pass (with and without sweeps) beyond {WHOLE_ENTITIES}; seed {})\n\n\
          ## One plan\n\n",
         output::command_line(),
         scale.budget,

@@ -1,5 +1,7 @@
 //! One planning pass of Table I: Q-learning over the hybrid state in the team model,
-//! then Progressive Reschedule of the best policy π* into per-robot task lists.
+//! then Progressive Reschedule of the best policy π* into per-robot task lists. Beyond
+//! the paper's sizes DP learns by region (`regions`), twice: with sweeps and without,
+//! and the better plan by the team's goal is kept ([`plan`]).
 //!
 //! π*'s actions are replayed in the model to learn each action's role and cost. Role
 //! switches stay with the flexible robot the model gave them to and come first in its
@@ -26,6 +28,8 @@ pub struct Plan {
     /// `sweeps_done_s[entity]`: when, from the plan's start, the last sweep onto that
     /// entity is predicted to end (0 if none): how long a collect of it should wait.
     pub sweeps_done_s: Vec<f64>,
+    /// Episodes, updates and states learned for this plan: beyond the paper's sizes, those
+    /// of both passes (with and without sweeps).
     pub learning_episodes: u32,
     /// Q-value updates made while learning this plan.
     pub q_updates: u64,
@@ -34,32 +38,127 @@ pub struct Plan {
 }
 
 /// ES → NP happened upstream; this is DP → reschedule for the model's current state.
+///
+/// Beyond the paper's sizes the field is learned region by region twice (see
+/// [`learn_both_ways`]), and the plan better by the team's goal in the model is kept.
 pub fn plan(
     model: &TeamModel,
     config: &LearningConfig,
     table: &mut QTable<crate::hybrid_state::StateKey, PlanAction>,
 ) -> Plan {
-    let learned: Learned<PlanAction> = if !regions::beyond_the_paper(model.entities.len()) {
-        q_learning::learn(&ScaledModel::whole(model), config, table)
-    } else {
-        // The regions learn in a table of their own: a table warm from a smaller field
-        // would only hold memory.
-        table.clear();
-        regions::learn_by_region(model, config)
-    };
+    if !regions::beyond_the_paper(model.entities.len()) {
+        let learned = q_learning::learn(&ScaledModel::whole(model), config, table);
+        return scheduled(model, learned).0;
+    }
+    // The regions learn in tables of their own: a table warm from a smaller field
+    // would only hold memory.
+    table.clear();
+    let (sweeping, collecting) = learn_both_ways(model, config);
+    let sweeping = weighed(scheduled(model, sweeping));
+    better_of(sweeping, weighed(scheduled(model, collecting)))
+}
+
+/// The field learned region by region as the paper learns it, and once more without
+/// sweeps. Sweeps add up to three actions per entity to every state, and with many
+/// robots per region the learner does not find, within its budget, the plan that
+/// collects everything where it lies, although its action space holds it: at 16 and 32
+/// robots that plan is predicted sooner, while 3 robots plan better with sweeps
+/// (docs/PERFORMANCE.md, "Whole episodes against greedy"). Both passes read the same
+/// model with the same seeds, so under an episode budget think-alike robots learn the
+/// same two plans. They run side by side, each under the whole budget (a wall-clock
+/// limit is the plan's either way); if no thread can be had, one after the other, each
+/// under half of a wall-clock limit.
+fn learn_both_ways(
+    model: &TeamModel,
+    config: &LearningConfig,
+) -> (Learned<PlanAction>, Learned<PlanAction>) {
+    let collecting_model = model.without_sweeps();
+    std::thread::scope(|scope| {
+        let beside = std::thread::Builder::new()
+            .name("plan without sweeps".into())
+            .spawn_scoped(scope, || {
+                regions::learn_by_region(&collecting_model, config)
+            });
+        match beside {
+            Ok(collecting) => {
+                let sweeping = regions::learn_by_region(model, config);
+                let collecting = collecting
+                    .join()
+                    .unwrap_or_else(|p| std::panic::resume_unwind(p));
+                (sweeping, collecting)
+            }
+            Err(_) => {
+                let pass = LearningConfig {
+                    budget: config.budget.shared_by(2),
+                    ..config.clone()
+                };
+                let sweeping = regions::learn_by_region(model, &pass);
+                (sweeping, regions::learn_by_region(&collecting_model, &pass))
+            }
+        }
+    })
+}
+
+/// `learned`'s π* shared out by Progressive Reschedule and its timeline, and the model
+/// once the lists are worked through.
+fn scheduled(model: &TeamModel, learned: Learned<PlanAction>) -> (Plan, TeamModel) {
     let (tasks, roles) = reschedule(model, &learned.best_actions);
-    let (predicted_completion_s, sweeps_done_s) = timeline(model, &tasks);
-    Plan {
+    let end = worked_through(model, &tasks);
+    let plan = Plan {
         digest: digest(&tasks, &roles),
-        predicted_completion_s,
-        sweeps_done_s,
+        predicted_completion_s: end.makespan(),
+        sweeps_done_s: end.entities.iter().map(|e| e.ready_at).collect(),
         tasks,
         roles,
         learning_episodes: learned.episodes,
         q_updates: learned.updates,
         q_states: learned.q_states,
         best_actions: learned.best_actions,
+    };
+    (plan, end)
+}
+
+/// A plan, and the team's objective once its lists are worked through in the model and
+/// whatever they leave is collected.
+struct Weighed {
+    plan: Plan,
+    objective: f64,
+    complete: bool,
+}
+
+/// A scheduled plan weighed on the whole field. A sweeping plan's lists, worked through
+/// in the timeline's order, can leave objects out (2 of 256 on the first view of the
+/// 3-robot scaled field, seed 1; 30 of 1024; why is not traced yet): those are fetched
+/// afterwards the naive way, so that two plans are weighed on the same work.
+fn weighed((plan, mut end): (Plan, TeamModel)) -> Weighed {
+    if !end.is_complete() {
+        // Only collects and switches complete it: no sweep targets to compute.
+        let geometry = crate::plan_geometry::PlanGeometry::of(&end.without_sweeps());
+        crate::learning_model::complete_naively(&mut end, &geometry);
     }
+    Weighed {
+        plan,
+        objective: end.objective(),
+        complete: end.is_complete(),
+    }
+}
+
+/// Of two plans of one model, the complete one, else the one better by the team's goal
+/// (`first` on a tie); its learning counts are both plans'.
+fn better_of(first: Weighed, second: Weighed) -> Plan {
+    let second_better = match (first.complete, second.complete) {
+        (false, true) => true,
+        (true, false) => false,
+        _ => second.objective < first.objective,
+    };
+    let (other, mut kept) = match second_better {
+        true => (first.plan, second.plan),
+        false => (second.plan, first.plan),
+    };
+    kept.learning_episodes += other.learning_episodes;
+    kept.q_updates += other.q_updates;
+    kept.q_states += other.q_states;
+    kept
 }
 
 /// Progressive Reschedule: π*'s tasks shared among each role's robots by Least Workload.
@@ -122,6 +221,13 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
 /// robot free first, except that a collect waits while a sweep onto its entity is still
 /// to come, so that it takes what the sweep brings.
 pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>) {
+    let end = worked_through(model, tasks);
+    let sweeps_done = end.entities.iter().map(|e| e.ready_at).collect();
+    (end.makespan(), sweeps_done)
+}
+
+/// The model once each robot has worked through its list, as [`timeline`] orders them.
+fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
     let mut m = model.clone();
     let mut next = vec![0; tasks.len()];
     let pending_sweep = |next: &[usize], entity: usize| {
@@ -158,10 +264,7 @@ pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>)
         m.apply_by(robot, &tasks[robot][next[robot]]);
         next[robot] += 1;
     }
-    (
-        m.makespan(),
-        m.entities.iter().map(|e| e.ready_at).collect(),
-    )
+    m
 }
 
 fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
@@ -182,171 +285,4 @@ fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::tests::model;
-    use crate::q_learning::Budget;
-    use protocol::Capability;
-
-    /// HeRe's robots: two P2 and a flexible sweeper.
-    const HERE_TEAM: [(Capability, Role); 3] = [
-        (Capability::P2, Role::P2),
-        (Capability::P2, Role::P2),
-        (Capability::SweepOrPick1, Role::S),
-    ];
-
-    fn heterogeneous() -> TeamModel {
-        model(
-            &HERE_TEAM,
-            &[
-                ([1.0, 1.0], 2),
-                ([9.0, 1.0], 1),
-                ([9.0, 9.0], 3),
-                ([1.0, 9.0], 1),
-                ([5.0, 9.5], 2),
-            ],
-        )
-    }
-
-    #[test]
-    fn a_plan_collects_every_object_and_is_deterministic() {
-        let config = LearningConfig {
-            budget: Budget::Episodes(200),
-            seed: 3,
-            ..LearningConfig::default()
-        };
-        let m = heterogeneous();
-        let a = plan(&m, &config, &mut QTable::default());
-        let b = plan(&m, &config, &mut QTable::default());
-        assert_eq!(a, b, "same view and seed, same plan");
-        let mut after = m.clone();
-        for action in &a.best_actions {
-            after.apply(action);
-        }
-        assert!(after.is_complete(), "π* completes the task");
-        assert!(a.predicted_completion_s > 0.0 && a.predicted_completion_s.is_finite());
-        assert_eq!(a.learning_episodes, 200);
-        assert!(a.q_states > 1);
-        let collects: usize = a
-            .tasks
-            .iter()
-            .flatten()
-            .filter(|t| matches!(t, PlanAction::Collect { .. }))
-            .count();
-        assert!(collects >= 5, "every entity is collected at least once");
-    }
-
-    /// π*'s objective in the model: its actions replayed in order.
-    fn objective_of(m: &TeamModel, actions: &[PlanAction]) -> f64 {
-        let mut replay = m.clone();
-        for action in actions {
-            replay
-                .apply(action)
-                .expect("π* holds only possible actions");
-        }
-        assert!(replay.is_complete(), "π* collects every object");
-        replay.objective()
-    }
-
-    #[test]
-    fn learning_approaches_the_exact_optimum_and_beats_a_single_episode() {
-        // Seven objects: small enough for the exhaustive search.
-        let m = model(
-            &HERE_TEAM,
-            &[
-                ([1.0, 1.0], 2),
-                ([9.0, 1.0], 1),
-                ([9.0, 9.0], 2),
-                ([1.0, 9.0], 2),
-            ],
-        );
-        let optimum = crate::exact::optimum(&m).expect("small instance").objective;
-        let learned = |episodes| {
-            let config = LearningConfig {
-                budget: Budget::Episodes(episodes),
-                seed: 1,
-                ..LearningConfig::default()
-            };
-            let start = ScaledModel::whole(&m);
-            let best = q_learning::learn(&start, &config, &mut QTable::default()).best_actions;
-            objective_of(&m, &best)
-        };
-        let (one, full) = (learned(1), learned(400));
-        assert!(
-            full <= optimum * 1.05,
-            "400 episodes: {full:.2} s against the optimum {optimum:.2} s"
-        );
-        assert!(
-            full < one,
-            "400 episodes ({full:.2} s) beat one ({one:.2} s)"
-        );
-    }
-
-    #[test]
-    fn lpt_shares_a_roles_tasks_between_its_robots() {
-        let m = model(
-            &[(Capability::P1, Role::P1), (Capability::P1, Role::P1)],
-            &[([9.0, 5.0], 1), ([1.0, 5.0], 1)],
-        );
-        let best = vec![
-            PlanAction::Collect {
-                entity: 0,
-                role: Role::P1,
-            },
-            PlanAction::Collect {
-                entity: 1,
-                role: Role::P1,
-            },
-        ];
-        let (tasks, roles) = reschedule(&m, &best);
-        assert_eq!(roles, vec![Role::P1, Role::P1]);
-        assert_eq!(tasks[0].len(), 1);
-        assert_eq!(tasks[1].len(), 1);
-        let alone = simulate(&m, &[best.clone(), vec![]]);
-        let shared = simulate(&m, &tasks);
-        assert!(shared < alone);
-    }
-
-    fn sorted(mut actions: Vec<PlanAction>) -> Vec<PlanAction> {
-        actions.sort();
-        actions
-    }
-
-    #[test]
-    fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
-        let m = model(
-            &HERE_TEAM,
-            &[
-                ([8.0, 8.0], 1),
-                ([8.5, 8.0], 1),
-                ([2.0, 2.0], 1),
-                ([1.0, 8.0], 1),
-            ],
-        );
-        let collect = |entity, role| PlanAction::Collect { entity, role };
-        let best = vec![
-            PlanAction::Sweep { from: 1, to: 0 },
-            PlanAction::Switch { to: Role::P1 },
-            collect(0, Role::P2),
-            collect(2, Role::P1),
-            collect(3, Role::P2),
-        ];
-        let (tasks, roles) = reschedule(&m, &best);
-        assert_eq!(roles, vec![Role::P2, Role::P2, Role::P1]);
-        assert_eq!(
-            tasks[2],
-            vec![best[0], best[1], best[3]],
-            "the sweep stays before the switch"
-        );
-        assert_eq!(
-            sorted(tasks.concat()),
-            sorted(best.clone()),
-            "nothing is lost"
-        );
-        let (_, sweeps_done) = timeline(&m, &tasks);
-        assert!(
-            sweeps_done[0] > 0.0,
-            "the sweep onto entity 0 is in the timeline"
-        );
-    }
-}
+mod tests;

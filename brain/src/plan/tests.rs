@@ -1,0 +1,280 @@
+//! The planning pass's tests: a plan of the model, π* against the exact optimum,
+//! Progressive Reschedule's lists and timeline, and the two passes beyond the paper's
+//! sizes.
+
+use super::*;
+use crate::model::tests::model;
+use crate::q_learning::Budget;
+use protocol::Capability;
+
+/// HeRe's robots: two P2 and a flexible sweeper.
+const HERE_TEAM: [(Capability, Role); 3] = [
+    (Capability::P2, Role::P2),
+    (Capability::P2, Role::P2),
+    (Capability::SweepOrPick1, Role::S),
+];
+
+fn heterogeneous() -> TeamModel {
+    model(
+        &HERE_TEAM,
+        &[
+            ([1.0, 1.0], 2),
+            ([9.0, 1.0], 1),
+            ([9.0, 9.0], 3),
+            ([1.0, 9.0], 1),
+            ([5.0, 9.5], 2),
+        ],
+    )
+}
+
+#[test]
+fn a_plan_collects_every_object_and_is_deterministic() {
+    let config = LearningConfig {
+        budget: Budget::Episodes(200),
+        seed: 3,
+        ..LearningConfig::default()
+    };
+    let m = heterogeneous();
+    let a = plan(&m, &config, &mut QTable::default());
+    let b = plan(&m, &config, &mut QTable::default());
+    assert_eq!(a, b, "same view and seed, same plan");
+    let mut after = m.clone();
+    for action in &a.best_actions {
+        after.apply(action);
+    }
+    assert!(after.is_complete(), "π* completes the task");
+    assert!(a.predicted_completion_s > 0.0 && a.predicted_completion_s.is_finite());
+    assert_eq!(a.learning_episodes, 200);
+    assert!(a.q_states > 1);
+    let collects: usize = a
+        .tasks
+        .iter()
+        .flatten()
+        .filter(|t| matches!(t, PlanAction::Collect { .. }))
+        .count();
+    assert!(collects >= 5, "every entity is collected at least once");
+}
+
+/// `n` entities of 2 objects each, 1.5 m apart, 6 to a row: beyond the paper's sizes
+/// from 25.
+fn grid(n: usize) -> TeamModel {
+    let entities: Vec<([f64; 2], u32)> = (0..n)
+        .map(|i| ([1.0 + 1.5 * (i % 6) as f64, 1.0 + 1.5 * (i / 6) as f64], 2))
+        .collect();
+    model(&HERE_TEAM, &entities)
+}
+
+fn sweeps(plan: &Plan) -> usize {
+    let tasks = plan.tasks.iter().flatten();
+    tasks
+        .filter(|t| matches!(t, PlanAction::Sweep { .. }))
+        .count()
+}
+
+#[test]
+fn beyond_the_papers_sizes_the_better_of_two_passes_is_kept() {
+    let m = grid(30);
+    assert!(regions::beyond_the_paper(m.entities.len()));
+    let config = LearningConfig {
+        budget: Budget::Episodes(60),
+        seed: 2,
+        ..LearningConfig::default()
+    };
+    let kept = plan(&m, &config, &mut QTable::default());
+    let sweeping = weighed(scheduled(&m, regions::learn_by_region(&m, &config)));
+    let collecting = weighed(scheduled(
+        &m,
+        regions::learn_by_region(&m.without_sweeps(), &config),
+    ));
+    assert_eq!(
+        sweeps(&collecting.plan),
+        0,
+        "the second pass sweeps nothing"
+    );
+    assert!(
+        sweeps(&sweeping.plan) > 0,
+        "piles 1.5 m apart are worth a sweep here"
+    );
+    assert!(sweeping.complete && collecting.complete);
+    let better = match collecting.objective < sweeping.objective {
+        true => &collecting.plan,
+        false => &sweeping.plan,
+    };
+    assert_eq!(kept.digest, better.digest);
+    assert_eq!(kept.predicted_completion_s, better.predicted_completion_s);
+    let updates = sweeping.plan.q_updates + collecting.plan.q_updates;
+    assert_eq!(kept.q_updates, updates);
+    assert_eq!(kept.learning_episodes, 2 * sweeping.plan.learning_episodes);
+}
+
+#[test]
+fn a_large_team_keeps_the_plan_without_sweeps_and_it_collects_everything() {
+    let team: Vec<(Capability, Role)> = (0..16).map(|i| HERE_TEAM[i % 3]).collect();
+    let m = model(
+        &team,
+        &grid(30)
+            .entities
+            .iter()
+            .map(|e| (e.position, e.count))
+            .collect::<Vec<_>>(),
+    );
+    let config = LearningConfig {
+        budget: Budget::Episodes(100),
+        seed: 1,
+        ..LearningConfig::default()
+    };
+    let kept = plan(&m, &config, &mut QTable::default());
+    assert_eq!(
+        sweeps(&kept),
+        0,
+        "16 robots on 30 piles: collected where they lie"
+    );
+    let after = worked_through(&m, &kept.tasks);
+    assert!(after.is_complete(), "the lists collect every object");
+}
+
+#[test]
+fn of_two_plans_alike_by_the_goal_the_first_is_kept_and_a_complete_one_first() {
+    let m = grid(30);
+    let config = LearningConfig {
+        budget: Budget::Episodes(5),
+        ..LearningConfig::default()
+    };
+    let both = || {
+        let first = weighed(scheduled(&m, regions::learn_by_region(&m, &config)));
+        let second = weighed(scheduled(
+            &m,
+            regions::learn_by_region(&m.without_sweeps(), &config),
+        ));
+        assert_ne!(
+            first.plan.digest, second.plan.digest,
+            "two plans to tell apart"
+        );
+        (first, second)
+    };
+    let (first, mut second) = both();
+    let digests = (first.plan.digest, second.plan.digest);
+    second.objective = first.objective;
+    assert_eq!(better_of(first, second).digest, digests.0);
+    let (first, mut second) = both();
+    second.objective = first.objective - 0.01;
+    assert_eq!(better_of(first, second).digest, digests.1);
+    let (mut first, second) = both();
+    first.objective = second.objective - 100.0;
+    first.complete = false;
+    assert_eq!(better_of(first, second).digest, digests.1);
+}
+
+/// π*'s objective in the model: its actions replayed in order.
+fn objective_of(m: &TeamModel, actions: &[PlanAction]) -> f64 {
+    let mut replay = m.clone();
+    for action in actions {
+        replay
+            .apply(action)
+            .expect("π* holds only possible actions");
+    }
+    assert!(replay.is_complete(), "π* collects every object");
+    replay.objective()
+}
+
+#[test]
+fn learning_approaches_the_exact_optimum_and_beats_a_single_episode() {
+    // Seven objects: small enough for the exhaustive search.
+    let m = model(
+        &HERE_TEAM,
+        &[
+            ([1.0, 1.0], 2),
+            ([9.0, 1.0], 1),
+            ([9.0, 9.0], 2),
+            ([1.0, 9.0], 2),
+        ],
+    );
+    let optimum = crate::exact::optimum(&m).expect("small instance").objective;
+    let learned = |episodes| {
+        let config = LearningConfig {
+            budget: Budget::Episodes(episodes),
+            seed: 1,
+            ..LearningConfig::default()
+        };
+        let start = ScaledModel::whole(&m);
+        let best = q_learning::learn(&start, &config, &mut QTable::default()).best_actions;
+        objective_of(&m, &best)
+    };
+    let (one, full) = (learned(1), learned(400));
+    assert!(
+        full <= optimum * 1.05,
+        "400 episodes: {full:.2} s against the optimum {optimum:.2} s"
+    );
+    assert!(
+        full < one,
+        "400 episodes ({full:.2} s) beat one ({one:.2} s)"
+    );
+}
+
+#[test]
+fn lpt_shares_a_roles_tasks_between_its_robots() {
+    let m = model(
+        &[(Capability::P1, Role::P1), (Capability::P1, Role::P1)],
+        &[([9.0, 5.0], 1), ([1.0, 5.0], 1)],
+    );
+    let best = vec![
+        PlanAction::Collect {
+            entity: 0,
+            role: Role::P1,
+        },
+        PlanAction::Collect {
+            entity: 1,
+            role: Role::P1,
+        },
+    ];
+    let (tasks, roles) = reschedule(&m, &best);
+    assert_eq!(roles, vec![Role::P1, Role::P1]);
+    assert_eq!(tasks[0].len(), 1);
+    assert_eq!(tasks[1].len(), 1);
+    let alone = simulate(&m, &[best.clone(), vec![]]);
+    let shared = simulate(&m, &tasks);
+    assert!(shared < alone);
+}
+
+fn sorted(mut actions: Vec<PlanAction>) -> Vec<PlanAction> {
+    actions.sort();
+    actions
+}
+
+#[test]
+fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
+    let m = model(
+        &HERE_TEAM,
+        &[
+            ([8.0, 8.0], 1),
+            ([8.5, 8.0], 1),
+            ([2.0, 2.0], 1),
+            ([1.0, 8.0], 1),
+        ],
+    );
+    let collect = |entity, role| PlanAction::Collect { entity, role };
+    let best = vec![
+        PlanAction::Sweep { from: 1, to: 0 },
+        PlanAction::Switch { to: Role::P1 },
+        collect(0, Role::P2),
+        collect(2, Role::P1),
+        collect(3, Role::P2),
+    ];
+    let (tasks, roles) = reschedule(&m, &best);
+    assert_eq!(roles, vec![Role::P2, Role::P2, Role::P1]);
+    assert_eq!(
+        tasks[2],
+        vec![best[0], best[1], best[3]],
+        "the sweep stays before the switch"
+    );
+    assert_eq!(
+        sorted(tasks.concat()),
+        sorted(best.clone()),
+        "nothing is lost"
+    );
+    let (_, sweeps_done) = timeline(&m, &tasks);
+    assert!(
+        sweeps_done[0] > 0.0,
+        "the sweep onto entity 0 is in the timeline"
+    );
+}
