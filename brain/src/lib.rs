@@ -24,13 +24,15 @@
 //!   learning budget, anytime.
 //! - [`learning_model`]: the team model as DP's environment, rewards scaled.
 //! - [`regions`]: planning at scale — beyond the paper's sizes, the field split into
-//!   regions that are learned one after another.
+//!   regions that are learned one after another (by [`plan`] twice, with sweeps and
+//!   without).
 //! - [`schedule`]: Progressive Reschedule's allocators — Least Workload (LPT), Brute Force
 //!   with symmetry pruning, and an exact allocator.
 //! - [`number_partition`]: the exact allocator's solver — optimal multi-way number
 //!   partitioning by sequential partitioning with iterative weakening.
 //! - [`plan`]: one pass of Table I — learn, then reschedule π* into per-robot task lists,
-//!   with the predicted completion time and the plan digest.
+//!   with the predicted completion time and the plan digest; beyond the paper's sizes two
+//!   passes, with sweeps and without, and the better plan kept.
 //! - [`relearn`]: the inconsistencies between perceptions that raise the re-learning flag.
 //! - [`exact`]: the exact reference — exhaustive search of the planning model for small
 //!   instances, to measure the Q-learning gap.

@@ -94,8 +94,8 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         self.entries.len()
     }
 
-    /// Forgets every row, keeping the memory for the next rows (a plan at scale learns
-    /// its regions one after another in one table).
+    /// Forgets every row, keeping the memory for the next rows (a pass of a plan at scale
+    /// learns its regions one after another in one table).
     pub fn clear(&mut self) {
         self.index.clear();
         self.heads.clear();

@@ -1,4 +1,4 @@
-//! `forage-lab scale`: the brain at scale. One planning pass (NP → DP → reschedule) on
+//! `forage-lab scale`: the brain at scale. One plan (NP → DP → reschedule) on
 //! the scaled field's first view, timed and its peak heap measured, over object counts
 //! and team sizes; then whole in-process episodes of the brain and of greedy on the same
 //! layouts, for their simulated completion times.
@@ -400,7 +400,7 @@ fn report(scale: &Scale, plans: &[PlanRow], episodes: &[EpisodeRow], wall: f64) 
             "plan, ms (median)",
             "peak heap, MB",
             "Q states",
-            "M updates/s",
+            "M updates/s (both passes, per wall s)",
         ],
         &rows,
     );

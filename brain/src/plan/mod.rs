@@ -39,8 +39,10 @@ pub struct Plan {
 
 /// ES → NP happened upstream; this is DP → reschedule for the model's current state.
 ///
-/// Beyond the paper's sizes the field is learned region by region twice (see
-/// [`learn_both_ways`]), and the plan better by the team's goal in the model is kept.
+/// Beyond the paper's sizes the field is learned region by region twice, with sweeps and
+/// without (`learn_both_ways`), and the plan better by the team's goal in the model is
+/// kept. It keeps its own timeline's prediction, which leaves out what the weighing
+/// fetches naively (`weighed`).
 pub fn plan(
     model: &TeamModel,
     config: &LearningConfig,
@@ -63,11 +65,12 @@ pub fn plan(
 /// robots per region the learner does not find, within its budget, the plan that
 /// collects everything where it lies, although its action space holds it: at 16 and 32
 /// robots that plan is predicted sooner, while 3 robots plan better with sweeps
-/// (docs/PERFORMANCE.md, "Whole episodes against greedy"). Both passes read the same
-/// model with the same seeds, so under an episode budget think-alike robots learn the
-/// same two plans. They run side by side, each under the whole budget (a wall-clock
-/// limit is the plan's either way); if no thread can be had, one after the other, each
-/// under half of a wall-clock limit.
+/// (docs/PERFORMANCE.md, "Whole episodes against greedy"). Both passes learn models built
+/// from the same view, with the same seeds, so under an episode budget think-alike robots
+/// learn the same two plans. They run side by side, each under the whole budget (a
+/// wall-clock limit is the plan's either way, though where the cores are busy each pass
+/// then learns about half of what one pass would); if no thread can be had, one after the
+/// other, each under half of a wall-clock limit.
 fn learn_both_ways(
     model: &TeamModel,
     config: &LearningConfig,
@@ -128,7 +131,9 @@ struct Weighed {
 
 /// A scheduled plan weighed on the whole field. A sweeping plan's lists, worked through
 /// in the timeline's order, can leave objects out (2 of 256 on the first view of the
-/// 3-robot scaled field, seed 1; 30 of 1024; why is not traced yet): those are fetched
+/// 3-robot scaled field, seed 1; 30 of 1024; why is not traced yet: a collect waits for
+/// the sweeps onto its entity, but no sweep from an entity waits for an earlier collect
+/// of it, and Least Workload may put them in different lists): those are fetched
 /// afterwards the naive way, so that two plans are weighed on the same work.
 fn weighed((plan, mut end): (Plan, TeamModel)) -> Weighed {
     if !end.is_complete() {

@@ -124,6 +124,16 @@ fn a_large_team_keeps_the_plan_without_sweeps_and_it_collects_everything() {
         ..LearningConfig::default()
     };
     let kept = plan(&m, &config, &mut QTable::default());
+    let sweeping = scheduled(&m, regions::learn_by_region(&m, &config)).0;
+    assert!(
+        sweeps(&sweeping) > 0,
+        "the pass with sweeps does sweep here"
+    );
+    let collecting = scheduled(&m, regions::learn_by_region(&m.without_sweeps(), &config)).0;
+    assert_eq!(
+        kept.digest, collecting.digest,
+        "the plan without sweeps is kept"
+    );
     assert_eq!(
         sweeps(&kept),
         0,
@@ -131,6 +141,30 @@ fn a_large_team_keeps_the_plan_without_sweeps_and_it_collects_everything() {
     );
     let after = worked_through(&m, &kept.tasks);
     assert!(after.is_complete(), "the lists collect every object");
+}
+
+#[test]
+fn a_plan_whose_lists_leave_objects_out_is_weighed_with_them_fetched() {
+    let m = heterogeneous();
+    let learned = q_learning::learn(
+        &ScaledModel::whole(&m),
+        &LearningConfig::default(),
+        &mut QTable::default(),
+    );
+    let (mut plan, _) = scheduled(&m, learned);
+    // Lists that leave out the last robot's share: what it would have collected stays.
+    let dropped = plan
+        .tasks
+        .iter()
+        .rposition(|list| !list.is_empty())
+        .expect("a list");
+    plan.tasks[dropped].clear();
+    let end = worked_through(&m, &plan.tasks);
+    assert!(!end.is_complete(), "objects are left out");
+    let left_out = end.objective();
+    let fetched = weighed((plan, end));
+    assert!(fetched.complete, "what the lists leave is fetched");
+    assert!(fetched.objective > left_out, "and that takes time");
 }
 
 #[test]
@@ -163,6 +197,14 @@ fn of_two_plans_alike_by_the_goal_the_first_is_kept_and_a_complete_one_first() {
     first.objective = second.objective - 100.0;
     first.complete = false;
     assert_eq!(better_of(first, second).digest, digests.1);
+    let (first, mut second) = both();
+    second.objective = first.objective - 100.0;
+    second.complete = false;
+    assert_eq!(
+        better_of(first, second).digest,
+        digests.0,
+        "a complete plan first"
+    );
 }
 
 /// π*'s objective in the model: its actions replayed in order.
