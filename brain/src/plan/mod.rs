@@ -107,10 +107,11 @@ fn learn_both_ways(
 fn scheduled(model: &TeamModel, learned: Learned<PlanAction>) -> (Plan, TeamModel) {
     let (tasks, roles) = reschedule(model, &learned.best_actions);
     let end = worked_through(model, &tasks);
+    let (predicted_completion_s, sweeps_done_s) = predicted(&end);
     let plan = Plan {
         digest: digest(&tasks, &roles),
-        predicted_completion_s: end.makespan(),
-        sweeps_done_s: end.entities.iter().map(|e| e.ready_at).collect(),
+        predicted_completion_s,
+        sweeps_done_s,
         tasks,
         roles,
         learning_episodes: learned.episodes,
@@ -226,7 +227,12 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
 /// robot free first, except that a collect waits while a sweep onto its entity is still
 /// to come, so that it takes what the sweep brings.
 pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>) {
-    let end = worked_through(model, tasks);
+    predicted(&worked_through(model, tasks))
+}
+
+/// The team completion time and when each entity's sweeps end, read off the model once
+/// the lists are worked through.
+fn predicted(end: &TeamModel) -> (f64, Vec<f64>) {
     let sweeps_done = end.entities.iter().map(|e| e.ready_at).collect();
     (end.makespan(), sweeps_done)
 }

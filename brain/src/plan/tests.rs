@@ -58,10 +58,22 @@ fn a_plan_collects_every_object_and_is_deterministic() {
 /// `n` entities of 2 objects each, 1.5 m apart, 6 to a row: beyond the paper's sizes
 /// from 25.
 fn grid(n: usize) -> TeamModel {
-    let entities: Vec<([f64; 2], u32)> = (0..n)
+    model(&HERE_TEAM, &piles(n))
+}
+
+/// The piles of [`grid`].
+fn piles(n: usize) -> Vec<([f64; 2], u32)> {
+    (0..n)
         .map(|i| ([1.0 + 1.5 * (i % 6) as f64, 1.0 + 1.5 * (i / 6) as f64], 2))
-        .collect();
-    model(&HERE_TEAM, &entities)
+        .collect()
+}
+
+/// `m`'s two passes beyond the paper's sizes, learned one after the other: with sweeps,
+/// then without.
+fn both_passes(m: &TeamModel, config: &LearningConfig) -> (Weighed, Weighed) {
+    let sweeping = weighed(scheduled(m, regions::learn_by_region(m, config)));
+    let collecting = regions::learn_by_region(&m.without_sweeps(), config);
+    (sweeping, weighed(scheduled(m, collecting)))
 }
 
 fn sweeps(plan: &Plan) -> usize {
@@ -81,11 +93,7 @@ fn beyond_the_papers_sizes_the_better_of_two_passes_is_kept() {
         ..LearningConfig::default()
     };
     let kept = plan(&m, &config, &mut QTable::default());
-    let sweeping = weighed(scheduled(&m, regions::learn_by_region(&m, &config)));
-    let collecting = weighed(scheduled(
-        &m,
-        regions::learn_by_region(&m.without_sweeps(), &config),
-    ));
+    let (sweeping, collecting) = both_passes(&m, &config);
     assert_eq!(
         sweeps(&collecting.plan),
         0,
@@ -110,28 +118,20 @@ fn beyond_the_papers_sizes_the_better_of_two_passes_is_kept() {
 #[test]
 fn a_large_team_keeps_the_plan_without_sweeps_and_it_collects_everything() {
     let team: Vec<(Capability, Role)> = (0..16).map(|i| HERE_TEAM[i % 3]).collect();
-    let m = model(
-        &team,
-        &grid(30)
-            .entities
-            .iter()
-            .map(|e| (e.position, e.count))
-            .collect::<Vec<_>>(),
-    );
+    let m = model(&team, &piles(30));
     let config = LearningConfig {
         budget: Budget::Episodes(100),
         seed: 1,
         ..LearningConfig::default()
     };
     let kept = plan(&m, &config, &mut QTable::default());
-    let sweeping = scheduled(&m, regions::learn_by_region(&m, &config)).0;
+    let (sweeping, collecting) = both_passes(&m, &config);
     assert!(
-        sweeps(&sweeping) > 0,
+        sweeps(&sweeping.plan) > 0,
         "the pass with sweeps does sweep here"
     );
-    let collecting = scheduled(&m, regions::learn_by_region(&m.without_sweeps(), &config)).0;
     assert_eq!(
-        kept.digest, collecting.digest,
+        kept.digest, collecting.plan.digest,
         "the plan without sweeps is kept"
     );
     assert_eq!(
@@ -175,11 +175,7 @@ fn of_two_plans_alike_by_the_goal_the_first_is_kept_and_a_complete_one_first() {
         ..LearningConfig::default()
     };
     let both = || {
-        let first = weighed(scheduled(&m, regions::learn_by_region(&m, &config)));
-        let second = weighed(scheduled(
-            &m,
-            regions::learn_by_region(&m.without_sweeps(), &config),
-        ));
+        let (first, second) = both_passes(&m, &config);
         assert_ne!(
             first.plan.digest, second.plan.digest,
             "two plans to tell apart"
