@@ -44,10 +44,10 @@ fn a_plan_by_regions_is_pinned() {
     let spec = scaled_field(256, 3).expect("a scaled field builds");
     let plan = first_plan(&spec, 5).plan;
     // Learned twice, with sweeps (69 836 states, 107 574 updates) and without (55 663,
-    // 99 368); the plan with sweeps is weighed better (it is predicted at 2674.90 s, the
+    // 99 368); the plan with sweeps is weighed better (it is predicted at 2726.34 s, the
     // plan without at 2971.99 s) and kept.
     assert_eq!((plan.q_states, plan.q_updates), (125_499, 206_942));
-    assert_eq!(format!("{:.2}", plan.predicted_completion_s), "2674.90");
+    assert_eq!(format!("{:.2}", plan.predicted_completion_s), "2726.34");
     let mut actions = plan.tasks.iter().flatten();
     assert!(actions.any(|a| matches!(a, PlanAction::Sweep { .. })));
 }

@@ -6,9 +6,9 @@
 //! π*'s actions are replayed in the model to learn each action's role and cost. Role
 //! switches stay with the flexible robot the model gave them to and come first in its
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
-//! costs). The per-robot lists are then simulated in the model (sweeps before collects,
-//! and a collect of a swept entity waits for its sweep) to predict the team completion
-//! time. The plan's digest is what think-alike robots compare.
+//! costs). The per-robot lists are then simulated in the model (a collect of an entity
+//! waits for the sweeps onto it, and a collect of one already swept on takes its objects
+//! where they now lie) to predict the team completion time. The plan's digest is what think-alike robots compare.
 
 use protocol::Role;
 
@@ -131,11 +131,11 @@ struct Weighed {
 }
 
 /// A scheduled plan weighed on the whole field. A sweeping plan's lists, worked through
-/// in the timeline's order, can leave objects out (2 of 256 on the first view of the
-/// 3-robot scaled field, seed 1; 30 of 1024; why is not traced yet: a collect waits for
-/// the sweeps onto its entity, but no sweep from an entity waits for an earlier collect
-/// of it, and Least Workload may put them in different lists): those are fetched
-/// afterwards the naive way, so that two plans are weighed on the same work.
+/// in the timeline's order, can still leave objects out where π* chains two sweeps
+/// (x onto y, then y onto z) and Least Workload gives them to two sweepers: if y is
+/// swept on first, the sweep of x finds it gone (14 objects over the first plans of
+/// seeds 1–4 on the 256-object field at 3, 8, 16 and 32 robots; none at 3 and 32). Those
+/// are fetched afterwards the naive way, so that two plans are weighed on the same work.
 fn weighed((plan, mut end): (Plan, TeamModel)) -> Weighed {
     if !end.is_complete() {
         // Only collects and switches complete it: no sweep targets to compute.
@@ -225,7 +225,8 @@ pub fn simulate(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> f64 {
 ///
 /// Each robot works through its list in order. The next action applied is that of the
 /// robot free first, except that a collect waits while a sweep onto its entity is still
-/// to come, so that it takes what the sweep brings.
+/// to come, so that it takes what the sweep brings; a collect of an entity already swept
+/// on collects it where the sweep left it.
 pub fn timeline(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> (f64, Vec<f64>) {
     predicted(&worked_through(model, tasks))
 }
@@ -238,9 +239,16 @@ fn predicted(end: &TeamModel) -> (f64, Vec<f64>) {
 }
 
 /// The model once each robot has worked through its list, as [`timeline`] orders them.
+///
+/// A collect of an entity already swept away collects it where its objects now lie, as a
+/// robot in the field does (it picks the entity's objects by id, wherever they are): π*
+/// may collect part of a pile before sweeping the rest on, and Least Workload may give
+/// the sweep to a robot that comes to it first.
 fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
     let mut m = model.clone();
     let mut next = vec![0; tasks.len()];
+    // `swept_onto[e]`: the entity that a sweep in the timeline moved `e`'s objects onto.
+    let mut swept_onto: Vec<Option<usize>> = vec![None; model.entities.len()];
     let pending_sweep = |next: &[usize], entity: usize| {
         tasks.iter().zip(next).any(|(list, &from)| {
             list[from..]
@@ -249,9 +257,14 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         })
     };
     loop {
-        let ready = |robot: usize| match tasks[robot].get(next[robot]) {
+        let as_done = |robot: usize| {
+            tasks[robot]
+                .get(next[robot])
+                .map(|action| where_it_lies(&swept_onto, action))
+        };
+        let ready = |robot: usize| match as_done(robot) {
             None => false,
-            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, *entity),
+            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, entity),
             Some(_) => true,
         };
         let waiting: Vec<usize> = (0..tasks.len())
@@ -272,10 +285,32 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         else {
             break;
         };
-        m.apply_by(robot, &tasks[robot][next[robot]]);
+        let Some(action) = as_done(robot) else {
+            break;
+        };
+        if m.apply_by(robot, &action).is_some() {
+            if let PlanAction::Sweep { from, to } = action {
+                swept_onto[from] = Some(to);
+            }
+        }
         next[robot] += 1;
     }
     m
+}
+
+/// `action` as done once the timeline's sweeps so far have moved objects: a collect of a
+/// swept entity is a collect of the entity its objects were swept onto, along the chain.
+/// A sweep empties its entity and never lands on an empty one, so a chain has no cycle.
+fn where_it_lies(swept_onto: &[Option<usize>], action: &PlanAction) -> PlanAction {
+    match *action {
+        PlanAction::Collect { mut entity, role } => {
+            while let Some(onto) = swept_onto[entity] {
+                entity = onto;
+            }
+            PlanAction::Collect { entity, role }
+        }
+        other => other,
+    }
 }
 
 fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {

@@ -316,3 +316,53 @@ fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
         "the sweep onto entity 0 is in the timeline"
     );
 }
+
+#[test]
+fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
+    // π* took 2 of the 4 at x, swept the rest onto y, then collected y: Least Workload
+    // gave the sweep to a robot that comes to it before the picker comes to x.
+    let m = model(
+        &[(Capability::S, Role::S), (Capability::P2, Role::P2)],
+        &[([9.0, 9.0], 4), ([6.0, 6.0], 1)],
+    );
+    let (x, y) = (0, 1);
+    let tasks = vec![
+        vec![PlanAction::Sweep { from: x, to: y }],
+        vec![
+            PlanAction::Collect {
+                entity: x,
+                role: Role::P2,
+            },
+            PlanAction::Collect {
+                entity: y,
+                role: Role::P2,
+            },
+            PlanAction::Collect {
+                entity: y,
+                role: Role::P2,
+            },
+        ],
+    ];
+    let end = worked_through(&m, &tasks);
+    assert!(
+        end.is_complete(),
+        "x's objects are collected on y, where the sweep left them"
+    );
+    // As if the picker's list had been y, y, y from the start.
+    let mut on_y = m.clone();
+    on_y.apply_by(0, &tasks[0][0]);
+    for _ in 0..3 {
+        on_y.apply_by(
+            1,
+            &PlanAction::Collect {
+                entity: y,
+                role: Role::P2,
+            },
+        );
+    }
+    assert_eq!(
+        end.robots[1].distance, on_y.robots[1].distance,
+        "no trip to x"
+    );
+    assert_eq!(end.makespan(), on_y.makespan());
+}
