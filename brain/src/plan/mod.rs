@@ -8,7 +8,8 @@
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
 //! costs). The per-robot lists are then simulated in the model (a collect of an entity
 //! waits for the sweeps onto it, and a collect of one already swept on takes its objects
-//! where they now lie) to predict the team completion time. The plan's digest is what think-alike robots compare.
+//! where they now lie) to predict the team completion time. The plan's digest is what
+//! think-alike robots compare.
 
 use protocol::Role;
 
@@ -131,11 +132,12 @@ struct Weighed {
 }
 
 /// A scheduled plan weighed on the whole field. A sweeping plan's lists, worked through
-/// in the timeline's order, can still leave objects out where π* chains two sweeps
-/// (x onto y, then y onto z) and Least Workload gives them to two sweepers: if y is
-/// swept on first, the sweep of x finds it gone (14 objects over the first plans of
-/// seeds 1–4 on the 256-object field at 3, 8, 16 and 32 robots; none at 3 and 32). Those
-/// are fetched afterwards the naive way, so that two plans are weighed on the same work.
+/// in the timeline's order, can still leave objects out, mostly where π* chains two
+/// sweeps (x onto y, then y onto z) and Least Workload gives them to two sweepers: if y
+/// is swept on first, the sweep of x finds it gone (14 objects over the first plans of
+/// seeds 1–4 on the 256-object field at 3, 8, 16 and 32 robots, none at 3 and 32; 5 and
+/// 1 of 1024 at 32 robots, seeds 1–2). Those are fetched afterwards the naive way, so
+/// that two plans are weighed on the same work.
 fn weighed((plan, mut end): (Plan, TeamModel)) -> Weighed {
     if !end.is_complete() {
         // Only collects and switches complete it: no sweep targets to compute.
@@ -304,7 +306,7 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
 fn where_it_lies(swept_onto: &[Option<usize>], action: &PlanAction) -> PlanAction {
     match *action {
         PlanAction::Collect { mut entity, role } => {
-            while let Some(onto) = swept_onto[entity] {
+            while let Some(&Some(onto)) = swept_onto.get(entity) {
                 entity = onto;
             }
             PlanAction::Collect { entity, role }
