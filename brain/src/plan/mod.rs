@@ -6,7 +6,8 @@
 //! π*'s actions are replayed in the model to learn each action's role and cost. Role
 //! switches stay with the flexible robot the model gave them to and come first in its
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
-//! costs). The per-robot lists are then simulated in the model (a collect of an entity
+//! costs; beyond the paper's sizes each of a role's lists then goes to the robot nearest
+//! its first task). The per-robot lists are then simulated in the model (a collect of an entity
 //! waits for the sweeps onto it, and a collect of one already swept on takes its objects
 //! where they now lie) to predict the team completion time. The plan's digest is what
 //! think-alike robots compare.
@@ -174,8 +175,9 @@ fn better_of(first: Weighed, second: Weighed) -> Plan {
 /// A robot that switches roles in π* keeps all its own tasks, in π*'s order: its sweeps
 /// must happen while it is a sweeper and its collects once it is a picker, and the role
 /// it ends in says nothing about the tasks it did before. The tasks of every robot that
-/// keeps one role are pooled by role and shared among the robots of that role. So every
-/// task of π* lands in exactly one list.
+/// keeps one role are pooled by role and shared among the robots of that role, and
+/// beyond the paper's sizes each list goes to the robot nearest its first task
+/// ([`nearest_takes_each`]). So every task of π* lands in exactly one list.
 pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction>>, Vec<Role>) {
     let mut replay = model.clone();
     let mut done: Vec<(usize, PlanAction, f64)> = Vec::new();
@@ -206,16 +208,72 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
         let costs: Vec<f64> = work.iter().map(|t| t.2).collect();
         let allocation = schedule::least_workload(members.len(), &costs)
             .expect("costs from the model are finite and non-negative");
-        for (slot, assigned) in allocation.assignment.iter().enumerate() {
-            // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
-            // (which keeps a sweep's approach from where π* left the sweeper, and a
-            // collect of a swept entity after its sweep).
-            let mut mine: Vec<usize> = assigned.clone();
-            mine.sort_unstable();
-            tasks[members[slot]].extend(mine.into_iter().map(|t| work[t].1));
+        // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
+        // (which keeps a sweep's approach from where π* left the sweeper, and a collect
+        // of a swept entity after its sweep).
+        let lists: Vec<Vec<PlanAction>> = allocation
+            .assignment
+            .iter()
+            .map(|assigned| {
+                let mut mine: Vec<usize> = assigned.clone();
+                mine.sort_unstable();
+                mine.into_iter().map(|t| work[t].1).collect()
+            })
+            .collect();
+        let takers = if regions::beyond_the_paper(model.entities.len()) {
+            nearest_takes_each(model, &members, &lists)
+        } else {
+            members
+        };
+        for (list, robot) in lists.into_iter().zip(takers) {
+            tasks[robot].extend(list);
         }
     }
     (tasks, roles)
+}
+
+/// Beyond the paper's sizes, the robot of `members` that takes each of a role's `lists`:
+/// the closest remaining (list, robot) pair first, by the way from where the robot stands
+/// in the model to where the list's first task starts (its entity as π* found it; ties
+/// by list, then by robot); an empty list goes to whoever is left. Least Workload
+/// balances the lists' loads without regard to where each robot stands, and each list
+/// takes its share in π*'s order, so its first task lies in the plan's first regions:
+/// after a relearning the team is spread over the field, and a robot would drive across
+/// it for a task a teammate stands next to.
+fn nearest_takes_each(
+    model: &TeamModel,
+    members: &[usize],
+    lists: &[Vec<PlanAction>],
+) -> Vec<usize> {
+    let start = |list: &[PlanAction]| match list.first() {
+        Some(PlanAction::Collect { entity, .. }) => Some(model.entities[*entity].position),
+        Some(PlanAction::Sweep { from, .. }) => Some(model.entities[*from].position),
+        _ => None,
+    };
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(lists.len() * members.len());
+    for (l, list) in lists.iter().enumerate() {
+        let at = start(list);
+        for (m, &robot) in members.iter().enumerate() {
+            // An empty list goes to whoever is left once the others are taken.
+            let way = at.map_or(f64::INFINITY, |at| {
+                geometry::distance(model.robots[robot].position, at)
+            });
+            pairs.push((way, l, m));
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut taker: Vec<Option<usize>> = vec![None; lists.len()];
+    let mut taken = vec![false; members.len()];
+    for (_, l, m) in pairs {
+        if taker[l].is_none() && !taken[m] {
+            taker[l] = Some(members[m]);
+            taken[m] = true;
+        }
+    }
+    taker
+        .into_iter()
+        .map(|t| t.expect("as many lists as robots"))
+        .collect()
 }
 
 /// The team completion time of per-robot task lists in the model.

@@ -366,3 +366,48 @@ fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     );
     assert_eq!(end.makespan(), on_y.makespan());
 }
+
+#[test]
+fn beyond_the_papers_sizes_each_list_goes_to_the_robot_nearest_its_first_task() {
+    let p2 = (Capability::P2, Role::P2);
+    let mut m = model(&[p2, p2, p2], &piles(30));
+    // Robot 1 stands by the grid's last pile, robot 2 by its first; robot 0 is no member.
+    let (first, last) = (0, 29);
+    m.robots[1].position = m.entities[last].position;
+    m.robots[2].position = m.entities[first].position;
+    let collect = |entity| PlanAction::Collect {
+        entity,
+        role: Role::P2,
+    };
+    let lists = vec![
+        vec![collect(first), collect(3)],
+        vec![collect(last), collect(4)],
+    ];
+    assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
+    // An empty list goes to whoever is left.
+    let lists = vec![vec![], vec![collect(last)]];
+    assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
+}
+
+#[test]
+fn after_a_relearning_the_robot_by_the_first_pile_starts_there() {
+    let p2 = (Capability::P2, Role::P2);
+    // The team spread over the field: robot 0 by the grid's last pile, robot 1 by its
+    // first; π* collects the piles in order.
+    let mut m = model(&[p2, p2], &piles(30));
+    let (first, last) = (0, 29);
+    m.robots[0].position = m.entities[last].position;
+    m.robots[1].position = m.entities[first].position;
+    let collect = |entity| PlanAction::Collect {
+        entity,
+        role: Role::P2,
+    };
+    let best: Vec<PlanAction> = (0..30).map(collect).collect();
+    let (tasks, _) = reschedule(&m, &best);
+    assert_eq!(tasks[1][0], collect(first));
+    assert_eq!(
+        sorted(tasks.concat()),
+        sorted(best),
+        "every task in exactly one list"
+    );
+}
