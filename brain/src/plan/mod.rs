@@ -7,10 +7,10 @@
 //! switches stay with the flexible robot the model gave them to and come first in its
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
 //! costs; beyond the paper's sizes each of a role's lists then goes to the robot nearest
-//! its first task). The per-robot lists are then simulated in the model (a collect of an entity
-//! waits for the sweeps onto it, and a collect of one already swept on takes its objects
-//! where they now lie) to predict the team completion time. The plan's digest is what
-//! think-alike robots compare.
+//! its first task). The per-robot lists are then simulated in the model (a collect of an
+//! entity waits for the sweeps onto it, and a collect of one already swept on takes its
+//! objects where they now lie) to predict the team completion time. The plan's digest is
+//! what think-alike robots compare.
 
 use protocol::Role;
 

@@ -317,6 +317,14 @@ fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
     );
 }
 
+/// A collect by a P2 robot.
+fn p2_collect(entity: usize) -> PlanAction {
+    PlanAction::Collect {
+        entity,
+        role: Role::P2,
+    }
+}
+
 #[test]
 fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     // π* took 2 of the 4 at x, swept the rest onto y, then collected y: Least Workload
@@ -328,20 +336,7 @@ fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     let (x, y) = (0, 1);
     let tasks = vec![
         vec![PlanAction::Sweep { from: x, to: y }],
-        vec![
-            PlanAction::Collect {
-                entity: x,
-                role: Role::P2,
-            },
-            PlanAction::Collect {
-                entity: y,
-                role: Role::P2,
-            },
-            PlanAction::Collect {
-                entity: y,
-                role: Role::P2,
-            },
-        ],
+        vec![p2_collect(x), p2_collect(y), p2_collect(y)],
     ];
     let end = worked_through(&m, &tasks);
     assert!(
@@ -352,13 +347,7 @@ fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     let mut on_y = m.clone();
     on_y.apply_by(0, &tasks[0][0]);
     for _ in 0..3 {
-        on_y.apply_by(
-            1,
-            &PlanAction::Collect {
-                entity: y,
-                role: Role::P2,
-            },
-        );
+        on_y.apply_by(1, &p2_collect(y));
     }
     assert_eq!(
         end.robots[1].distance, on_y.robots[1].distance,
@@ -375,17 +364,13 @@ fn beyond_the_papers_sizes_each_list_goes_to_the_robot_nearest_its_first_task() 
     let (first, last) = (0, 29);
     m.robots[1].position = m.entities[last].position;
     m.robots[2].position = m.entities[first].position;
-    let collect = |entity| PlanAction::Collect {
-        entity,
-        role: Role::P2,
-    };
     let lists = vec![
-        vec![collect(first), collect(3)],
-        vec![collect(last), collect(4)],
+        vec![p2_collect(first), p2_collect(3)],
+        vec![p2_collect(last), p2_collect(4)],
     ];
     assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
     // An empty list goes to whoever is left.
-    let lists = vec![vec![], vec![collect(last)]];
+    let lists = vec![vec![], vec![p2_collect(last)]];
     assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
 }
 
@@ -398,13 +383,9 @@ fn after_a_relearning_the_robot_by_the_first_pile_starts_there() {
     let (first, last) = (0, 29);
     m.robots[0].position = m.entities[last].position;
     m.robots[1].position = m.entities[first].position;
-    let collect = |entity| PlanAction::Collect {
-        entity,
-        role: Role::P2,
-    };
-    let best: Vec<PlanAction> = (0..30).map(collect).collect();
+    let best: Vec<PlanAction> = (0..30).map(p2_collect).collect();
     let (tasks, _) = reschedule(&m, &best);
-    assert_eq!(tasks[1][0], collect(first));
+    assert_eq!(tasks[1][0], p2_collect(first));
     assert_eq!(
         sorted(tasks.concat()),
         sorted(best),
