@@ -53,6 +53,19 @@ pub fn beyond_the_paper(entities: usize) -> bool {
     entities > WHOLE_ENTITIES
 }
 
+/// The paper's team: three robots (section V).
+pub const PAPER_TEAM: usize = 3;
+
+/// Whether a team of `robots` on a field of `entities` is beyond the paper's sizes in
+/// either: Progressive Reschedule then deals its lists as at scale (`plan::reschedule`),
+/// even once the field has shrunk to the paper's sizes. The last two dozen piles of a
+/// 32-robot field are no field of the paper's: dealt as the paper deals them, list k to
+/// the k-th robot of the role, they go to the lowest ids, wherever those robots stand
+/// and however long they are still busy.
+pub fn team_beyond_the_paper(entities: usize, robots: usize) -> bool {
+    beyond_the_paper(entities) || robots > PAPER_TEAM
+}
+
 /// The regions of entities centred at `centres`, for a team of `robots`: lists of entity
 /// indices, each in increasing order, in the bisection tree's order (lower half first).
 /// Up to [`WHOLE_ENTITIES`], one region of them all; beyond, regions of at most

@@ -6,8 +6,9 @@
 //! π*'s actions are replayed in the model to learn each action's role and cost. Role
 //! switches stay with the flexible robot the model gave them to and come first in its
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
-//! costs; beyond the paper's sizes each of a role's lists then goes to the robot nearest
-//! its first task). The per-robot lists are then simulated in the model (a collect of an
+//! costs; beyond the paper's sizes, of the field or of the team, a list of collects is
+//! then worked farthest first and each list goes to the robot that can start it
+//! soonest). The per-robot lists are then simulated in the model (a collect of an
 //! entity waits for the sweeps onto it, and a collect of one already swept on takes its
 //! objects where they now lie) to predict the team completion time. The plan's digest is
 //! what think-alike robots compare.
@@ -175,9 +176,10 @@ fn better_of(first: Weighed, second: Weighed) -> Plan {
 /// A robot that switches roles in π* keeps all its own tasks, in π*'s order: its sweeps
 /// must happen while it is a sweeper and its collects once it is a picker, and the role
 /// it ends in says nothing about the tasks it did before. The tasks of every robot that
-/// keeps one role are pooled by role and shared among the robots of that role, and
-/// beyond the paper's sizes each list goes to the robot nearest its first task
-/// ([`nearest_takes_each`]). So every task of π* lands in exactly one list.
+/// keeps one role are pooled by role and shared among the robots of that role. Beyond
+/// the paper's sizes, of the field or of the team, a list of collects is worked farthest
+/// first and each list goes to the robot that can start it soonest ([`deal`]). So every
+/// task of π* lands in exactly one list.
 pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction>>, Vec<Role>) {
     let mut replay = model.clone();
     let mut done: Vec<(usize, PlanAction, f64)> = Vec::new();
@@ -192,6 +194,8 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
             .any(|(r, a, _)| *r == robot && matches!(a, PlanAction::Switch { .. }))
     };
     let switching: Vec<bool> = (0..roles.len()).map(switches).collect();
+    let swept = swept_entities(model.entities.len(), best);
+    let untouched_by_sweeps = |action: &PlanAction| matches!(*action, PlanAction::Collect { entity, .. } if !swept[entity]);
     let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
     for (robot, action, _) in done.iter().filter(|t| switching[t.0]) {
         tasks[*robot].push(*action);
@@ -210,7 +214,8 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
             .expect("costs from the model are finite and non-negative");
         // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
         // (which keeps a sweep's approach from where π* left the sweeper, and a collect
-        // of a swept entity after its sweep).
+        // of a swept entity after its sweep); beyond the paper's sizes `deal` reorders
+        // only lists that no sweep touches.
         let lists: Vec<Vec<PlanAction>> = allocation
             .assignment
             .iter()
@@ -220,11 +225,12 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
                 mine.into_iter().map(|t| work[t].1).collect()
             })
             .collect();
-        let takers = if regions::beyond_the_paper(model.entities.len()) {
-            nearest_takes_each(model, &members, &lists)
-        } else {
-            members
-        };
+        let (lists, takers) =
+            if regions::team_beyond_the_paper(model.entities.len(), model.robots.len()) {
+                deal(model, &members, lists, &untouched_by_sweeps)
+            } else {
+                (lists, members)
+            };
         for (list, robot) in lists.into_iter().zip(takers) {
             tasks[robot].extend(list);
         }
@@ -232,48 +238,122 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
     (tasks, roles)
 }
 
-/// Beyond the paper's sizes, the robot of `members` that takes each of a role's `lists`:
-/// the closest remaining (list, robot) pair first, by the way from where the robot stands
-/// in the model to where the list's first task starts (its entity as π* found it; ties
-/// by list, then by robot); an empty list goes to whoever is left. Least Workload
-/// balances the lists' loads without regard to where each robot stands, and each list
-/// takes its share in π*'s order, so its first task lies in the plan's first regions:
-/// after a relearning the team is spread over the field, and a robot would drive across
-/// it for a task a teammate stands next to.
-fn nearest_takes_each(
+/// `swept[e]`: whether a sweep of `best` moves objects from or onto entity `e`.
+fn swept_entities(entities: usize, best: &[PlanAction]) -> Vec<bool> {
+    let mut swept = vec![false; entities];
+    for action in best {
+        if let PlanAction::Sweep { from, to } = *action {
+            for e in [from, to] {
+                if let Some(s) = swept.get_mut(e) {
+                    *s = true;
+                }
+            }
+        }
+    }
+    swept
+}
+
+/// Beyond the paper's sizes, each of a role's Least Workload `lists` in the order it is
+/// worked, with the robot of `members` that takes it.
+///
+/// - **Order.** A list of collects that no sweep touches (`movable`) is worked farthest
+///   first from the deposit ([`farthest_first`]), and starts with the collect its robot
+///   reaches soonest. Every collect after the first starts where the one before dropped
+///   its load, by the deposit, so the order changes the list's time in the model by its
+///   first way only. In the field the trips run longer than the model's and the lists
+///   end unevenly; ending each list with its short trips is what LPT does for the team
+///   (longest first), and leaves short trips for the end game, where a list that runs
+///   late holds up the whole team. A list with a sweep, or with a collect of a swept
+///   entity, keeps π*'s order.
+/// - **Robot.** The (list, robot) pair that can start soonest goes first: when the robot
+///   is free in the model plus the way from where it then stands to where the list's
+///   first task starts (its entity as π* found it); ties by list, then by robot. An empty
+///   list goes to whoever is left.
+///
+/// Why: Least Workload balances the loads without regard to where each robot stands or
+/// how long it is still busy, and each list takes its share in π*'s order, so every list
+/// started in the plan's first regions. At the start the whole team drove to one corner;
+/// after a relearning a robot drove across the field for a task a teammate stood next
+/// to, or a robot still carrying a load took a pile a teammate was free to fetch
+/// (docs/PERFORMANCE.md, "Farthest first, to whoever starts soonest").
+fn deal(
     model: &TeamModel,
     members: &[usize],
-    lists: &[Vec<PlanAction>],
-) -> Vec<usize> {
-    let start = |list: &[PlanAction]| match list.first() {
-        Some(PlanAction::Collect { entity, .. }) => Some(model.entities[*entity].position),
-        Some(PlanAction::Sweep { from, .. }) => Some(model.entities[*from].position),
-        _ => None,
-    };
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(lists.len() * members.len());
+    mut lists: Vec<Vec<PlanAction>>,
+    movable: &dyn Fn(&PlanAction) -> bool,
+) -> (Vec<Vec<PlanAction>>, Vec<usize>) {
+    let reorderable: Vec<bool> = lists.iter().map(|l| l.iter().all(movable)).collect();
+    for (list, _) in lists.iter_mut().zip(&reorderable).filter(|(_, &r)| r) {
+        farthest_first(model, list);
+    }
+    let mut pairs: Vec<(f64, usize, usize, usize)> =
+        Vec::with_capacity(lists.len() * members.len());
     for (l, list) in lists.iter().enumerate() {
-        let at = start(list);
+        // Where a list may start: any of its collects, or its first task.
+        let firsts = if reorderable[l] {
+            list.len()
+        } else {
+            list.len().min(1)
+        };
         for (m, &robot) in members.iter().enumerate() {
-            // An empty list goes to whoever is left once the others are taken.
-            let way = at.map_or(f64::INFINITY, |at| {
-                geometry::distance(model.robots[robot].position, at)
-            });
-            pairs.push((way, l, m));
+            let (soonest, first) = soonest_start(model, robot, &list[..firsts]);
+            pairs.push((soonest, l, m, first));
         }
     }
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let mut taker: Vec<Option<usize>> = vec![None; lists.len()];
     let mut taken = vec![false; members.len()];
-    for (_, l, m) in pairs {
+    for (_, l, m, first) in pairs {
         if taker[l].is_none() && !taken[m] {
             taker[l] = Some(members[m]);
             taken[m] = true;
+            // Its first task to the front; the rest keep their order.
+            if let Some(ahead) = lists[l].get_mut(..=first) {
+                ahead.rotate_right(1);
+            }
         }
     }
-    taker
+    let takers = taker
         .into_iter()
         .map(|t| t.expect("as many lists as robots"))
-        .collect()
+        .collect();
+    (lists, takers)
+}
+
+/// Of `candidates`, the task `robot` can start soonest (when it is free in the model,
+/// plus its way there at top speed) and its index; the first on a tie; infinitely late
+/// (and index 0) if there is none.
+fn soonest_start(model: &TeamModel, robot: usize, candidates: &[PlanAction]) -> (f64, usize) {
+    let r = &model.robots[robot];
+    candidates
+        .iter()
+        .enumerate()
+        .filter_map(|(i, task)| starts_at(model, task).map(|at| (i, at)))
+        .map(|(i, at)| {
+            let way = geometry::distance(r.position, at);
+            (r.busy_until + way / model.params.speed, i)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .unwrap_or((f64::INFINITY, 0))
+}
+
+/// Where `task` starts: its entity (a sweep's source) as π* found it; a switch starts
+/// wherever its robot is.
+fn starts_at(model: &TeamModel, task: &PlanAction) -> Option<geometry::Point> {
+    match *task {
+        PlanAction::Collect { entity, .. } => Some(model.entities[entity].position),
+        PlanAction::Sweep { from, .. } => Some(model.entities[from].position),
+        PlanAction::Switch { .. } => None,
+    }
+}
+
+/// `list` (collects only) sorted by how far each entity lies from the deposit, farthest
+/// first; equally far ones keep their order.
+fn farthest_first(model: &TeamModel, list: &mut [PlanAction]) {
+    let far = |task: &PlanAction| {
+        starts_at(model, task).map_or(0.0, |at| geometry::distance(at, model.params.deposit))
+    };
+    list.sort_by(|a, b| far(b).total_cmp(&far(a)));
 }
 
 /// The team completion time of per-robot task lists in the model.

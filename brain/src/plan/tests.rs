@@ -356,39 +356,123 @@ fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     assert_eq!(end.makespan(), on_y.makespan());
 }
 
+/// Every collect may be moved (no sweep touches it).
+fn any_collect(action: &PlanAction) -> bool {
+    matches!(action, PlanAction::Collect { .. })
+}
+
 #[test]
-fn beyond_the_papers_sizes_each_list_goes_to_the_robot_nearest_its_first_task() {
+fn a_list_goes_to_the_robot_that_can_start_it_soonest() {
     let p2 = (Capability::P2, Role::P2);
     let mut m = model(&[p2, p2, p2], &piles(30));
     // Robot 1 stands by the grid's last pile, robot 2 by its first; robot 0 is no member.
     let (first, last) = (0, 29);
     m.robots[1].position = m.entities[last].position;
     m.robots[2].position = m.entities[first].position;
-    let lists = vec![
-        vec![p2_collect(first), p2_collect(3)],
-        vec![p2_collect(last), p2_collect(4)],
-    ];
-    assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
+    let lists = vec![vec![p2_collect(first)], vec![p2_collect(last)]];
+    let (_, takers) = deal(&m, &[1, 2], lists.clone(), &any_collect);
+    assert_eq!(takers, vec![2, 1]);
     // An empty list goes to whoever is left.
-    let lists = vec![vec![], vec![p2_collect(last)]];
-    assert_eq!(nearest_takes_each(&m, &[1, 2], &lists), vec![2, 1]);
+    let (_, takers) = deal(&m, &[1, 2], vec![vec![], lists[1].clone()], &any_collect);
+    assert_eq!(takers, vec![2, 1]);
+    // Robot 2 still has a load to drop for a minute: robot 1, free, gets there first.
+    m.robots[2].busy_until = 60.0;
+    let (_, takers) = deal(&m, &[1, 2], vec![lists[0].clone(), vec![]], &any_collect);
+    assert_eq!(takers, vec![1, 2], "robot 1 is {:.1} s away", {
+        let way = geometry::distance(m.robots[1].position, m.entities[first].position);
+        way / m.params.speed
+    });
 }
 
 #[test]
-fn after_a_relearning_the_robot_by_the_first_pile_starts_there() {
+fn a_list_of_collects_is_worked_farthest_first_from_the_one_its_robot_reaches_soonest() {
+    let p2 = (Capability::P2, Role::P2);
+    // Piles 1, 3 and 6 m east of the deposit at (5, 5); the robot stands by the middle one.
+    let mut m = model(&[p2], &[([6.0, 5.0], 2), ([8.0, 5.0], 2), ([11.0, 5.0], 2)]);
+    m.robots[0].position = [8.0, 5.0];
+    let list = vec![p2_collect(0), p2_collect(1), p2_collect(2)];
+    let (lists, _) = deal(&m, &[0], vec![list.clone()], &any_collect);
+    assert_eq!(lists[0], [p2_collect(1), p2_collect(2), p2_collect(0)]);
+    // From the deposit, the nearest pile first, then the rest farthest first.
+    m.robots[0].position = [5.0, 5.0];
+    let (lists, _) = deal(&m, &[0], vec![list.clone()], &any_collect);
+    assert_eq!(lists[0], [p2_collect(0), p2_collect(2), p2_collect(1)]);
+    // Worked either way, the model's team takes as long: only the first way differs.
+    let mut in_order = m.clone();
+    let mut dealt = m.clone();
+    for (a, b) in list.iter().zip(&lists[0]) {
+        in_order.apply_by(0, a);
+        dealt.apply_by(0, b);
+    }
+    assert!((in_order.makespan() - dealt.makespan()).abs() < 1e-9);
+}
+
+#[test]
+fn a_list_a_sweep_touches_keeps_pis_order() {
+    let p2 = (Capability::P2, Role::P2);
+    let mut m = model(&[p2], &[([6.0, 5.0], 2), ([8.0, 5.0], 2), ([11.0, 5.0], 2)]);
+    m.robots[0].position = [8.0, 5.0];
+    let swept = PlanAction::Sweep { from: 0, to: 2 };
+    let with_sweep = vec![p2_collect(1), swept, p2_collect(2)];
+    let (lists, _) = deal(&m, &[0], vec![with_sweep.clone()], &any_collect);
+    assert_eq!(lists[0], with_sweep);
+    // A collect of an entity swept onto, in a list of collects, holds it in order too.
+    let onto_two = |a: &PlanAction| any_collect(a) && *a != p2_collect(2);
+    let collects = vec![p2_collect(0), p2_collect(2), p2_collect(1)];
+    let (lists, _) = deal(&m, &[0], vec![collects.clone()], &onto_two);
+    assert_eq!(lists[0], collects);
+}
+
+#[test]
+fn a_team_larger_than_the_papers_is_dealt_at_scale_even_on_the_papers_fields() {
+    let p2 = (Capability::P2, Role::P2);
+    let piles = piles(12);
+    assert!(!regions::beyond_the_paper(piles.len()));
+    let best: Vec<PlanAction> = (0..12).map(p2_collect).collect();
+    // The last robot of the team stands by the grid's last pile.
+    let first_task_of_last_robot = |robots: usize| {
+        let mut m = model(&vec![p2; robots], &piles);
+        m.robots[robots - 1].position = m.entities[11].position;
+        let (tasks, _) = reschedule(&m, &best);
+        assert_eq!(sorted(tasks.concat()), sorted(best.clone()));
+        tasks[robots - 1][0]
+    };
+    assert_eq!(first_task_of_last_robot(4), p2_collect(11));
+    assert_ne!(
+        first_task_of_last_robot(3),
+        p2_collect(11),
+        "three robots are dealt as the paper deals them"
+    );
+}
+
+#[test]
+fn after_a_relearning_each_robot_starts_by_the_pile_of_its_list_nearest_it() {
     let p2 = (Capability::P2, Role::P2);
     // The team spread over the field: robot 0 by the grid's last pile, robot 1 by its
     // first; π* collects the piles in order.
     let mut m = model(&[p2, p2], &piles(30));
-    let (first, last) = (0, 29);
-    m.robots[0].position = m.entities[last].position;
-    m.robots[1].position = m.entities[first].position;
+    m.robots[0].position = m.entities[29].position;
+    m.robots[1].position = m.entities[0].position;
     let best: Vec<PlanAction> = (0..30).map(p2_collect).collect();
     let (tasks, _) = reschedule(&m, &best);
-    assert_eq!(tasks[1][0], p2_collect(first));
     assert_eq!(
         sorted(tasks.concat()),
         sorted(best),
         "every task in exactly one list"
     );
+    let way = |robot: usize, task: &PlanAction| {
+        let at = starts_at(&m, task).expect("a collect");
+        geometry::distance(m.robots[robot].position, at)
+    };
+    for (robot, list) in tasks.iter().enumerate() {
+        let nearest = list
+            .iter()
+            .map(|t| way(robot, t))
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(way(robot, &list[0]), nearest, "robot {robot}");
+        assert!(
+            nearest <= 1.5,
+            "robot {robot} stands by a pile of its own list"
+        );
+    }
 }
