@@ -6,9 +6,9 @@
 //! π*'s actions are replayed in the model to learn each action's role and cost. Role
 //! switches stay with the flexible robot the model gave them to and come first in its
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
-//! costs; beyond the paper's sizes, of the field or of the team, a list of collects is
-//! then worked farthest first and each list goes to the robot that can start it
-//! soonest). The per-robot lists are then simulated in the model (a collect of an
+//! costs; beyond the paper's sizes, of the field or of the team, a list of collects that
+//! no sweep touches is then worked farthest first, and each list goes to the robot that
+//! can start it soonest). The per-robot lists are then simulated in the model (a collect of an
 //! entity waits for the sweeps onto it, and a collect of one already swept on takes its
 //! objects where they now lie) to predict the team completion time. The plan's digest is
 //! what think-alike robots compare.
@@ -177,9 +177,9 @@ fn better_of(first: Weighed, second: Weighed) -> Plan {
 /// must happen while it is a sweeper and its collects once it is a picker, and the role
 /// it ends in says nothing about the tasks it did before. The tasks of every robot that
 /// keeps one role are pooled by role and shared among the robots of that role. Beyond
-/// the paper's sizes, of the field or of the team, a list of collects is worked farthest
-/// first and each list goes to the robot that can start it soonest ([`deal`]). So every
-/// task of π* lands in exactly one list.
+/// the paper's sizes, of the field or of the team, a list of collects that no sweep
+/// touches is worked farthest first, and each list goes to the robot that can start it
+/// soonest ([`deal`]). So every task of π* lands in exactly one list.
 pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction>>, Vec<Role>) {
     let mut replay = model.clone();
     let mut done: Vec<(usize, PlanAction, f64)> = Vec::new();
@@ -212,10 +212,10 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
         let costs: Vec<f64> = work.iter().map(|t| t.2).collect();
         let allocation = schedule::least_workload(members.len(), &costs)
             .expect("costs from the model are finite and non-negative");
-        // LPT decides who, π* decides when: each robot takes its tasks in π*'s order
-        // (which keeps a sweep's approach from where π* left the sweeper, and a collect
-        // of a swept entity after its sweep); beyond the paper's sizes `deal` reorders
-        // only lists that no sweep touches.
+        // LPT decides which tasks go together, π* their order: each list takes its
+        // tasks in π*'s order (which keeps a collect of a swept entity after its sweep).
+        // At the paper's sizes list k goes to the role's k-th robot; beyond them `deal`
+        // chooses the robot, and reorders only lists that no sweep touches.
         let lists: Vec<Vec<PlanAction>> = allocation
             .assignment
             .iter()
@@ -259,8 +259,9 @@ fn swept_entities(entities: usize, best: &[PlanAction]) -> Vec<bool> {
 /// - **Order.** A list of collects that no sweep touches (`movable`) is worked farthest
 ///   first from the deposit ([`farthest_first`]), and starts with the collect its robot
 ///   reaches soonest. Every collect after the first starts where the one before dropped
-///   its load, by the deposit, so the order changes the list's time in the model by its
-///   first way only. In the field the trips run longer than the model's and the lists
+///   its load, half the deposit zone's radius from its centre towards that load's pile, so
+///   the order changes the list's time in the model by its first way, and by at most the
+///   zone's radius a trip after it. In the field the trips run longer than the model's and the lists
 ///   end unevenly; ending each list with its short trips is what LPT does for the team
 ///   (longest first), and leaves short trips for the end game, where a list that runs
 ///   late holds up the whole team. A list with a sweep, or with a collect of a swept

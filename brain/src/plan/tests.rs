@@ -397,14 +397,26 @@ fn a_list_of_collects_is_worked_farthest_first_from_the_one_its_robot_reaches_so
     m.robots[0].position = [5.0, 5.0];
     let (lists, _) = deal(&m, &[0], vec![list.clone()], &any_collect);
     assert_eq!(lists[0], [p2_collect(0), p2_collect(2), p2_collect(1)]);
-    // Worked either way, the model's team takes as long: only the first way differs.
-    let mut in_order = m.clone();
-    let mut dealt = m.clone();
-    for (a, b) in list.iter().zip(&lists[0]) {
-        in_order.apply_by(0, a);
-        dealt.apply_by(0, b);
-    }
-    assert!((in_order.makespan() - dealt.makespan()).abs() < 1e-9);
+    // Worked either way, the model's robot takes as long but for the first way (the
+    // piles lie on one ray from the deposit, so every load is dropped at one place).
+    let first_ways = |m: &TeamModel, list: &[PlanAction]| {
+        let mut worked = m.clone();
+        for task in list {
+            worked.apply_by(0, task);
+        }
+        let first = starts_at(m, &list[0]).expect("a collect");
+        let way = geometry::distance(m.robots[0].position, first) / m.params.speed;
+        worked.makespan() - way
+    };
+    assert!((first_ways(&m, &list) - first_ways(&m, &lists[0])).abs() < 1e-9);
+    // Off one ray a load is dropped towards its pile: each later way differs by at most
+    // the deposit zone's radius.
+    let mut m = model(&[p2], &[([6.0, 5.0], 2), ([5.0, 8.0], 2), ([1.0, 5.0], 2)]);
+    m.robots[0].position = [5.0, 8.0];
+    let (lists, _) = deal(&m, &[0], vec![list.clone()], &any_collect);
+    assert_eq!(lists[0], [p2_collect(1), p2_collect(2), p2_collect(0)]);
+    let slack = 2.0 * m.params.deposit_radius / m.params.speed;
+    assert!((first_ways(&m, &list) - first_ways(&m, &lists[0])).abs() <= slack);
 }
 
 #[test]
@@ -421,6 +433,38 @@ fn a_list_a_sweep_touches_keeps_pis_order() {
     let collects = vec![p2_collect(0), p2_collect(2), p2_collect(1)];
     let (lists, _) = deal(&m, &[0], vec![collects.clone()], &onto_two);
     assert_eq!(lists[0], collects);
+}
+
+#[test]
+fn a_list_with_a_collect_of_a_swept_pile_keeps_pis_order_through_reschedule() {
+    let p2 = (Capability::P2, Role::P2);
+    let sweeper = (Capability::SweepOrPick1, Role::S);
+    // Four robots on twelve piles: the sweeper pushes pile 0 onto pile 1.
+    let m = model(&[sweeper, p2, p2, p2], &piles(12));
+    let mut best = vec![PlanAction::Sweep { from: 0, to: 1 }];
+    best.extend((1..12).map(p2_collect));
+    best.push(p2_collect(1));
+    let (tasks, _) = reschedule(&m, &best);
+    assert_eq!(sorted(tasks.concat()), sorted(best.clone()));
+    // In π*'s order: a subsequence of π* (pile 1 is collected twice).
+    let in_pis_order = |list: &[PlanAction]| {
+        let mut rest = best.iter();
+        list.iter().all(|task| rest.any(|b| b == task))
+    };
+    let with_swept = tasks[1..].iter().filter(|l| l.contains(&p2_collect(1)));
+    for list in with_swept {
+        assert!(in_pis_order(list), "{list:?} is in π*'s order");
+    }
+    // Lists of untouched piles are worked farthest first after their first task.
+    let far = |task: &PlanAction| {
+        let at = starts_at(&m, task).expect("a collect");
+        geometry::distance(at, m.params.deposit)
+    };
+    let untouched = tasks[1..].iter().filter(|l| !l.contains(&p2_collect(1)));
+    for list in untouched.filter(|l| l.len() > 2) {
+        let rest: Vec<f64> = list[1..].iter().map(far).collect();
+        assert!(rest.windows(2).all(|w| w[0] >= w[1]), "{list:?}");
+    }
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! The robot's own list of the adopted plan as steps: each of the model's pseudo-actions
 //! (collect, sweep, switch; docs/BRAIN.md, EX / RS) becomes the tasks that carry it out in
-//! the field (Progressive Reschedule decided who does it, π* when), a collect's objects
+//! the field (Progressive Reschedule decided who does it and when), a collect's objects
 //! chosen only when it starts.
 
 use brain::model::PlanAction;
