@@ -60,10 +60,10 @@ pub const PAPER_TEAM: usize = 3;
 /// either: Progressive Reschedule then deals its lists as at scale (`plan::reschedule`),
 /// even once the field has shrunk to the paper's sizes (while more than three robots are
 /// alive: `robots` counts those planned for). DP's learning and the robots' relearning
-/// triggers still ask [`beyond_the_paper`] of the field alone. The last two dozen piles of a
-/// 32-robot field are no field of the paper's: dealt as the paper deals them, list k to
-/// the k-th robot of the role, they go to the lowest ids, wherever those robots stand
-/// and however long they are still busy.
+/// triggers still ask [`beyond_the_paper`] of the field alone. The last two dozen piles
+/// of a 32-robot field are no field of the paper's: dealt as the paper deals them, list
+/// k to the k-th robot of the role, they go to the lowest ids, wherever those robots
+/// stand and however long they are still busy.
 pub fn team_beyond_the_paper(entities: usize, robots: usize) -> bool {
     beyond_the_paper(entities) || robots > PAPER_TEAM
 }

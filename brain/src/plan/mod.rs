@@ -8,10 +8,10 @@
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
 //! costs; beyond the paper's sizes, of the field or of the team, a list of collects that
 //! no sweep touches is then worked farthest first, and each list goes to the robot that
-//! can start it soonest). The per-robot lists are then simulated in the model (a collect of an
-//! entity waits for the sweeps onto it, and a collect of one already swept on takes its
-//! objects where they now lie) to predict the team completion time. The plan's digest is
-//! what think-alike robots compare.
+//! can start it soonest). The per-robot lists are then simulated in the model (a collect
+//! of an entity waits for the sweeps onto it, and a collect of one already swept on takes
+//! its objects where they now lie) to predict the team completion time. The plan's
+//! digest is what think-alike robots compare.
 
 use protocol::Role;
 
@@ -195,7 +195,10 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
     };
     let switching: Vec<bool> = (0..roles.len()).map(switches).collect();
     let swept = swept_entities(model.entities.len(), best);
-    let untouched_by_sweeps = |action: &PlanAction| matches!(*action, PlanAction::Collect { entity, .. } if !swept[entity]);
+    let untouched_by_sweeps = |action: &PlanAction| match *action {
+        PlanAction::Collect { entity, .. } => !swept[entity],
+        _ => false,
+    };
     let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
     for (robot, action, _) in done.iter().filter(|t| switching[t.0]) {
         tasks[*robot].push(*action);
@@ -259,13 +262,13 @@ fn swept_entities(entities: usize, best: &[PlanAction]) -> Vec<bool> {
 /// - **Order.** A list of collects that no sweep touches (`movable`) is worked farthest
 ///   first from the deposit ([`farthest_first`]), and starts with the collect its robot
 ///   reaches soonest. Every collect after the first starts where the one before dropped
-///   its load, half the deposit zone's radius from its centre towards that load's pile, so
-///   the order changes the list's time in the model by its first way, and by at most the
-///   zone's radius a trip after it. In the field the trips run longer than the model's and the lists
-///   end unevenly; ending each list with its short trips is what LPT does for the team
-///   (longest first), and leaves short trips for the end game, where a list that runs
-///   late holds up the whole team. A list with a sweep, or with a collect of a swept
-///   entity, keeps π*'s order.
+///   its load, half the deposit zone's radius from its centre towards that load's pile,
+///   so the order changes the list's time in the model by its first way, and by at most
+///   the zone's radius a trip after it. In the field the trips run longer than the
+///   model's and the lists end unevenly; ending each list with its short trips is what
+///   LPT does for the team (longest first), and leaves short trips for the end game,
+///   where a list that runs late holds up the whole team. A list with a sweep, or with
+///   a collect of a swept entity, keeps π*'s order.
 /// - **Robot.** The (list, robot) pair that can start soonest goes first: when the robot
 ///   is free in the model plus the way from where it then stands to where the list's
 ///   first task starts (its entity as π* found it); ties by list, then by robot. An empty
