@@ -5,8 +5,11 @@
 //! robot sweeps; then S → P1 for a flexible sweeper, and P1 → S for a flexible picker
 //! while two entities are left.
 //!
-//! The learner lists a state's actions at every step (docs/PERFORMANCE.md, "The brain at
-//! scale", has what that costs), so they are listed without a branch per entity.
+//! The learner asks for a state's actions at every step (docs/PERFORMANCE.md, "The brain
+//! at scale", has what that costs): the list where the state has a row in its table, and
+//! where it has none only how many there are and the one it drew ([`Listing::count`],
+//! [`Listing::nth`]). So they are listed off bit masks, without a branch per entity, from
+//! a [`Listing`] its model keeps up to date.
 
 use protocol::{Capability, Role};
 
@@ -19,46 +22,156 @@ pub const SWEEP_TARGETS: usize = 3;
 /// Every action possible in `model`'s current state, in order, into `actions` (cleared
 /// first), with the model's geometry computed beforehand.
 pub fn write(model: &TeamModel, geometry: &PlanGeometry, actions: &mut Vec<PlanAction>) {
-    debug_assert_eq!(geometry.entities(), model.entities.len(), "another model's");
-    let mut has = [false; 3];
-    let mut flexible = [false; 3];
-    for robot in &model.robots {
-        has[robot.role.index()] = true;
-        flexible[robot.role.index()] |= robot.capability == Capability::SweepOrPick1;
+    Listing::of(model).write(geometry, actions);
+}
+
+/// What a state's list of actions depends on: which entities still hold objects, and
+/// which roles the robots hold. A learner's model keeps it up to date step by step
+/// ([`Listing::follow`]) rather than reading every entity and robot again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Listing {
+    roles: RolesHeld,
+    live: LiveEntities,
+}
+
+impl Listing {
+    pub fn of(model: &TeamModel) -> Self {
+        Self {
+            roles: RolesHeld::of(model),
+            live: LiveEntities::of(&model.entities),
+        }
     }
-    let live = LiveEntities::of(&model.entities);
-    actions.clear();
-    // Sized once: the pushes below then never reallocate.
-    actions.reserve(live.count * (2 + SWEEP_TARGETS) + 2);
-    for role in [Role::P2, Role::P1] {
-        if has[role.index()] {
+
+    /// Follows `action`, just taken in `model`: a collect or a sweep may empty an entity,
+    /// a switch changes the roles.
+    pub fn follow(&mut self, model: &TeamModel, action: PlanAction) {
+        match action {
+            PlanAction::Collect { entity, .. } => self.live.follow(&model.entities, entity),
+            PlanAction::Sweep { from, .. } => self.live.follow(&model.entities, from),
+            PlanAction::Switch { .. } => self.roles = RolesHeld::of(model),
+        }
+    }
+
+    /// No entity holds an object any more: the model is complete.
+    pub fn nothing_left(&self) -> bool {
+        self.live.count == 0
+    }
+
+    /// Every action possible, in order, into `actions` (cleared first).
+    pub fn write(&self, geometry: &PlanGeometry, actions: &mut Vec<PlanAction>) {
+        debug_assert_eq!(geometry.entities(), self.live.entities, "another model's");
+        let (roles, live) = (&self.roles, &self.live);
+        actions.clear();
+        // Sized once: the pushes below then never reallocate.
+        actions.reserve(live.count * (2 + SWEEP_TARGETS) + 2);
+        for role in roles.picking() {
             for entity in live.iter() {
                 actions.push(PlanAction::Collect { entity, role });
             }
         }
-    }
-    if has[Role::S.index()] {
-        for from in live.iter() {
-            let mut to = [0; SWEEP_TARGETS];
-            let found = live.first_live(geometry.sweep_targets(from), &mut to);
-            actions.extend(to[..found].iter().map(|&to| PlanAction::Sweep { from, to }));
+        if roles.sweeping() {
+            for from in live.iter() {
+                let mut to = [0; SWEEP_TARGETS];
+                let found = live.first_live(geometry.sweep_targets(from), &mut to);
+                actions.extend(to[..found].iter().map(|&to| PlanAction::Sweep { from, to }));
+            }
         }
+        actions.extend(roles.switches(live.count));
     }
-    if flexible[Role::S.index()] {
-        actions.push(PlanAction::Switch { to: Role::P1 });
+
+    /// How many actions [`Listing::write`] lists, without listing them: a learner
+    /// drawing uniformly in a state it never updated needs only this and
+    /// [`Listing::nth`].
+    pub fn count(&self, geometry: &PlanGeometry) -> usize {
+        let (roles, live) = (&self.roles, &self.live);
+        let collects = roles.picking().count() * live.count;
+        let sweeps = match roles.sweeping() {
+            true => live.iter().map(|from| live.targets(geometry, from)).sum(),
+            false => 0,
+        };
+        collects + sweeps + roles.switches(live.count).count()
     }
-    if flexible[Role::P1.index()] && live.count >= 2 {
-        actions.push(PlanAction::Switch { to: Role::S });
+
+    /// The action at position `n` of [`Listing::write`]'s list, without listing the
+    /// ones before it; None if the list is shorter.
+    pub fn nth(&self, geometry: &PlanGeometry, mut n: usize) -> Option<PlanAction> {
+        let (roles, live) = (&self.roles, &self.live);
+        for role in roles.picking() {
+            if n < live.count {
+                let entity = live.iter().nth(n)?;
+                return Some(PlanAction::Collect { entity, role });
+            }
+            n -= live.count;
+        }
+        if roles.sweeping() {
+            for from in live.iter() {
+                let found = live.targets(geometry, from);
+                if n < found {
+                    let mut to = [0; SWEEP_TARGETS];
+                    live.first_live(geometry.sweep_targets(from), &mut to);
+                    return Some(PlanAction::Sweep { from, to: to[n] });
+                }
+                n -= found;
+            }
+        }
+        roles.switches(live.count).nth(n)
+    }
+}
+
+/// Which roles some robot holds, and which a flexible (S/P1) robot holds.
+#[derive(Debug, Clone, PartialEq)]
+struct RolesHeld {
+    has: [bool; 3],
+    flexible: [bool; 3],
+}
+
+impl RolesHeld {
+    fn of(model: &TeamModel) -> Self {
+        let mut roles = RolesHeld {
+            has: [false; 3],
+            flexible: [false; 3],
+        };
+        for robot in &model.robots {
+            roles.has[robot.role.index()] = true;
+            roles.flexible[robot.role.index()] |= robot.capability == Capability::SweepOrPick1;
+        }
+        roles
+    }
+
+    /// The picking roles some robot holds, P2 first.
+    fn picking(&self) -> impl Iterator<Item = Role> + '_ {
+        [Role::P2, Role::P1]
+            .into_iter()
+            .filter(|role| self.has[role.index()])
+    }
+
+    fn sweeping(&self) -> bool {
+        self.has[Role::S.index()]
+    }
+
+    /// S → P1 for a flexible sweeper, then P1 → S for a flexible picker while two
+    /// entities are left.
+    fn switches(&self, live: usize) -> impl Iterator<Item = PlanAction> {
+        let to_p1 = self.flexible[Role::S.index()];
+        let to_s = self.flexible[Role::P1.index()] && live >= 2;
+        let switch = |wanted: bool, to: Role| wanted.then_some(PlanAction::Switch { to });
+        switch(to_p1, Role::P1)
+            .into_iter()
+            .chain(switch(to_s, Role::S))
     }
 }
 
 /// The entities that still hold objects, as bit masks of 64 entities each. Built and
 /// read without a branch per entity: which entities are left is what a learner's step
 /// cannot predict, and the learner asks it of every entity at every step.
+#[derive(Debug, Clone, PartialEq)]
 struct LiveEntities {
     /// Entities 0..64 (every model a learner steps through), then 64 at a time.
     masks: (u64, Vec<u64>),
+    /// How many are live.
     count: usize,
+    /// How many entities there are, live or not.
+    entities: usize,
 }
 
 impl LiveEntities {
@@ -78,6 +191,19 @@ impl LiveEntities {
         Self {
             masks: (low, high),
             count: count as usize,
+            entities: entities.len(),
+        }
+    }
+
+    /// Follows a step that may have emptied `entity`.
+    fn follow(&mut self, entities: &[ModelEntity], entity: usize) {
+        if entities[entity].count == 0 && self.is_live(entity) {
+            let bit = 1 << (entity % 64);
+            match entity / 64 {
+                0 => self.masks.0 &= !bit,
+                chunk => self.masks.1[chunk - 1] &= !bit,
+            }
+            self.count -= 1;
         }
     }
 
@@ -101,6 +227,25 @@ impl LiveEntities {
         }
     }
 
+    /// How many of `from`'s sweep targets a sweep may take: its first
+    /// [`SWEEP_TARGETS`] live ones, so as many as are live, up to that. Counted off the
+    /// masks where the geometry has them (a learner asks this of every live entity in
+    /// every state it never updated).
+    #[inline]
+    fn targets(&self, geometry: &PlanGeometry, from: usize) -> usize {
+        if let Some(targets) = geometry.sweep_target_mask(from) {
+            return up_to_three(self.masks.0 & targets);
+        }
+        let mut found = 0;
+        for &candidate in geometry.sweep_targets(from) {
+            found += usize::from(self.is_live(candidate));
+            if found == SWEEP_TARGETS {
+                break;
+            }
+        }
+        found
+    }
+
     /// The first live entities of `candidates`, in their order, into `out`; returns how
     /// many. Each candidate is written and kept only if live, rather than tested first.
     fn first_live(&self, candidates: &[usize], out: &mut [usize]) -> usize {
@@ -114,6 +259,18 @@ impl LiveEntities {
         }
         found
     }
+}
+
+/// The bits set in `mask`, up to [`SWEEP_TARGETS`] (three): without a population count,
+/// which the baseline x86-64 the brain is built for lacks (it is a loop there).
+fn up_to_three(mut mask: u64) -> usize {
+    const _: () = assert!(SWEEP_TARGETS == 3);
+    let mut found = 0;
+    for _ in 0..SWEEP_TARGETS {
+        found += usize::from(mask != 0);
+        mask &= mask.wrapping_sub(1);
+    }
+    found
 }
 
 struct LiveIter<'l> {
@@ -279,7 +436,13 @@ mod tests {
             let geometry = PlanGeometry::of(&m);
             let mut actions = Vec::new();
             write(&m, &geometry, &mut actions);
-            prop_assert_eq!(actions, listed_entity_by_entity(&m, &geometry));
+            prop_assert_eq!(&actions, &listed_entity_by_entity(&m, &geometry));
+            let listing = Listing::of(&m);
+            prop_assert_eq!(listing.count(&geometry), actions.len());
+            for (n, &action) in actions.iter().enumerate() {
+                prop_assert_eq!(listing.nth(&geometry, n), Some(action));
+            }
+            prop_assert_eq!(listing.nth(&geometry, actions.len()), None);
         }
     }
 }

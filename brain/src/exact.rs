@@ -77,10 +77,7 @@ impl Search {
                 continue;
             }
             let mut next = model.clone();
-            if next
-                .apply_with_drops(self.geometry.drop_trips(), &action)
-                .is_none()
-            {
+            if next.apply_with(&self.geometry, &action).is_none() {
                 continue;
             }
             self.path.push(action);

@@ -43,9 +43,8 @@ impl Clone for StateKey {
 
 impl StateKey {
     /// Rewrites the key for entity counts `objects` and role counts `roles`, reusing its
-    /// allocation (the learner rewrites one key every step).
+    /// allocation.
     pub fn write(&mut self, objects: impl ExactSizeIterator<Item = u32>, roles: [u32; 3]) {
-        let byte = |v: u32| v.min(255) as u8;
         let entities = objects.len();
         // Sized first (within a learning run it never changes), then filled: pushing
         // byte by byte costs more than the bytes.
@@ -60,6 +59,35 @@ impl StateKey {
             *slot = byte(count);
         }
     }
+
+    /// Entity `entity`'s byte, for its count now `count` (the learner's model keeps its
+    /// key up to date a step at a time, rather than rewriting every entity's).
+    pub fn set_count(&mut self, entity: usize, count: u32) {
+        self.0[entity] = byte(count);
+    }
+
+    /// The role counts' bytes, for counts now `roles`.
+    pub fn set_roles(&mut self, roles: [u32; 3]) {
+        let entities = self.0.len() - roles.len();
+        for (slot, count) in self.0[entities..].iter_mut().zip(roles) {
+            *slot = byte(count);
+        }
+    }
+
+    /// Becomes a copy of `other`, reusing its allocation.
+    pub fn copy_from(&mut self, other: &StateKey) {
+        if self.0.len() == other.0.len() {
+            self.0.copy_from_slice(&other.0); // within a learning run, always
+        } else {
+            self.0.clear();
+            self.0.extend_from_slice(&other.0);
+        }
+    }
+}
+
+/// A count as a key's byte: saturating at 255.
+fn byte(count: u32) -> u8 {
+    count.min(255) as u8
 }
 
 impl HybridState {

@@ -4,11 +4,12 @@
 
 use std::rc::Rc;
 
+use geometry::Point;
 use protocol::Role;
 
-use crate::action_space;
+use crate::action_space::{self, Listing};
 use crate::hybrid_state::StateKey;
-use crate::model::{PlanAction, TeamModel};
+use crate::model::{DropTrip, ModelParams, PlanAction, Precomputed, TeamModel};
 use crate::plan_geometry::PlanGeometry;
 use crate::q_learning::Environment;
 
@@ -20,6 +21,32 @@ pub struct ScaledModel {
     geometry: Rc<PlanGeometry>,
     /// The model is complete: known after each step, asked several times a step.
     complete: bool,
+    /// The model's state key and what its actions depend on, kept up to date a step at
+    /// a time: a step changes one or two entities' counts, or the roles.
+    key: StateKey,
+    listing: Listing,
+    /// Each robot's last collect, if it stands where that collect's load was dropped: its
+    /// way to the next collect is then in the geometry.
+    dropped_at: Vec<Option<usize>>,
+}
+
+/// The geometry, and where each robot stands if it dropped a load last.
+struct Placed<'m> {
+    geometry: &'m PlanGeometry,
+    dropped_at: &'m [Option<usize>],
+}
+
+impl Precomputed for Placed<'_> {
+    #[inline]
+    fn drop_trip(&self, params: &ModelParams, entity: usize, at: Point) -> DropTrip {
+        self.geometry.drop_trip(params, entity, at)
+    }
+
+    #[inline]
+    fn way(&self, robot: usize, entity: usize) -> Option<f64> {
+        let dropped = self.dropped_at[robot]?;
+        self.geometry.way_from_drop(dropped, entity)
+    }
 }
 
 impl ScaledModel {
@@ -29,11 +56,16 @@ impl ScaledModel {
     pub fn whole(model: &TeamModel) -> Self {
         let geometry = PlanGeometry::of(model);
         let scale = naive(model, &geometry).objective().max(1.0);
+        let mut key = StateKey::default();
+        model.write_key(&mut key);
         Self {
             model: model.clone(),
             scale,
             geometry: Rc::new(geometry),
             complete: model.is_complete(),
+            key,
+            listing: Listing::of(model),
+            dropped_at: vec![None; model.robots.len()],
         }
     }
 }
@@ -62,29 +94,136 @@ pub fn complete_naively(model: &mut TeamModel, geometry: &PlanGeometry) -> Vec<P
         }) else {
             break;
         };
-        model.apply_with_drops(geometry.drop_trips(), &action);
+        model.apply_with(geometry, &action);
         taken.push(action);
     }
     taken
+}
+
+impl ScaledModel {
+    /// Writes what `action`, just taken, changed into the key.
+    fn follow_in_key(&mut self, action: PlanAction) {
+        let count = |model: &TeamModel, entity: usize| model.entities[entity].count;
+        match action {
+            PlanAction::Collect { entity, .. } => {
+                self.key.set_count(entity, count(&self.model, entity));
+            }
+            PlanAction::Sweep { from, to } => {
+                self.key.set_count(from, count(&self.model, from));
+                self.key.set_count(to, count(&self.model, to));
+            }
+            PlanAction::Switch { .. } => self.key.set_roles(self.model.role_counts()),
+        }
+    }
 }
 
 impl Environment for ScaledModel {
     type Key = StateKey;
     type Action = PlanAction;
     fn write_key(&self, key: &mut StateKey) {
-        self.model.write_key(key);
+        key.copy_from(&self.key);
     }
     fn write_actions(&self, actions: &mut Vec<PlanAction>) {
-        action_space::write(&self.model, &self.geometry, actions);
+        self.listing.write(&self.geometry, actions);
+    }
+    fn count_actions(&self, _: &mut Vec<PlanAction>) -> usize {
+        self.listing.count(&self.geometry)
+    }
+    fn nth_action(&self, n: usize, _: &[PlanAction]) -> PlanAction {
+        self.listing
+            .nth(&self.geometry, n)
+            .expect("n is below the count")
     }
     fn step(&mut self, action: PlanAction) -> f64 {
-        let outcome = self
-            .model
-            .apply_with_drops(self.geometry.drop_trips(), &action);
-        self.complete = self.model.is_complete();
+        let known = Placed {
+            geometry: &self.geometry,
+            dropped_at: &self.dropped_at,
+        };
+        let outcome = self.model.apply_with(&known, &action);
+        if let Some(outcome) = &outcome {
+            self.follow_in_key(action);
+            self.listing.follow(&self.model, action);
+            self.complete = self.listing.nothing_left();
+            self.dropped_at[outcome.robot] = match action {
+                PlanAction::Collect { entity, .. } => Some(entity),
+                PlanAction::Sweep { .. } => None,
+                PlanAction::Switch { .. } => self.dropped_at[outcome.robot],
+            };
+        }
         outcome.map_or(-1e3, |outcome| outcome.reward / self.scale)
     }
     fn is_terminal(&self) -> bool {
         self.complete
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::model;
+    use geometry::Point;
+    use proptest::prelude::*;
+    use protocol::team::TeamGoal;
+    use protocol::Capability;
+
+    fn capability_and_role() -> impl Strategy<Value = (Capability, Role)> {
+        prop_oneof![
+            Just((Capability::P2, Role::P2)),
+            Just((Capability::P1, Role::P1)),
+            Just((Capability::S, Role::S)),
+            Just((Capability::SweepOrPick1, Role::S)),
+            Just((Capability::SweepOrPick1, Role::P1)),
+        ]
+    }
+
+    proptest! {
+        /// What the learner's model keeps up to date step by step (the key, the listing,
+        /// whether it is complete, which robots stand where they dropped a load) is what
+        /// reading the whole model again gives, along any episode; and the actions it
+        /// counts and names are the ones it lists.
+        #[test]
+        fn what_a_step_keeps_up_to_date_is_what_the_model_says(
+            robots in proptest::collection::vec(capability_and_role(), 1..5),
+            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..4), 1..40),
+            picks in proptest::collection::vec(0usize..1000, 1..60),
+            max_push in 0.5f64..30.0,
+            energy in proptest::bool::ANY,
+        ) {
+            let entities: Vec<(Point, u32)> =
+                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
+            let mut m = model(&robots, &entities);
+            m.params.max_push = max_push;
+            if energy {
+                m.goal = TeamGoal::Energy;
+            }
+            let mut env = ScaledModel::whole(&m);
+            // The same steps, every one computed in full.
+            let mut plain = m.clone();
+            let mut actions = Vec::new();
+            for pick in picks {
+                env.write_actions(&mut actions);
+                prop_assert_eq!(env.count_actions(&mut Vec::new()), actions.len());
+                if actions.is_empty() || env.is_terminal() {
+                    break;
+                }
+                let n = pick % actions.len();
+                prop_assert_eq!(env.nth_action(n, &[]), actions[n]);
+                let reward = env.step(actions[n]);
+                let before = plain.objective();
+                let outcome = plain.apply(&actions[n]).expect("a listed action is possible");
+                prop_assert_eq!(&env.model, &plain, "the model as computed in full");
+                prop_assert_eq!(reward, outcome.reward / env.scale);
+                prop_assert_eq!(outcome.reward, -(plain.objective() - before), "RS's reward");
+                prop_assert_eq!(&env.key, &env.model.state().key());
+                prop_assert_eq!(&env.listing, &Listing::of(&env.model));
+                prop_assert_eq!(env.is_terminal(), env.model.is_complete());
+                for (robot, dropped) in env.model.robots.iter().zip(&env.dropped_at) {
+                    if let Some(entity) = *dropped {
+                        let drop = env.geometry.drop_trips()[entity].at;
+                        prop_assert_eq!(robot.position, drop, "the robot stands where it dropped");
+                    }
+                }
+            }
+        }
     }
 }

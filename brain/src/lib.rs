@@ -17,9 +17,10 @@
 //! - [`action_space`]: the pseudo-actions possible in a state of the model, in their
 //!   fixed order.
 //! - [`plan_geometry`]: what follows from the model's fixed entity positions (sweep
-//!   targets, drop trips), computed once per plan.
+//!   targets, drop trips, the ways from drop points), computed once per plan.
 //! - [`q_table`]: DP's Q table, Q(s, a) and the visit counts, looked up without
 //!   allocating.
+//! - [`boltzmann`]: DP's exploration — Boltzmann probabilities and the draw of an action.
 //! - [`q_learning`]: DP — tabular Q-learning (eq. 1–4) with Boltzmann exploration under a
 //!   learning budget, anytime.
 //! - [`learning_model`]: the team model as DP's environment, rewards scaled.
@@ -39,6 +40,7 @@
 //! - [`pipeline`]: ES → NP → DP in one call.
 
 pub mod action_space;
+pub mod boltzmann;
 pub mod exact;
 pub mod hybrid_state;
 pub mod learning_model;

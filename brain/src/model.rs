@@ -113,6 +113,28 @@ impl ModelRobot {
     }
 }
 
+/// What a step of the model may read computed beforehand instead of computing it
+/// (`crate::plan_geometry`, and the learner's model): each answer is what the step would
+/// compute, bit for bit.
+pub trait Precomputed {
+    /// The drop trip of entity `entity`, which lies at `at`: what `params`'
+    /// [`ModelParams::drop_trip`] gives.
+    fn drop_trip(&self, params: &ModelParams, entity: usize, at: Point) -> DropTrip;
+    /// The way from where robot `robot` stands to entity `entity`, if known.
+    fn way(&self, _robot: usize, _entity: usize) -> Option<f64> {
+        None
+    }
+}
+
+/// Nothing computed beforehand.
+struct Computed;
+
+impl Precomputed for Computed {
+    fn drop_trip(&self, params: &ModelParams, _: usize, at: Point) -> DropTrip {
+        params.drop_trip(at)
+    }
+}
+
 /// A pseudo-action of the team.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PlanAction {
@@ -176,23 +198,27 @@ impl SweepGeometry {
         )
     }
 
-    /// The sweeper's line-up point for pushing `pile` onto `target`, and where it stops.
-    pub fn path(&self, pile: Point, target: Point) -> (Point, Point) {
+    /// The sweeper's way when it pushes `pile` onto `target`: where it lines up, where it
+    /// stops, and where it is once it has backed off.
+    pub fn way(&self, pile: Point, target: Point) -> SweepWay {
         let d = distance(pile, target).max(1e-6);
         let dir = [(target[0] - pile[0]) / d, (target[1] - pile[1]) / d];
         let along = |p: Point, k: f64| [p[0] + dir[0] * k, p[1] + dir[1] * k];
-        (along(pile, -self.line_up), along(target, -self.stop_short))
+        let back = self.stop_short + self.back_off;
+        SweepWay {
+            line_up: along(pile, -self.line_up),
+            stop: along(target, -self.stop_short),
+            left_at: [target[0] - dir[0] * back, target[1] - dir[1] * back],
+        }
     }
+}
 
-    /// Where the sweeper is when it has backed off after pushing `pile` onto `target`.
-    pub fn leave(&self, pile: Point, target: Point) -> Point {
-        let d = distance(pile, target).max(1e-6);
-        let k = self.stop_short + self.back_off;
-        [
-            target[0] - (target[0] - pile[0]) / d * k,
-            target[1] - (target[1] - pile[1]) / d * k,
-        ]
-    }
+/// A sweep's way ([`SweepGeometry::way`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepWay {
+    pub line_up: Point,
+    pub stop: Point,
+    pub left_at: Point,
 }
 
 /// How the model sees sweeping.
@@ -237,7 +263,7 @@ impl TeamModel {
     }
 
     /// The robots in each role, in [`crate::hybrid_state::ROLES`] order.
-    fn role_counts(&self) -> [u32; 3] {
+    pub(crate) fn role_counts(&self) -> [u32; 3] {
         let mut roles = [0; 3];
         for robot in &self.robots {
             roles[robot.role.index()] += 1;
@@ -262,14 +288,14 @@ impl TeamModel {
                     && r.capability.allows(*to)
             }
         };
-        (0..self.robots.len())
-            .filter(|&i| wanted(&self.robots[i]))
-            .min_by(|&a, &b| {
-                self.robots[a]
-                    .busy_until
-                    .total_cmp(&self.robots[b].busy_until)
-                    .then(a.cmp(&b))
-            })
+        let mut first: Option<(usize, f64)> = None;
+        for (i, r) in self.robots.iter().enumerate() {
+            let sooner = |&(_, busy): &(usize, f64)| r.busy_until.total_cmp(&busy).is_lt();
+            if wanted(r) && first.as_ref().is_none_or(sooner) {
+                first = Some((i, r.busy_until));
+            }
+        }
+        first.map(|(i, _)| i)
     }
 
     /// Executes `action` (EX) and returns what it did, with its reward (RS), or None if
@@ -279,31 +305,27 @@ impl TeamModel {
         self.apply_by(robot, action)
     }
 
-    /// [`TeamModel::apply`] with every entity's drop trip computed beforehand
-    /// ([`ModelParams::drop_trip`], in entity order: see `crate::plan_geometry`), the
-    /// same outcome bit for bit without computing the trip again.
-    pub fn apply_with_drops(&mut self, drops: &[DropTrip], action: &PlanAction) -> Option<Outcome> {
-        debug_assert_eq!(drops.len(), self.entities.len(), "another model's");
+    /// [`TeamModel::apply`] with what `known` holds computed beforehand (see
+    /// `crate::plan_geometry`): the same outcome, bit for bit.
+    pub fn apply_with(&mut self, known: &impl Precomputed, action: &PlanAction) -> Option<Outcome> {
         let robot = self.performer(action)?;
-        self.execute(robot, action, |_, entity| drops[entity])
+        self.execute(robot, action, known)
     }
 
     /// Executes `action` by robot `robot`, whatever its load (for a rescheduled plan).
     pub fn apply_by(&mut self, robot: usize, action: &PlanAction) -> Option<Outcome> {
-        self.execute(robot, action, |model, entity| {
-            model.params.drop_trip(model.entities[entity].position)
-        })
+        self.execute(robot, action, &Computed)
     }
 
     fn execute(
         &mut self,
         robot: usize,
         action: &PlanAction,
-        drop_trip: impl FnOnce(&Self, usize) -> DropTrip,
+        known: &impl Precomputed,
     ) -> Option<Outcome> {
         let before = self.objective();
         let (start, end, cost, travelled) = match *action {
-            PlanAction::Collect { entity, role } => self.collect(robot, entity, role, drop_trip)?,
+            PlanAction::Collect { entity, role } => self.collect(robot, entity, role, known)?,
             PlanAction::Sweep { from, to } => self.sweep(robot, from, to)?,
             PlanAction::Switch { to } => {
                 let r = &mut self.robots[robot];
@@ -320,12 +342,19 @@ impl TeamModel {
         let r = &mut self.robots[robot];
         r.busy_until = end;
         r.distance += travelled;
+        let after = match self.goal {
+            // Only this robot's time moved, and not back (`start` was its busy time): the
+            // team's completion time is the larger of the two, exactly as the fold over
+            // every robot gives it, for two fewer folds a learner's step.
+            TeamGoal::Time if end >= start => before.max(end),
+            _ => self.objective(),
+        };
         Some(Outcome {
             robot,
             start,
             end,
             cost,
-            reward: -(self.objective() - before),
+            reward: -(after - before),
         })
     }
 
@@ -334,14 +363,16 @@ impl TeamModel {
         robot: usize,
         entity: usize,
         role: Role,
-        drop_trip: impl FnOnce(&Self, usize) -> DropTrip,
+        known: &impl Precomputed,
     ) -> Option<(f64, f64, f64, f64)> {
         let target = self.entities.get(entity).filter(|e| e.count > 0)?;
         let (position, count, ready_at) = (target.position, target.count, target.ready_at);
-        let trip = drop_trip(self, entity);
+        let trip = known.drop_trip(&self.params, entity, position);
         let p = &self.params;
         let r = &self.robots[robot];
-        let to_entity = distance(r.position, position);
+        let to_entity = known
+            .way(robot, entity)
+            .unwrap_or_else(|| distance(r.position, position));
         let arrive = (r.busy_until + to_entity / p.speed).max(ready_at);
         let end = arrive + p.pick_time + trip.back / p.speed + p.drop_time;
         let start = r.busy_until;
@@ -356,16 +387,19 @@ impl TeamModel {
         }
         let p = &self.params;
         let (a, b) = (self.entities[from].position, self.entities[to].position);
-        let (line_up, stop) = p.sweep_geometry.path(a, b);
+        let SweepWay {
+            line_up,
+            stop,
+            left_at,
+        } = p.sweep_geometry.way(a, b);
         let r = &self.robots[robot];
         let approach = distance(r.position, line_up);
         let push = distance(line_up, stop);
         let start = r.busy_until;
         let landed = start + approach / p.speed + push / (p.speed * p.sweep_speed_factor);
-        let back_off = distance(stop, p.sweep_geometry.leave(a, b));
+        let back_off = distance(stop, left_at);
         // From standstill to standstill over a short way: half the top speed on average.
         let end = landed + 2.0 * back_off / p.speed;
-        let left_at = p.sweep_geometry.leave(a, b);
         let moved = self.entities[from].count;
         self.entities[from].count = 0;
         let target = &mut self.entities[to];

@@ -8,22 +8,32 @@
 //!   hold objects.
 //! - Each entity's drop trip ([`crate::model::ModelParams::drop_trip`]): where a robot
 //!   that collected it drops the load and how far that is from the entity.
+//! - The way from each entity's drop point to every entity: where a robot stands after
+//!   a collect, and so where its next collect most often starts (for a model of at most
+//!   64 entities).
 
 use geometry::distance;
 
-use crate::model::{DropTrip, TeamModel};
+use crate::model::{DropTrip, ModelParams, Precomputed, TeamModel};
 
 /// The fixed geometry of one model's entities.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PlanGeometry {
     nearest: Vec<Vec<usize>>,
+    /// `nearest` as bit masks (bit e: entity e is a target), for a model of at most 64
+    /// entities: every model a learner steps through, at the paper's sizes and in each
+    /// region at scale.
+    nearest_masks: Option<Vec<u64>>,
     drops: Vec<DropTrip>,
+    /// `ways_from_drops[j * entities + e]`: from entity j's drop point to entity e, for a
+    /// model of at most 64 entities.
+    ways_from_drops: Option<Vec<f64>>,
 }
 
 impl PlanGeometry {
     pub fn of(model: &TeamModel) -> Self {
         let entities = &model.entities;
-        let nearest = entities
+        let nearest: Vec<Vec<usize>> = entities
             .iter()
             .enumerate()
             .map(|(from, here)| {
@@ -36,11 +46,40 @@ impl PlanGeometry {
                 others.into_iter().map(|(_, e)| e).collect()
             })
             .collect();
-        let drops = entities
+        let drops: Vec<DropTrip> = entities
             .iter()
             .map(|e| model.params.drop_trip(e.position))
             .collect();
-        Self { nearest, drops }
+        let small = entities.len() <= 64;
+        let nearest_masks = small.then(|| masks_of(&nearest));
+        let ways_from_drops = small.then(|| {
+            let from = |drop: &DropTrip| {
+                let at = drop.at;
+                entities.iter().map(move |e| distance(at, e.position))
+            };
+            drops.iter().flat_map(from).collect()
+        });
+        Self {
+            nearest,
+            nearest_masks,
+            drops,
+            ways_from_drops,
+        }
+    }
+
+    /// The way from entity `dropped`'s drop point to entity `to`, if the model has at
+    /// most 64 entities: what `distance(drop point, entity)` gives.
+    #[inline]
+    pub fn way_from_drop(&self, dropped: usize, to: usize) -> Option<f64> {
+        let ways = self.ways_from_drops.as_ref()?;
+        ways.get(dropped * self.drops.len() + to).copied()
+    }
+
+    /// The entities `from` may be swept onto, as a bit mask (bit e: entity e), if the
+    /// model has at most 64 entities.
+    #[inline]
+    pub fn sweep_target_mask(&self, from: usize) -> Option<u64> {
+        Some(self.nearest_masks.as_ref()?[from])
     }
 
     /// The entities `from` may be swept onto, nearest first.
@@ -48,7 +87,7 @@ impl PlanGeometry {
         &self.nearest[from]
     }
 
-    /// Every entity's drop trip, in entity order (for [`TeamModel::apply_with_drops`]).
+    /// Every entity's drop trip, in entity order.
     pub fn drop_trips(&self) -> &[DropTrip] {
         &self.drops
     }
@@ -57,6 +96,20 @@ impl PlanGeometry {
     pub fn entities(&self) -> usize {
         self.drops.len()
     }
+}
+
+/// The drop trips, for [`TeamModel::apply_with`]; a robot's way is not known here.
+impl Precomputed for PlanGeometry {
+    #[inline]
+    fn drop_trip(&self, _: &ModelParams, entity: usize, _: geometry::Point) -> DropTrip {
+        self.drops[entity]
+    }
+}
+
+/// Each list of entities (all below 64) as a bit mask.
+fn masks_of(lists: &[Vec<usize>]) -> Vec<u64> {
+    let mask = |list: &Vec<usize>| list.iter().fold(0, |mask, &e| mask | 1 << e);
+    lists.iter().map(mask).collect()
 }
 
 #[cfg(test)]
@@ -82,6 +135,7 @@ mod tests {
         assert_eq!(geometry.sweep_targets(0), &[2, 1]);
         assert_eq!(geometry.sweep_targets(1), &[2, 0, 3]);
         assert_eq!(geometry.sweep_targets(3), &[1]);
+        assert_eq!(geometry.sweep_target_mask(1), Some(0b1101));
     }
 
     #[test]
@@ -93,6 +147,13 @@ mod tests {
             "{trip:?}"
         );
         assert!((trip.back - 3.5).abs() < 1e-12);
+        let m = model(
+            &[(Capability::P2, Role::P2)],
+            &[([9.0, 5.0], 1), ([5.0, 8.0], 1)],
+        );
+        let geometry = PlanGeometry::of(&m);
+        let from_drop = distance(geometry.drop_trips()[0].at, [5.0, 8.0]);
+        assert_eq!(geometry.way_from_drop(0, 1), Some(from_drop));
         let inside = params.drop_trip([5.2, 5.0]);
         assert_eq!((inside.at, inside.back), ([5.2, 5.0], 0.0), "already there");
     }
@@ -122,7 +183,7 @@ mod tests {
                     2 => PlanAction::Sweep { from: a % n, to: b % n },
                     _ => PlanAction::Switch { to: [Role::P1, Role::S][a % 2] },
                 };
-                let a = with.apply_with_drops(geometry.drop_trips(), &action);
+                let a = with.apply_with(&geometry, &action);
                 let b = without.apply(&action);
                 proptest::prop_assert_eq!(a, b);
                 proptest::prop_assert_eq!(&with, &without);

@@ -11,11 +11,13 @@
 use std::hash::Hash;
 use std::time::{Duration, Instant};
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+pub use crate::boltzmann::boltzmann;
+use crate::boltzmann::{self, sample, sample_uniform};
+use crate::q_table::Lookup;
 pub use crate::q_table::QTable;
-use crate::q_table::RowId;
 
 /// A learning environment: the internal model pseudo-actions run in.
 ///
@@ -29,6 +31,20 @@ pub trait Environment: Clone {
     /// Writes the actions possible now into `actions` (cleared first): distinct, in a
     /// fixed order (ties between them go to the first).
     fn write_actions(&self, actions: &mut Vec<Self::Action>);
+    /// How many actions [`Environment::write_actions`] would write now. In a state the
+    /// table has no row for, the learner draws uniformly and needs only this and
+    /// [`Environment::nth_action`]: an environment that can tell them without listing
+    /// overrides both. By default they list into `actions`.
+    fn count_actions(&self, actions: &mut Vec<Self::Action>) -> usize {
+        self.write_actions(actions);
+        actions.len()
+    }
+    /// The action at position `n` (below the count) of the list
+    /// [`Environment::write_actions`] would write now; `actions` is the buffer
+    /// [`Environment::count_actions`] was just given.
+    fn nth_action(&self, n: usize, actions: &[Self::Action]) -> Self::Action {
+        actions[n]
+    }
     /// Takes `action`; returns its reward.
     fn step(&mut self, action: Self::Action) -> f64;
     fn is_terminal(&self) -> bool;
@@ -126,57 +142,6 @@ pub struct Learned<A> {
     pub q_states: usize,
 }
 
-/// Boltzmann probabilities of `values` at temperature `tau` (numerically stable).
-pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
-    let mut weights = Vec::with_capacity(values.len());
-    let total = boltzmann_weights(values, tau, &mut weights);
-    weights.into_iter().map(|w| w / total).collect()
-}
-
-/// The unnormalized Boltzmann weights `e^{(Q − max Q)/τ}` into `weights`; returns their
-/// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
-fn boltzmann_weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
-    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let unseen = ((0.0 - max) / tau).exp();
-    weights.clear();
-    weights.extend(values.iter().map(|&q| {
-        if q == 0.0 {
-            unseen
-        } else {
-            ((q - max) / tau).exp()
-        }
-    }));
-    weights.iter().sum()
-}
-
-/// Draws an index with probability `weights[i] / total`, each probability computed only
-/// as far as the draw goes.
-fn sample(weights: &[f64], total: f64, rng: &mut ChaCha8Rng) -> usize {
-    let mut draw = rng.gen_range(0.0..1.0);
-    for (i, w) in weights.iter().enumerate() {
-        let p = w / total;
-        if draw < p {
-            return i;
-        }
-        draw -= p;
-    }
-    weights.len() - 1
-}
-
-/// [`sample`] for a state never seen: every Q is 0, so every weight is exactly 1 and
-/// their sum exactly `n`, and the draw needs no exponential (the same index, bit for bit).
-fn sample_uniform(n: usize, rng: &mut ChaCha8Rng) -> usize {
-    let mut draw = rng.gen_range(0.0..1.0);
-    let p = 1.0 / n as f64;
-    for i in 0..n {
-        if draw < p {
-            return i;
-        }
-        draw -= p;
-    }
-    n - 1
-}
-
 /// The learning rate of the first [`RATES`] visits, computed once per run.
 const RATES: usize = 64;
 
@@ -188,6 +153,9 @@ struct Scratch<K, A> {
     next_actions: Vec<A>,
     values: Vec<f64>,
     weights: Vec<f64>,
+    /// The episode's actions so far: one buffer for every episode, copied out only when
+    /// an episode is the best so far.
+    taken: Vec<A>,
     /// `rates[n - 1]` = α at the n-th visit, for n ≤ [`RATES`].
     rates: Vec<f64>,
 }
@@ -201,6 +169,7 @@ impl<K: Default, A> Scratch<K, A> {
             next_actions: Vec::new(),
             values: Vec::new(),
             weights: Vec::new(),
+            taken: Vec::new(),
             rates: (1..=RATES as u32).map(|n| alpha.at(n)).collect(),
         }
     }
@@ -238,30 +207,80 @@ pub fn learn<E: Environment>(
             break;
         }
         let tau = config.temperature.at(best.episodes);
-        let (actions, total, updates) = episode(start, config, table, tau, &mut rng, &mut scratch);
+        let total = episode(start, config, table, tau, &mut rng, &mut scratch);
         best.episodes += 1;
-        best.updates += updates;
+        best.updates += scratch.taken.len() as u64;
+        if let (1, Budget::Episodes(n)) = (best.episodes, config.budget) {
+            // Room for the rest of the budget, if its episodes are as long as the first.
+            table.reserve((n as usize - 1) * scratch.taken.len());
+        }
         if total > best.best_return {
             best.best_return = total;
-            best.best_actions = actions;
+            best.best_actions.clone_from(&scratch.taken);
         }
     }
     best.q_states = table.states();
     best
 }
 
-/// The state's key into `key`, its actions into `actions`, and its row.
-fn find<E: Environment>(
-    env: &E,
-    table: &QTable<E::Key, E::Action>,
-    key: &mut E::Key,
-    actions: &mut Vec<E::Action>,
-) -> Option<RowId> {
+/// The state's key into `key`, and its row. Its actions are listed only when they are
+/// needed: for a state with a row (its values and V(s)), not for one without.
+fn find<E: Environment>(env: &E, table: &QTable<E::Key, E::Action>, key: &mut E::Key) -> Lookup {
     env.write_key(key);
-    env.write_actions(actions);
-    table.row(key)
+    table.lookup(key)
 }
 
+/// The action the learner takes in the current state (Boltzmann over its values, or
+/// uniform in a state without a row), and its position in the state's list; None if the
+/// state offers none. A state without a row is not listed; one with a row is, unless
+/// `listed` says `s.actions` holds its list already.
+fn choose<E: Environment>(
+    env: &E,
+    table: &QTable<E::Key, E::Action>,
+    (row, listed): (Lookup, bool),
+    tau: f64,
+    rng: &mut ChaCha8Rng,
+    s: &mut Scratch<E::Key, E::Action>,
+) -> Option<(usize, E::Action)> {
+    let Some(row) = row.row() else {
+        let n = env.count_actions(&mut s.actions);
+        if n == 0 {
+            return None;
+        }
+        let chosen = sample_uniform(n, rng);
+        return Some((chosen, env.nth_action(chosen, &s.actions)));
+    };
+    if !listed {
+        env.write_actions(&mut s.actions);
+    }
+    if s.actions.is_empty() {
+        return None;
+    }
+    table.values_of(Some(row), &s.actions, &mut s.values);
+    let weight = boltzmann::weights(&s.values, tau, &mut s.weights);
+    let chosen = sample(&s.weights, weight, rng);
+    Some((chosen, s.actions[chosen]))
+}
+
+/// V(s') of the state `next` found (eq. 2), and whether `next_actions` now holds its
+/// list: 0 for a state without a row, which is not listed.
+fn value_of_next<E: Environment>(
+    env: &E,
+    table: &QTable<E::Key, E::Action>,
+    next: Lookup,
+    next_actions: &mut Vec<E::Action>,
+) -> (f64, bool) {
+    match next.row() {
+        None => (0.0, false),
+        Some(row) => {
+            env.write_actions(next_actions);
+            (table.value_of(Some(row), next_actions), true)
+        }
+    }
+}
+
+/// One episode from `start`; returns its return (−∞ if cut off) and leaves its actions,
+/// one update each, in `scratch.taken`.
 fn episode<E: Environment>(
     start: &E,
     config: &LearningConfig,
@@ -269,48 +288,48 @@ fn episode<E: Environment>(
     tau: f64,
     rng: &mut ChaCha8Rng,
     scratch: &mut Scratch<E::Key, E::Action>,
-) -> (Vec<E::Action>, f64, u64) {
+) -> f64 {
     let mut env = start.clone();
-    let mut taken = Vec::new();
     let mut total = 0.0;
     let s = scratch;
-    let mut row = find(&env, table, &mut s.key, &mut s.actions);
-    while !env.is_terminal() && taken.len() < config.max_steps {
-        if s.actions.is_empty() {
+    s.taken.clear();
+    let mut row = find(&env, table, &mut s.key);
+    let mut listed = false;
+    while !env.is_terminal() && s.taken.len() < config.max_steps {
+        let Some((chosen, action)) = choose(&env, table, (row, listed), tau, rng, s) else {
             break;
-        }
-        let chosen = if row.is_none() {
-            sample_uniform(s.actions.len(), rng)
-        } else {
-            table.values_of(row, &s.actions, &mut s.values);
-            let weight = boltzmann_weights(&s.values, tau, &mut s.weights);
-            sample(&s.weights, weight, rng)
         };
-        let action = s.actions[chosen];
         let reward = env.step(action);
-        let (next, mut next_row) = if env.is_terminal() {
-            (0.0, None)
-        } else {
-            let next_row = find(&env, table, &mut s.next_key, &mut s.next_actions);
-            (table.value_of(next_row, &s.next_actions), next_row)
+        let mut next_row = match env.is_terminal() {
+            true => None,
+            false => Some(find(&env, table, &mut s.next_key)),
+        };
+        let (next, next_listed) = match next_row {
+            Some(next) => value_of_next(&env, table, next, &mut s.next_actions),
+            None => (0.0, false),
         };
         let target = reward + config.gamma * next;
         let alpha = |n| s.alpha(config.alpha, n);
-        let updated = table.update(&s.key, row, (&s.actions, chosen), target, alpha);
-        if next_row.is_none() && s.next_key == s.key && !env.is_terminal() {
-            next_row = Some(updated); // back in the state whose row was just made
+        let updated = table.update(&s.key, row, (action, chosen), target, alpha);
+        if let Some(next) = next_row.filter(|next| next.row().is_none()) {
+            if s.next_key == s.key {
+                next_row = Some(next.with_row(updated)); // back in the state just given a row
+            }
         }
-        taken.push(action);
+        s.taken.push(action);
         total += reward;
+        let Some(next_row) = next_row else {
+            break; // the end
+        };
         std::mem::swap(&mut s.key, &mut s.next_key);
         std::mem::swap(&mut s.actions, &mut s.next_actions);
         row = next_row;
+        listed = next_listed;
     }
     if !env.is_terminal() {
         total = f64::NEG_INFINITY; // cut off: not a plan
     }
-    let updates = taken.len() as u64;
-    (taken, total, updates)
+    total
 }
 
 #[cfg(test)]
@@ -348,20 +367,6 @@ mod tests {
         fn is_terminal(&self) -> bool {
             self.at >= self.length
         }
-    }
-
-    #[test]
-    fn boltzmann_probabilities_are_correct() {
-        let p = boltzmann(&[1.0, 0.0], 1.0);
-        let e = std::f64::consts::E;
-        assert!((p[0] - e / (e + 1.0)).abs() < 1e-12);
-        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        let cold = boltzmann(&[1.0, 0.0, 0.5], 0.01);
-        assert!(cold[0] > 0.999, "a cold softmax is greedy");
-        let hot = boltzmann(&[1.0, 0.0], 1e6);
-        assert!((hot[0] - 0.5).abs() < 1e-3, "a hot softmax is uniform");
-        let huge = boltzmann(&[1e6, 0.0], 1.0);
-        assert!(huge[0].is_finite() && huge[0] > 0.999, "stable for large Q");
     }
 
     #[test]

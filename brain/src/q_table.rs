@@ -5,16 +5,18 @@
 //! pair a step, so the table grows by at most one entry a step, however many actions a
 //! state offers (up to 45 on the default field, more at scale), and a state first met
 //! costs nothing until it is updated. The entries of every row live in one arena, each
-//! row a chain through it, so that a new pair costs no allocation of its own; a hash
-//! index (Fx: a planning model is not an adversary) finds the rows by key.
+//! row a chain through it, so that a new pair costs no allocation of its own. A hash
+//! index (Fx: a planning model is not an adversary) finds the rows by key. A key is
+//! hashed once: its [`Lookup`] carries the hash to the insertion that may follow, and the
+//! index keeps it, so that growing hashes no key again.
 //!
 //! An entry names its action, so a row learned over one model serves a warm start over
 //! another (relearning): each action the state still offers keeps its value, and one it
 //! did not offer before is 0.
 
-use std::collections::HashMap;
-use std::hash::Hash;
+use std::hash::{BuildHasher, Hash};
 
+use hashbrown::HashTable;
 use rustc_hash::FxBuildHasher;
 
 /// The end of a row's chain.
@@ -49,9 +51,33 @@ impl<A: Copy + Eq> Entry<A> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RowId(u32);
 
+/// A state's row, if it has one, and its key's hash, as [`QTable::lookup`] found them:
+/// what [`QTable::update`] needs to make the row without hashing the key again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Lookup {
+    row: Option<RowId>,
+    hash: u64,
+}
+
+impl Lookup {
+    pub fn row(&self) -> Option<RowId> {
+        self.row
+    }
+
+    /// This lookup, once its state has `row` (the learner came back to the state whose
+    /// row it just made).
+    pub fn with_row(self, row: RowId) -> Lookup {
+        Lookup {
+            row: Some(row),
+            ..self
+        }
+    }
+}
+
 /// A Q table, kept between plans so that relearning can warm-start.
 pub struct QTable<K, A> {
-    index: HashMap<K, RowId, FxBuildHasher>,
+    /// Each row's key, its hash and the row.
+    index: HashTable<(K, u64, RowId)>,
     /// The first entry of each row, or [`END`].
     heads: Vec<u32>,
     entries: Vec<Entry<A>>,
@@ -60,7 +86,7 @@ pub struct QTable<K, A> {
 impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
     fn default() -> Self {
         Self {
-            index: HashMap::default(),
+            index: HashTable::new(),
             heads: Vec::new(),
             entries: Vec::new(),
         }
@@ -102,9 +128,30 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         self.entries.clear();
     }
 
+    /// Room for `updates` more updates: as many new pairs at most, and as many new rows.
+    /// A table grown a step at a time is copied about a dozen times over a learning run
+    /// (and its index rehashed as often), which cost the learner a third of its time on
+    /// the default scenario (docs/PERFORMANCE.md, "The learner's third pass").
+    pub fn reserve(&mut self, updates: usize) {
+        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
+        self.index.reserve(updates, rehash);
+        self.heads.reserve(updates);
+        self.entries.reserve(updates);
+    }
+
     /// The row of state `key`, if it was ever updated.
     pub fn row(&self, key: &K) -> Option<RowId> {
-        self.index.get(key).copied()
+        self.lookup(key).row
+    }
+
+    /// The row of state `key`, if it was ever updated, and the key's hash.
+    pub fn lookup(&self, key: &K) -> Lookup {
+        let hash = FxBuildHasher.hash_one(key);
+        let row = self.index.find(hash, |(k, _, _)| k == key);
+        Lookup {
+            row: row.map(|&(_, _, row)| row),
+            hash,
+        }
     }
 
     fn chain(&self, row: RowId) -> Chain<'_, A> {
@@ -148,19 +195,21 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         best
     }
 
-    /// Updates Q(s, `actions[chosen]`) towards `target` at the learning rate `alpha(n)`
-    /// of its n-th visit (eq. 1); `actions` is the state's action list. A state without
-    /// a row (`row` is None) gets one. Returns the state's row.
+    /// Updates Q(s, `action`) towards `target` at the learning rate `alpha(n)` of its
+    /// n-th visit (eq. 1); `chosen` is the action's position in the state's action list.
+    /// `at` is `key`'s [`QTable::lookup`]; if the key was given a row since, pass
+    /// [`Lookup::with_row`] (a lookup without a row makes one, even for a key that has one
+    /// by now). Returns the state's row.
     pub fn update(
         &mut self,
         key: &K,
-        row: Option<RowId>,
-        (actions, chosen): (&[A], usize),
+        at: Lookup,
+        (action, chosen): (A, usize),
         target: f64,
         alpha: impl FnOnce(u32) -> f64,
     ) -> RowId {
-        let row = row.unwrap_or_else(|| self.insert(key));
-        let action = actions[chosen];
+        debug_assert_eq!(at.hash, FxBuildHasher.hash_one(key), "another key's lookup");
+        let row = at.row.unwrap_or_else(|| self.insert(key, at.hash));
         let found = self.chain(row).find(|(_, e)| e.action == action);
         let at = match found.map(|(at, _)| at) {
             Some(at) => {
@@ -176,10 +225,12 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         row
     }
 
-    fn insert(&mut self, key: &K) -> RowId {
+    fn insert(&mut self, key: &K, hash: u64) -> RowId {
         let row = RowId(arena_index(self.heads.len()));
         self.heads.push(END);
-        self.index.insert(key.clone(), row);
+        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
+        self.index
+            .insert_unique(hash, (key.clone(), hash, row), rehash);
         row
     }
 
@@ -228,8 +279,8 @@ mod tests {
 
     /// One update of (`key`, `offered[chosen]`) towards `target` at α = 1.
     fn learn(table: &mut QTable<u8, char>, key: u8, offered: &[char], chosen: usize, target: f64) {
-        let row = table.row(&key);
-        table.update(&key, row, (offered, chosen), target, |_| 1.0);
+        let at = table.lookup(&key);
+        table.update(&key, at, (offered[chosen], chosen), target, |_| 1.0);
     }
 
     #[test]
@@ -237,7 +288,7 @@ mod tests {
         let mut table: QTable<u8, char> = QTable::default();
         assert_eq!(table.values(&0, &['a', 'b']), vec![0.0, 0.0]);
         assert_eq!(table.value_of(None, &['a', 'b']), 0.0);
-        let id = table.update(&0, None, (&['a', 'b'], 1), -4.0, |_| 0.5);
+        let id = table.update(&0, table.lookup(&0), ('b', 1), -4.0, |_| 0.5);
         assert_eq!(table.values(&0, &['a', 'b']), vec![0.0, -2.0]);
         assert_eq!(table.value_of(Some(id), &['a', 'b']), 0.0, "a is still 0");
         assert_eq!(table.value_of(Some(id), &['b']), -2.0);
@@ -251,8 +302,8 @@ mod tests {
         let offered: Vec<u16> = (0..40).collect();
         for key in 0..100 {
             for chosen in [3, 7, 3] {
-                let row = table.row(&key);
-                table.update(&key, row, (&offered, chosen), 1.0, |_| 1.0);
+                let at = table.lookup(&key);
+                table.update(&key, at, (offered[chosen], chosen), 1.0, |_| 1.0);
             }
         }
         assert_eq!(table.states(), 100);
@@ -293,8 +344,8 @@ mod tests {
         let mut table: QTable<u8, char> = QTable::default();
         let mut seen = Vec::new();
         for chosen in [0, 0, 1, 0] {
-            let row = table.row(&0);
-            table.update(&0, row, (&['a', 'b'], chosen), 0.0, |n| {
+            let at = table.lookup(&0);
+            table.update(&0, at, (['a', 'b'][chosen], chosen), 0.0, |n| {
                 seen.push(n);
                 1.0
             });

@@ -51,3 +51,23 @@ fn a_plan_by_regions_is_pinned() {
     let mut actions = plan.tasks.iter().flatten();
     assert!(actions.any(|a| matches!(a, PlanAction::Sweep { .. })));
 }
+
+#[test]
+fn plans_on_scaled_fields_are_pinned() {
+    // The first plan of seed 1 on the scaled field, as `forage-lab scale --seed 1` plans
+    // it, up to and past the paper's sizes of the field (regions) and of the team (more
+    // than 3 robots: the lists are dealt by `plan::deal`). (digest, (states, updates)).
+    let pinned = [
+        (24, 3, 0x24c6_030c_ec06_74d0, (8_599, 10_334)),
+        (64, 3, 0x8dba_7199_9479_93dd, (28_818, 50_490)),
+        (128, 8, 0x00b8_cc27_b5d8_e5bc, (68_953, 112_719)),
+        (256, 32, 0x273d_0349_7027_f38a, (188_702, 218_482)),
+    ];
+    for (objects, robots, digest, learned) in pinned {
+        let spec = scaled_field(objects, robots).expect("a scaled field builds");
+        let plan = first_plan(&spec, 1).plan;
+        let size = format!("{objects} objects, {robots} robots");
+        assert_eq!(plan.digest, digest, "{size}: {:016x}", plan.digest);
+        assert_eq!((plan.q_states, plan.q_updates), learned, "{size}");
+    }
+}

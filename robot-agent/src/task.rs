@@ -267,7 +267,8 @@ fn sweep(
         *stage = SweepStage::BackOff;
         *headway = Headway::default();
     }
-    let leave = inside_arena(info, to_f32(geometry.leave(to_f64(pile), to_f64(target))));
+    let way = geometry.way(to_f64(pile), to_f64(target));
+    let leave = inside_arena(info, to_f32(way.left_at));
     if arrived(leave, headway) {
         return (Command::drive(me, [0.0, 0.0]), Progress::Done);
     }

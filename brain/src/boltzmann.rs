@@ -1,0 +1,92 @@
+//! Boltzmann exploration (section II, Table I): `Pr(a) = e^{Q(s,a)/τ} / Σ_b e^{Q(s,b)/τ}`,
+//! and the draw of an action from it. The draw walks the actions in their list's order,
+//! subtracting each one's probability in turn: that order fixes the drawn action bit for
+//! bit, so the shortcut for a state never updated gives the walk's index exactly.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Boltzmann probabilities of `values` at temperature `tau` (numerically stable).
+pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
+    let mut weights = Vec::with_capacity(values.len());
+    let total = self::weights(values, tau, &mut weights);
+    weights.into_iter().map(|w| w / total).collect()
+}
+
+/// The unnormalized Boltzmann weights `e^{(Q − max Q)/τ}` into `weights`; returns their
+/// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
+pub(crate) fn weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let unseen = ((0.0 - max) / tau).exp();
+    weights.clear();
+    weights.extend(values.iter().map(|&q| {
+        if q == 0.0 {
+            unseen
+        } else {
+            ((q - max) / tau).exp()
+        }
+    }));
+    weights.iter().sum()
+}
+
+/// Draws an index with probability `weights[i] / total`, each probability computed only
+/// as far as the draw goes.
+pub(crate) fn sample(weights: &[f64], total: f64, rng: &mut ChaCha8Rng) -> usize {
+    let mut draw = rng.gen_range(0.0..1.0);
+    for (i, w) in weights.iter().enumerate() {
+        let p = w / total;
+        if draw < p {
+            return i;
+        }
+        draw -= p;
+    }
+    weights.len() - 1
+}
+
+/// [`sample`] for a state never seen: every Q is 0, so every weight is exactly 1 and
+/// their sum exactly `n`, and the draw needs no exponential (the same index, bit for bit).
+pub(crate) fn sample_uniform(n: usize, rng: &mut ChaCha8Rng) -> usize {
+    let mut draw = rng.gen_range(0.0..1.0);
+    let p = 1.0 / n as f64;
+    for i in 0..n {
+        if draw < p {
+            return i;
+        }
+        draw -= p;
+    }
+    n - 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn boltzmann_probabilities_are_correct() {
+        let p = boltzmann(&[1.0, 0.0], 1.0);
+        let e = std::f64::consts::E;
+        assert!((p[0] - e / (e + 1.0)).abs() < 1e-12);
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let cold = boltzmann(&[1.0, 0.0, 0.5], 0.01);
+        assert!(cold[0] > 0.999, "a cold softmax is greedy");
+        let hot = boltzmann(&[1.0, 0.0], 1e6);
+        assert!((hot[0] - 0.5).abs() < 1e-3, "a hot softmax is uniform");
+        let huge = boltzmann(&[1e6, 0.0], 1.0);
+        assert!(huge[0].is_finite() && huge[0] > 0.999, "stable for large Q");
+    }
+
+    #[test]
+    fn a_uniform_draw_is_the_walk_over_equal_weights() {
+        for n in 1..=64 {
+            let weights = vec![1.0; n];
+            let total: f64 = weights.iter().sum();
+            let mut walked = ChaCha8Rng::seed_from_u64(n as u64);
+            let mut uniform = walked.clone();
+            for _ in 0..200 {
+                let expected = sample(&weights, total, &mut walked);
+                assert_eq!(sample_uniform(n, &mut uniform), expected, "{n} actions");
+            }
+        }
+    }
+}
