@@ -296,7 +296,7 @@ impl Iterator for LiveIter<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::tests::model;
     use geometry::Point;
@@ -412,7 +412,8 @@ mod tests {
         actions
     }
 
-    fn capability_and_role() -> impl Strategy<Value = (Capability, Role)> {
+    /// Any robot, in any role it can hold.
+    pub(crate) fn capability_and_role() -> impl Strategy<Value = (Capability, Role)> {
         prop_oneof![
             Just((Capability::P2, Role::P2)),
             Just((Capability::P1, Role::P1)),

@@ -160,21 +160,11 @@ impl Environment for ScaledModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::action_space::tests::capability_and_role;
     use crate::model::tests::model;
     use geometry::Point;
     use proptest::prelude::*;
     use protocol::team::TeamGoal;
-    use protocol::Capability;
-
-    fn capability_and_role() -> impl Strategy<Value = (Capability, Role)> {
-        prop_oneof![
-            Just((Capability::P2, Role::P2)),
-            Just((Capability::P1, Role::P1)),
-            Just((Capability::S, Role::S)),
-            Just((Capability::SweepOrPick1, Role::S)),
-            Just((Capability::SweepOrPick1, Role::P1)),
-        ]
-    }
 
     proptest! {
         /// What the learner's model keeps up to date step by step (the key, the listing,

@@ -10,9 +10,9 @@
 //! and plan digests (a multi-process test checks this).
 //!
 //! Beyond the summary, an in-process run observes what each robot intends
-//! (`Policy::intent`), for the noise study's conflict measures; see [`Conduct`].
+//! (`Policy::intent`), for the noise study's conflict measures and the scale study's time
+//! use: see [`Conduct`] (`crate::conduct`), and its course over time, `crate::course`.
 
-use std::collections::BTreeSet;
 use std::time::Instant;
 
 use brain::q_learning::Budget;
@@ -21,18 +21,20 @@ use protocol::faults::{FaultyRobotLink, LinkFaults};
 use protocol::recording::{Frame, Header, RecordingWriter};
 use protocol::team::TeamGoal;
 use protocol::transport::{memory, RobotLink, WorldLink};
-use protocol::{ObjectState, Sensation};
 use robot_agent::agent::{Agent, Turn};
 use robot_agent::consensus::Consensus;
 use robot_agent::hybrid_q::PlannerKind;
 use robot_agent::noise_flags::NoiseFlags;
-use robot_agent::policy::{Activity, Intent};
+use robot_agent::policy::Intent;
 use robot_agent::registry::{self, PolicyOptions};
-use serde::Serialize;
 use world_server::recording::WorldSetup;
 use world_server::referee::{Pace, Referee};
 use world_server::scenario::Scenario;
-use world_server::summary::{PlanRecord, Summary};
+use world_server::summary::Summary;
+
+use crate::conduct::ConductObserver;
+pub use crate::conduct::{plan_disagreement, Conduct};
+use crate::course::Interval;
 
 /// How every robot of a team is configured: the robot-agent's flags, as values.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,49 +91,13 @@ impl RobotConfig {
     }
 }
 
-/// What the robots' intentions showed during an episode.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Conduct {
-    /// Times two or more robots started heading for the same object at once.
-    pub conflicts: u64,
-    /// Times a free object became claimed by nobody's plan (once planning had begun).
-    pub orphanings: u64,
-    /// Free objects times seconds spent claimed by nobody.
-    pub orphan_object_s: f64,
-    /// Plans each robot made (the first plan and every relearning).
-    pub plans_made: Vec<u32>,
-    /// `activity_s[robot][a]`: seconds robot `robot` spent on `Activity::ALL[a]` while
-    /// alive.
-    pub activity_s: Vec<[f64; Activity::ALL.len()]>,
-}
-
-impl Conduct {
-    /// Relearnings per robot, on average.
-    pub fn mean_relearns(&self) -> f64 {
-        if self.plans_made.is_empty() {
-            return 0.0;
-        }
-        let total: u32 = self.plans_made.iter().map(|p| p.saturating_sub(1)).sum();
-        total as f64 / self.plans_made.len() as f64
-    }
-
-    /// Robot-seconds per activity (`Activity::ALL`), summed over the team.
-    pub fn team_time_use(&self) -> [f64; Activity::ALL.len()] {
-        let mut total = [0.0; Activity::ALL.len()];
-        for robot in &self.activity_s {
-            for (sum, s) in total.iter_mut().zip(robot) {
-                *sum += s;
-            }
-        }
-        total
-    }
-}
-
-/// An episode's summary (as world-server prints it) and the robots' conduct.
+/// An episode's summary (as world-server prints it), the robots' conduct, and its course
+/// over time if it was asked for ([`EpisodeOptions::timeline_every_s`]).
 #[derive(Debug, Clone)]
 pub struct EpisodeReport {
     pub summary: Summary,
     pub conduct: Conduct,
+    pub timeline: Vec<Interval>,
 }
 
 /// Runs one episode in lockstep to its end (completion, time limit, or team lost).
@@ -168,6 +134,9 @@ pub struct EpisodeOptions {
     /// `(robot, tick)`: the robot dies before it answers this tick, and says nothing more
     /// (a robot-agent killed, and declared dead by the world at once).
     pub kill: Option<(usize, u64)>,
+    /// `forage-lab episode --timeline-every`: the episode's course in intervals of this
+    /// many seconds of simulated time ([`crate::course`]).
+    pub timeline_every_s: Option<f64>,
 }
 
 /// As [`run`], with `options`.
@@ -246,7 +215,7 @@ fn run_inner(
             Ok(Agent::new(id, policy))
         })
         .collect::<Result<_, String>>()?;
-    let mut observer = ConductObserver::default();
+    let mut observer = ConductObserver::new(options.timeline_every_s);
     let mut killed: Option<usize> = None;
     while !referee.status().is_over() {
         if options.resume_world_at == Some(referee.tick()) {
@@ -280,6 +249,7 @@ fn run_inner(
         }
         observer.observe(&sensation, &intents(&agents), tick_s);
         referee.step();
+        observer.stepped(referee.world().object_census(), tick_s);
         if let Some(write) = &mut record {
             write(referee.take_recorded().collect())?;
         }
@@ -301,8 +271,12 @@ fn run_inner(
                 .collect(),
         )?;
     }
-    let conduct = observer.finish();
-    Ok(EpisodeReport { summary, conduct })
+    let (conduct, timeline) = observer.finish();
+    Ok(EpisodeReport {
+        summary,
+        conduct,
+        timeline,
+    })
 }
 
 /// Every robot's turn, but the `killed` one's.
@@ -329,137 +303,10 @@ fn intents(agents: &[Agent]) -> Vec<Intent> {
     agents.iter().map(|a| a.policy().intent()).collect()
 }
 
-/// Tracks conflicts and orphaned objects tick by tick.
-#[derive(Default)]
-struct ConductObserver {
-    conduct: Conduct,
-    contested: BTreeSet<usize>,
-    orphaned: BTreeSet<usize>,
-}
-
-impl ConductObserver {
-    fn observe(&mut self, sensation: &Sensation, intents: &[Intent], tick_s: f64) {
-        let live: Vec<&Intent> = intents
-            .iter()
-            .enumerate()
-            .filter(|(id, _)| sensation.robots[*id].alive == 1)
-            .map(|(_, intent)| intent)
-            .collect();
-        let mut heading = std::collections::BTreeMap::<usize, usize>::new();
-        for intent in &live {
-            for &object in &intent.heading_for {
-                *heading.entry(object).or_default() += 1;
-            }
-        }
-        let contested: BTreeSet<usize> = heading
-            .into_iter()
-            .filter(|&(_, robots)| robots >= 2)
-            .map(|(object, _)| object)
-            .collect();
-        self.conduct.conflicts += contested.difference(&self.contested).count() as u64;
-        self.contested = contested;
-
-        let planning = live.iter().any(|i| !i.claimed.is_empty());
-        let claimed: BTreeSet<usize> = live
-            .iter()
-            .flat_map(|i| i.claimed.iter().copied())
-            .collect();
-        let orphaned: BTreeSet<usize> = if planning {
-            sensation
-                .objects()
-                .iter()
-                .enumerate()
-                .filter(|(o, object)| {
-                    object.state == ObjectState::Free as u8 && !claimed.contains(o)
-                })
-                .map(|(o, _)| o)
-                .collect()
-        } else {
-            BTreeSet::new()
-        };
-        self.conduct.orphanings += orphaned.difference(&self.orphaned).count() as u64;
-        self.conduct.orphan_object_s += orphaned.len() as f64 * tick_s;
-        self.orphaned = orphaned;
-        self.conduct.plans_made = intents.iter().map(|i| i.plans_made).collect();
-        self.account_time(sensation, intents, tick_s);
-    }
-
-    fn account_time(&mut self, sensation: &Sensation, intents: &[Intent], tick_s: f64) {
-        let accounts = &mut self.conduct.activity_s;
-        accounts.resize(intents.len(), [0.0; Activity::ALL.len()]);
-        for (robot, intent) in intents.iter().enumerate() {
-            let view = &sensation.robots[robot];
-            if view.alive != 1 {
-                continue;
-            }
-            // What a robot holds it delivers, whatever its policy says it is doing.
-            let activity = if view.carrying > 0 {
-                Activity::Delivering
-            } else {
-                intent.activity
-            };
-            let slot = Activity::ALL
-                .iter()
-                .position(|a| *a == activity)
-                .expect("ALL lists every activity");
-            accounts[robot][slot] += tick_s;
-        }
-    }
-
-    fn finish(self) -> Conduct {
-        self.conduct
-    }
-}
-
-/// The fraction of plan events at which the robots' current plans differ.
-///
-/// A plan event is a tick at which some robot announced a new plan digest. At each, every
-/// robot's latest announced digest is compared; robots that have not announced yet are
-/// left out. Returns (events, events with a disagreement).
-pub fn plan_disagreement(plans: &[PlanRecord]) -> (usize, usize) {
-    let mut latest = std::collections::BTreeMap::<usize, &str>::new();
-    let (mut events, mut disagreeing) = (0, 0);
-    let mut i = 0;
-    while i < plans.len() {
-        let tick = plans[i].tick;
-        while i < plans.len() && plans[i].tick == tick {
-            latest.insert(plans[i].robot, &plans[i].digest);
-            i += 1;
-        }
-        events += 1;
-        let mut digests = latest.values();
-        let first = digests.next();
-        if digests.any(|d| Some(d) != first) {
-            disagreeing += 1;
-        }
-    }
-    (events, disagreeing)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn record(robot: usize, tick: u64, digest: &str) -> PlanRecord {
-        PlanRecord {
-            robot,
-            tick,
-            digest: digest.into(),
-        }
-    }
-
-    #[test]
-    fn disagreement_compares_every_robots_latest_plan_at_each_event() {
-        let plans = [
-            record(0, 0, "a"),
-            record(1, 0, "a"),
-            record(0, 10, "b"), // robot 1 still on "a": disagree
-            record(1, 11, "b"), // agree again
-            record(1, 20, "c"), // disagree
-        ];
-        assert_eq!(plan_disagreement(&plans), (4, 2));
-        assert_eq!(plan_disagreement(&[]), (0, 0));
-    }
+    use robot_agent::policy::Activity;
 
     #[test]
     fn robot_config_round_trips_through_robot_agent_flags() {
@@ -540,5 +387,48 @@ mod tests {
         assert!(faults.commands.dropped > 0, "{faults:?}");
         let clean = run(here(5), &robots).unwrap();
         assert_ne!(clean.summary.state_digest, first.summary.state_digest);
+    }
+
+    #[test]
+    fn a_timeline_is_the_conducts_totals_interval_by_interval_and_changes_nothing() {
+        let robots = RobotConfig::default();
+        let options = EpisodeOptions {
+            timeline_every_s: Some(7.0),
+            ..EpisodeOptions::default()
+        };
+        let plain = run(here(3), &robots).unwrap();
+        let timed = run_with(here(3), &robots, &options).unwrap();
+        assert_eq!(comparable(&timed.summary), comparable(&plain.summary));
+        assert!(plain.timeline.is_empty(), "only when asked for");
+        let rows = &timed.timeline;
+        let sim_time_s = timed.summary.sim_time_s;
+        assert_eq!(rows.len(), (sim_time_s / 7.0).ceil() as usize);
+        let last_s = rows.last().unwrap().end_s;
+        assert!(
+            (last_s - sim_time_s).abs() < 1e-3,
+            "{last_s} against {sim_time_s}"
+        );
+        // Each row's mean robots over its interval add up to the episode's robot-seconds.
+        let mut total = [0.0; Activity::ALL.len()];
+        let mut start_s = 0.0;
+        for row in rows {
+            for (sum, robots) in total.iter_mut().zip(row.robots) {
+                *sum += robots * (row.end_s - start_s);
+            }
+            start_s = row.end_s;
+        }
+        for (timeline, conduct) in total.iter().zip(timed.conduct.team_time_use()) {
+            let close = (timeline - conduct).abs() <= 1e-6 * conduct.max(1.0);
+            assert!(
+                close,
+                "{total:?} against {:?}",
+                timed.conduct.team_time_use()
+            );
+        }
+        let [free, carried, deposited] = rows.last().unwrap().objects;
+        assert_eq!((free, carried), (0, 0), "a completed episode");
+        assert_eq!(deposited, timed.summary.objects_deposited);
+        let plans = timed.conduct.plans_made.iter().max().copied();
+        assert_eq!(Some(rows.last().unwrap().plans_made), plans);
     }
 }

@@ -1,11 +1,12 @@
 //! forage-lab: thinkalike's experiments, as a library behind the `forage-lab` command.
 //!
 //! - [`episode`]: in-process episodes on the processes' own code (world, agents,
-//!   policies), over the in-memory transport; [`processes`] runs the same episode as real
+//!   policies), over the in-memory transport, and what the robots' intentions show in them
+//!   ([`conduct`]); [`processes`] runs the same episode as real
 //!   processes, for comparison, started by [`launcher`] (which the multi-process tests
 //!   use too).
 //! - [`teams`]: the paper's team configurations (HoSr, HeFr, HeRe) and the greedy
-//!   baseline.
+//!   baseline; [`course`]: an in-process episode's course over time.
 //! - The experiments: [`fig5`] (team configurations), [`allocation`] (Figs. 6 and 7:
 //!   Least Workload against brute force and the exact allocator), [`anytime`] (plan
 //!   quality against the learning budget) and [`noise`] (the think-alike assumption under
@@ -23,6 +24,8 @@ pub mod anytime;
 pub mod brain_report;
 pub mod chaos;
 pub mod cluster;
+pub mod conduct;
+pub mod course;
 pub mod episode;
 pub mod fig5;
 pub mod heap;

@@ -23,7 +23,7 @@ use commands::{bounded, combined_level, each, each_if_any, policy_name};
 use forage_lab::episode::RobotConfig;
 use forage_lab::teams::{default_field, Team};
 use forage_lab::{
-    allocation, anytime, brain_report, cluster, episode, fig5, noise, plan, schedule, sweep,
+    allocation, anytime, brain_report, cluster, course, episode, fig5, noise, plan, schedule, sweep,
 };
 use protocol::limits::MAX_OBJECTS;
 use robot_agent::consensus::Consensus;
@@ -345,6 +345,19 @@ struct EpisodeArgs {
     /// `forage-lab view`.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Write the episode's course over time to FILE (CSV): per interval, the live robots
+    /// on each activity on average, the plans made, and the objects free, carried and
+    /// deposited.
+    #[arg(long, value_name = "FILE")]
+    timeline: Option<PathBuf>,
+    /// The timeline's interval, s of simulated time [0.01, 86400].
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 5.0,
+        requires = "timeline"
+    )]
+    timeline_every: f64,
 }
 
 fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
@@ -360,6 +373,7 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     bounded("--budget", args.budget, BUDGET_EPISODES)?;
     let noise = args.noise.model()?;
     let consensus = Consensus::from_label(&args.consensus)?;
+    let every = bounded("--timeline-every", args.timeline_every, course::EVERY_S)?;
     let mut spec = ScenarioSpec::from_file(&args.scenario)
         .map_err(|e| format!("--scenario {}: {e}", args.scenario.display()))?;
     let mut policy = "hybrid-q".to_owned();
@@ -379,7 +393,18 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
     };
     let seed = args.seed.unwrap_or(spec.seed);
     let scenario = spec.build(seed);
-    let options = episode::EpisodeOptions::default();
+    let options = episode::EpisodeOptions {
+        timeline_every_s: args.timeline.is_some().then_some(every),
+        ..episode::EpisodeOptions::default()
+    };
+    // Checked before the episode: a run that cannot be written is not worth running.
+    if let Some(path) = &args.timeline {
+        let flag = |e: &dyn std::fmt::Display| format!("--timeline {}: {e}", path.display());
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
+        }
+        std::fs::File::create(path).map_err(|e| flag(&e))?;
+    }
     let report = match &args.record {
         None => episode::run_with(scenario, &robots, &options)?,
         Some(path) => {
@@ -394,6 +419,9 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
             episode::run_recorded(scenario, &robots, &options, &mut writer).map_err(|e| flag(&e))?
         }
     };
+    if let Some(path) = &args.timeline {
+        course::write_csv(&report.timeline, path)?;
+    }
     println!("{}", report.summary.to_json());
     Ok(())
 }
@@ -670,6 +698,7 @@ fn flag_range(flag: &str) -> Option<String> {
         "--ticks" => Some(range_text(&commands::latency::LATENCY_TICKS)),
         "--repeats" => Some(range_text(&commands::latency::REPEATS)),
         "--speedup" => Some(range_text(&commands::SPEEDUP)),
+        "--timeline-every" => Some(range_text(&course::EVERY_S)),
         _ => None,
     }
 }

@@ -528,3 +528,45 @@ fn a_latency_probe_refuses_a_bad_floor_naming_the_flag_and_the_range() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn an_episodes_timeline_is_written_and_a_bad_interval_refused_before_the_episode() {
+    let dir = out_dir("timeline");
+    let file = dir.join("course").join("timeline.csv");
+    let file_arg = file.to_str().unwrap();
+    let scenario = scenario();
+    let episode = |extra: &[&str]| {
+        let mut args = vec!["episode", "--scenario", &scenario, "--policy", "greedy"];
+        args.extend(["--timeline", file_arg]);
+        args.extend(extra);
+        forage_lab(&args)
+    };
+    for (every, error) in [
+        ("0", "--timeline-every: 0 is outside the allowed range [0.01, 86400]"),
+        ("NaN", "--timeline-every: NaN is outside the allowed range [0.01, 86400]"),
+        (
+            "often",
+            "invalid value 'often' for '--timeline-every <SECONDS>': invalid float literal; the allowed range is [0.01, 86400] (see --help)",
+        ),
+    ] {
+        let (code, stdout, stderr) = episode(&["--timeline-every", every]);
+        assert_eq!(code, Some(2), "{stdout}");
+        assert_eq!(stderr, format!("forage-lab: {error}\n"));
+        assert!(!file.exists(), "refused before the episode");
+    }
+    let (code, stdout, stderr) = episode(&["--timeline-every", "10"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let summary: Value = serde_json::from_str(&stdout).unwrap();
+    let text = std::fs::read_to_string(&file).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("end_s,planning,fetching,delivering,sweeping,switching,waiting_for_sweep,idle,plans_made,free,carried,deposited")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let sim_time_s = summary["sim_time_s"].as_f64().unwrap();
+    assert_eq!(rows.len(), (sim_time_s / 10.0).ceil() as usize, "{text}");
+    let last = rows.last().unwrap();
+    assert_eq!(last[11], summary["objects_deposited"].to_string(), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -109,6 +109,11 @@ impl Activity {
         Activity::Idle,
     ];
 
+    /// Where this activity stands in [`Activity::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     pub fn label(self) -> &'static str {
         match self {
             Activity::Planning => "planning",
@@ -118,6 +123,18 @@ impl Activity {
             Activity::Switching => "switching",
             Activity::WaitingForSweep => "waiting_for_sweep",
             Activity::Idle => "idle",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_activitys_index_is_its_place_in_all() {
+        for (at, activity) in Activity::ALL.into_iter().enumerate() {
+            assert_eq!(activity.index(), at, "{activity:?}");
         }
     }
 }

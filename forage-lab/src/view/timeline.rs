@@ -285,11 +285,7 @@ impl Timeline {
 
 /// `[activity index, objects headed for…]`.
 fn task_of(intent: &Intent) -> Vec<usize> {
-    let activity = robot_agent::policy::Activity::ALL
-        .iter()
-        .position(|a| *a == intent.activity)
-        .unwrap_or(0);
-    std::iter::once(activity)
+    std::iter::once(intent.activity.index())
         .chain(intent.heading_for.iter().copied())
         .collect()
 }
