@@ -142,6 +142,12 @@ pub struct Learned<A> {
     pub q_states: usize,
 }
 
+/// The most updates a learning run makes room for at once (about 11 MB of table): the
+/// default budget's runs need a tenth of it (docs/PERFORMANCE.md, "The learner's third
+/// pass"); a far larger budget grows its table as it goes. A wall-clock budget, whose
+/// episodes are not counted ahead, always does.
+const RESERVED_UPDATES: usize = 1 << 16;
+
 /// The learning rate of the first [`RATES`] visits, computed once per run.
 const RATES: usize = 64;
 
@@ -211,8 +217,10 @@ pub fn learn<E: Environment>(
         best.episodes += 1;
         best.updates += scratch.taken.len() as u64;
         if let (1, Budget::Episodes(n)) = (best.episodes, config.budget) {
-            // Room for the rest of the budget, if its episodes are as long as the first.
-            table.reserve((n as usize - 1) * scratch.taken.len());
+            // Room for the rest of the budget, if its episodes are as long as the first;
+            // past `RESERVED_UPDATES` the table grows as it goes.
+            let rest = (n as usize - 1).saturating_mul(scratch.taken.len());
+            table.reserve(rest.min(RESERVED_UPDATES));
         }
         if total > best.best_return {
             best.best_return = total;

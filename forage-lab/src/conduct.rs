@@ -51,15 +51,16 @@ impl Conduct {
     }
 }
 
-/// Tracks conflicts and orphaned objects tick by tick, and the timeline if asked for.
+/// Tracks conflicts and orphaned objects tick by tick, and the episode's course if asked
+/// for.
 #[derive(Default)]
 pub(crate) struct ConductObserver {
     conduct: Conduct,
     contested: BTreeSet<usize>,
     orphaned: BTreeSet<usize>,
-    timeline: Option<Course>,
-    /// This tick's live robots: what each was doing, and the plans it had made.
-    live: Vec<(Activity, u32)>,
+    course: Option<Course>,
+    /// What this tick's live robots were doing (kept for the course only).
+    live: Vec<Activity>,
 }
 
 impl ConductObserver {
@@ -67,7 +68,7 @@ impl ConductObserver {
     /// if given.
     pub(crate) fn new(timeline_every_s: Option<f64>) -> Self {
         Self {
-            timeline: timeline_every_s.map(Course::new),
+            course: timeline_every_s.map(Course::new),
             ..Self::default()
         }
     }
@@ -121,7 +122,7 @@ impl ConductObserver {
     fn account_time(&mut self, sensation: &Sensation, intents: &[Intent], tick_s: f64) {
         let accounts = &mut self.conduct.activity_s;
         accounts.resize(intents.len(), [0.0; Activity::ALL.len()]);
-        let mut live = Vec::with_capacity(intents.len());
+        self.live.clear();
         for (robot, intent) in intents.iter().enumerate() {
             let view = &sensation.robots[robot];
             if view.alive != 1 {
@@ -134,23 +135,31 @@ impl ConductObserver {
                 intent.activity
             };
             accounts[robot][activity.index()] += tick_s;
-            live.push((activity, intent.plans_made));
+            if self.course.is_some() {
+                self.live.push(activity);
+            }
         }
-        self.live = live;
+    }
+
+    /// Whether the episode's course is kept: then [`ConductObserver::stepped`] wants the
+    /// world's objects after every step.
+    pub(crate) fn keeps_course(&self) -> bool {
+        self.course.is_some()
     }
 
     /// The tick was stepped, and left `objects` free, carried and deposited.
     pub(crate) fn stepped(&mut self, objects: (usize, usize, usize), tick_s: f64) {
-        if let Some(timeline) = &mut self.timeline {
+        let plans_made = self.conduct.plans_made.iter().copied().max().unwrap_or(0);
+        if let Some(course) = &mut self.course {
             let (free, carried, deposited) = objects;
-            let live = self.live.drain(..);
-            timeline.observe(live, [free, carried, deposited], tick_s);
+            let objects = [free, carried, deposited];
+            course.observe(self.live.drain(..), plans_made, objects, tick_s);
         }
     }
 
     pub(crate) fn finish(self) -> (Conduct, Vec<Interval>) {
-        let timeline = self.timeline.map(Course::finish).unwrap_or_default();
-        (self.conduct, timeline)
+        let course = self.course.map(Course::finish).unwrap_or_default();
+        (self.conduct, course)
     }
 }
 

@@ -12,19 +12,21 @@ use robot_agent::policy::Activity;
 
 use crate::output::Csv;
 
-/// The intervals `--timeline-every` takes, s: from a hundredth of a second (shorter than
-/// a tick gives a row a tick) to a day, the longest episode.
+/// The intervals `--timeline-every` takes, s: from a hundredth of a second (an interval
+/// shorter than a tick is a tick: intervals hold whole ticks) to a day, the longest
+/// episode.
 pub const EVERY_S: RangeInclusive<f64> = 0.01..=86_400.0;
 
-/// One interval of an episode.
+/// One interval of an episode: the whole ticks that end by its boundary, a multiple of
+/// the interval asked for (within half a tick), and after the interval before.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Interval {
-    /// When the interval ends, s of simulated time.
+    /// When its last tick ends, s of simulated time.
     pub end_s: f64,
     /// `robots[a]`: live robots on `Activity::ALL[a]`, on average over the interval.
     pub robots: [f64; Activity::ALL.len()],
-    /// Plans made so far (the first plan and every relearning), by the robot that made
-    /// the most.
+    /// Plans made so far (the first plan and every relearning), by the robot, alive or
+    /// not, that made the most.
     pub plans_made: u32,
     /// Objects free, carried and deposited when the interval ends.
     pub objects: [usize; 3],
@@ -35,11 +37,13 @@ pub struct Interval {
 pub struct Course {
     every_s: f64,
     rows: Vec<Interval>,
-    /// The interval under way: its ticks so far, and its robot-seconds per activity.
-    elapsed_s: f64,
-    ticks: u32,
+    /// Ticks so far, and those of the interval under way with its robot-seconds per
+    /// activity.
+    ticks: u64,
+    interval_ticks: u64,
     robot_s: [f64; Activity::ALL.len()],
-    last: Option<Interval>,
+    /// The interval under way as it stands, until it closes.
+    open: Option<Interval>,
 }
 
 impl Course {
@@ -48,51 +52,58 @@ impl Course {
         Self {
             every_s,
             rows: Vec::new(),
-            elapsed_s: 0.0,
             ticks: 0,
+            interval_ticks: 0,
             robot_s: [0.0; Activity::ALL.len()],
-            last: None,
+            open: None,
         }
     }
 
-    /// One tick of `tick_s` seconds: for each live robot what it was doing and how many
-    /// plans it had made, and the objects free, carried and deposited once the tick was
-    /// stepped.
+    /// One tick of `tick_s` seconds: what each live robot was doing, the plans made so
+    /// far, and the objects free, carried and deposited once the tick was stepped.
     pub fn observe(
         &mut self,
-        robots: impl Iterator<Item = (Activity, u32)>,
+        live: impl Iterator<Item = Activity>,
+        plans_made: u32,
         objects: [usize; 3],
         tick_s: f64,
     ) {
-        let mut plans_made = 0;
-        for (activity, plans) in robots {
+        for activity in live {
             self.robot_s[activity.index()] += tick_s;
-            plans_made = plans_made.max(plans);
         }
         self.ticks += 1;
-        let end_s = (self.rows.len() as f64 + 1.0) * self.every_s;
-        let now_s = self.elapsed_s + f64::from(self.ticks) * tick_s;
+        self.interval_ticks += 1;
+        let now_s = self.ticks as f64 * tick_s;
+        let covered_s = self.interval_ticks as f64 * tick_s;
         let row = Interval {
             end_s: now_s,
-            robots: self.robot_s.map(|s| s / (f64::from(self.ticks) * tick_s)),
+            robots: self.robot_s.map(|s| s / covered_s),
             plans_made,
             objects,
         };
-        // Within half a tick of the boundary: a sum of ticks drifts from their product.
-        if now_s + tick_s / 2.0 >= end_s {
-            self.rows.push(Interval { end_s, ..row });
-            self.elapsed_s = end_s;
-            self.ticks = 0;
+        // The boundaries are multiples of the interval; a tick that ends within half a
+        // tick of the next one (or past it) closes the interval.
+        let boundary_s = self.boundaries_passed(now_s, tick_s) * self.every_s;
+        let closed_s = self.rows.last().map_or(0.0, |r| r.end_s);
+        if boundary_s > closed_s + tick_s / 2.0 {
+            self.rows.push(row);
+            self.interval_ticks = 0;
             self.robot_s = [0.0; Activity::ALL.len()];
-            self.last = None;
+            self.open = None;
         } else {
-            self.last = Some(row);
+            self.open = Some(row);
         }
     }
 
-    /// The rows, with the last interval's part if the episode ended within it.
+    /// The boundaries the tick ending at `now_s` has reached, counting one it ends
+    /// within half a tick of.
+    fn boundaries_passed(&self, now_s: f64, tick_s: f64) -> f64 {
+        ((now_s + tick_s / 2.0) / self.every_s).floor()
+    }
+
+    /// The intervals, with the last one's ticks if the episode ended within it.
     pub fn finish(mut self) -> Vec<Interval> {
-        self.rows.extend(self.last.take());
+        self.rows.extend(self.open.take());
         self.rows
     }
 }
@@ -130,8 +141,8 @@ mod tests {
             } else {
                 Activity::Fetching
             };
-            let robots = [(Activity::Fetching, 1), (Activity::Fetching, 1), (third, 2)];
-            course.observe(robots.into_iter(), [50 - tick, 0, tick], 0.05);
+            let live = [Activity::Fetching, Activity::Fetching, third];
+            course.observe(live.into_iter(), 2, [50 - tick, 0, tick], 0.05);
         }
         let rows = course.finish();
         let ends: Vec<f64> = rows.iter().map(|r| r.end_s).collect();
@@ -157,5 +168,39 @@ mod tests {
         );
         assert_eq!(rows[2].objects, [1, 0, 49]);
         assert_eq!(rows[2].plans_made, 2);
+    }
+
+    /// Whole ticks per interval, whatever the interval: each row ends where its last
+    /// tick does, and the rows' robot-seconds add up to the ticks'.
+    #[test]
+    fn an_interval_not_a_multiple_of_the_tick_holds_whole_ticks() {
+        let tick_s = f64::from(0.05f32); // as a scenario stores it
+        for every in [0.01, 0.05, 0.12, 1.01, 7.0] {
+            let mut course = Course::new(every);
+            let ticks = 2_000;
+            for _ in 0..ticks {
+                course.observe([Activity::Fetching].into_iter(), 1, [0, 0, 0], tick_s);
+            }
+            let rows = course.finish();
+            let total_s = ticks as f64 * tick_s;
+            let last = rows.last().unwrap().end_s;
+            assert!(
+                (last - total_s).abs() < 1e-9,
+                "every {every}: ends at {last}"
+            );
+            let mut start = 0.0;
+            let mut robot_s = 0.0;
+            for row in &rows {
+                let ticks_in = ((row.end_s - start) / tick_s).round();
+                assert!(ticks_in >= 1.0, "every {every}: a row of no tick");
+                assert!((row.end_s - start - ticks_in * tick_s).abs() < 1e-9);
+                robot_s += row.robots[Activity::Fetching.index()] * (row.end_s - start);
+                start = row.end_s;
+            }
+            assert!((robot_s - total_s).abs() < 1e-6, "every {every}");
+            let expected = (total_s / every.max(tick_s)).round() as usize;
+            let near = rows.len().abs_diff(expected) <= 1;
+            assert!(near, "every {every}: {} rows", rows.len());
+        }
     }
 }

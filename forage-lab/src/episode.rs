@@ -249,7 +249,9 @@ fn run_inner(
         }
         observer.observe(&sensation, &intents(&agents), tick_s);
         referee.step();
-        observer.stepped(referee.world().object_census(), tick_s);
+        if observer.keeps_course() {
+            observer.stepped(referee.world().object_census(), tick_s);
+        }
         if let Some(write) = &mut record {
             write(referee.take_recorded().collect())?;
         }

@@ -397,33 +397,55 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
         timeline_every_s: args.timeline.is_some().then_some(every),
         ..episode::EpisodeOptions::default()
     };
-    // Checked before the episode: a run that cannot be written is not worth running.
-    if let Some(path) = &args.timeline {
-        let flag = |e: &dyn std::fmt::Display| format!("--timeline {}: {e}", path.display());
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
+    // Checked before the episode: a run whose course cannot be written is not worth it.
+    let course_file = args.timeline.as_deref().map(ready_to_write).transpose()?;
+    let report = run_recorded_if_asked(args.record.as_deref(), scenario, &robots, &options);
+    if let Some((path, created)) = &course_file {
+        match &report {
+            Ok(report) => course::write_csv(&report.timeline, path)?,
+            // Leave nothing of a file this run made, and an older one as it was.
+            Err(_) if *created => drop(std::fs::remove_file(path)),
+            Err(_) => {}
         }
-        std::fs::File::create(path).map_err(|e| flag(&e))?;
     }
-    let report = match &args.record {
-        None => episode::run_with(scenario, &robots, &options)?,
-        Some(path) => {
-            let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", path.display());
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
-            }
-            let command_line = std::env::args().skip(1).collect();
-            let header = episode::recording_header(&scenario, &robots, &options, command_line)?;
-            let mut writer =
-                protocol::recording::create_file(path, &header).map_err(|e| flag(&e))?;
-            episode::run_recorded(scenario, &robots, &options, &mut writer).map_err(|e| flag(&e))?
-        }
-    };
-    if let Some(path) = &args.timeline {
-        course::write_csv(&report.timeline, path)?;
-    }
-    println!("{}", report.summary.to_json());
+    println!("{}", report?.summary.to_json());
     Ok(())
+}
+
+/// `--timeline FILE` can be written: its directory made, the file opened without
+/// truncating one that exists. Returns the path, and whether this run made the file.
+fn ready_to_write(path: &std::path::Path) -> Result<(PathBuf, bool), String> {
+    let flag = |e: &dyn std::fmt::Display| format!("--timeline {}: {e}", path.display());
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
+    }
+    let existed = path.exists();
+    let open = std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path);
+    open.map_err(|e| flag(&e))?;
+    Ok((path.to_path_buf(), !existed))
+}
+
+/// The episode, recorded to `record` if given (`--record FILE`).
+fn run_recorded_if_asked(
+    record: Option<&std::path::Path>,
+    scenario: world_server::scenario::Scenario,
+    robots: &RobotConfig,
+    options: &episode::EpisodeOptions,
+) -> Result<episode::EpisodeReport, String> {
+    let Some(path) = record else {
+        return episode::run_with(scenario, robots, options);
+    };
+    let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", path.display());
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
+    }
+    let command_line = std::env::args().skip(1).collect();
+    let header = episode::recording_header(&scenario, robots, options, command_line)?;
+    let mut writer = protocol::recording::create_file(path, &header).map_err(|e| flag(&e))?;
+    episode::run_recorded(scenario, robots, options, &mut writer).map_err(|e| flag(&e))
 }
 
 fn dispatch(command: &Command) -> Result<(), String> {
