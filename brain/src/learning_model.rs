@@ -19,10 +19,9 @@ pub struct ScaledModel {
     model: TeamModel,
     scale: f64,
     geometry: Rc<PlanGeometry>,
-    /// The model is complete: known after each step, asked several times a step.
-    complete: bool,
-    /// The model's state key and what its actions depend on, kept up to date a step at
-    /// a time: a step changes one or two entities' counts, or the roles.
+    /// The model's state key and what its actions depend on (which also says whether it
+    /// is complete), kept up to date a step at a time: a step changes one or two
+    /// entities' counts, or the roles.
     key: StateKey,
     listing: Listing,
     /// Each robot's last collect, if it stands where that collect's load was dropped: its
@@ -62,7 +61,6 @@ impl ScaledModel {
             model: model.clone(),
             scale,
             geometry: Rc::new(geometry),
-            complete: model.is_complete(),
             key,
             listing: Listing::of(model),
             dropped_at: vec![None; model.robots.len()],
@@ -143,7 +141,6 @@ impl Environment for ScaledModel {
         if let Some(outcome) = &outcome {
             self.follow_in_key(action);
             self.listing.follow(&self.model, action);
-            self.complete = self.listing.nothing_left();
             self.dropped_at[outcome.robot] = match action {
                 PlanAction::Collect { entity, .. } => Some(entity),
                 PlanAction::Sweep { .. } => None,
@@ -153,7 +150,7 @@ impl Environment for ScaledModel {
         outcome.map_or(-1e3, |outcome| outcome.reward / self.scale)
     }
     fn is_terminal(&self) -> bool {
-        self.complete
+        self.listing.nothing_left()
     }
 }
 
