@@ -416,9 +416,7 @@ fn run_episode(args: &EpisodeArgs) -> Result<(), String> {
 /// truncating one that exists. Returns the path, and whether this run made the file.
 fn ready_to_write(path: &std::path::Path) -> Result<(PathBuf, bool), String> {
     let flag = |e: &dyn std::fmt::Display| format!("--timeline {}: {e}", path.display());
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
-    }
+    make_parent(path).map_err(|e| flag(&e))?;
     let existed = path.exists();
     let open = std::fs::OpenOptions::new()
         .append(true)
@@ -426,6 +424,14 @@ fn ready_to_write(path: &std::path::Path) -> Result<(PathBuf, bool), String> {
         .open(path);
     open.map_err(|e| flag(&e))?;
     Ok((path.to_path_buf(), !existed))
+}
+
+/// Creates the directory a file of `path` goes in, if it names one.
+fn make_parent(path: &std::path::Path) -> std::io::Result<()> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir),
+        None => Ok(()),
+    }
 }
 
 /// The episode, recorded to `record` if given (`--record FILE`).
@@ -439,9 +445,7 @@ fn run_recorded_if_asked(
         return episode::run_with(scenario, robots, options);
     };
     let flag = |e: &dyn std::fmt::Display| format!("--record {}: {e}", path.display());
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| flag(&e))?;
-    }
+    make_parent(path).map_err(|e| flag(&e))?;
     let command_line = std::env::args().skip(1).collect();
     let header = episode::recording_header(&scenario, robots, options, command_line)?;
     let mut writer = protocol::recording::create_file(path, &header).map_err(|e| flag(&e))?;
