@@ -17,7 +17,11 @@ pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
 /// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
 pub(crate) fn weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
     let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let unseen = ((0.0 - max) / tau).exp();
+    // Rewards are costs, so an unseen pair is most often the best: e⁰ is exactly 1.
+    let unseen = match max == 0.0 {
+        true => 1.0,
+        false => ((0.0 - max) / tau).exp(),
+    };
     weights.clear();
     weights.extend(values.iter().map(|&q| {
         if q == 0.0 {
@@ -45,9 +49,32 @@ pub(crate) fn sample(weights: &[f64], total: f64, rng: &mut ChaCha8Rng) -> usize
 
 /// [`sample`] for a state never seen: every Q is 0, so every weight is exactly 1 and
 /// their sum exactly `n`, and the draw needs no exponential (the same index, bit for bit).
+///
+/// The walk subtracts `p` (1/n, rounded) from the draw until less than `p` is left: in
+/// exact arithmetic it stops at ⌊draw / p⌋. Each subtraction rounds by at most 2⁻⁵⁴ (its
+/// result lies in [0, 1)), so after i of them the walk is off by at most i·2⁻⁵⁴, which
+/// moves the quotient by at most n²·2⁻⁵³; the product draw·n is within 2n·2⁻⁵³ of
+/// draw / p (p and the product each round once; exact for n = 1), no more than that for
+/// n ≥ 2. A product further than twice n²·2⁻⁵³ from a whole number is the walk's index;
+/// one nearer (about one draw in 10¹² with 45 actions) is walked.
 pub(crate) fn sample_uniform(n: usize, rng: &mut ChaCha8Rng) -> usize {
-    let mut draw = rng.gen_range(0.0..1.0);
-    let p = 1.0 / n as f64;
+    uniform_index(rng.gen_range(0.0..1.0), n)
+}
+
+/// The index [`sample_uniform`] draws for `draw`, in [0, 1).
+fn uniform_index(draw: f64, n: usize) -> usize {
+    let quotient = draw * n as f64;
+    let index = quotient as usize; // quotient ≥ 0: rounds down
+    let fraction = quotient - index as f64; // exact
+    let margin = n as f64 * n as f64 * f64::EPSILON;
+    if index < n && fraction > margin && fraction < 1.0 - margin {
+        return index;
+    }
+    walk_uniform(draw, 1.0 / n as f64, n)
+}
+
+/// The walk of [`sample`] over `n` weights of 1: subtracting `p` each time.
+fn walk_uniform(mut draw: f64, p: f64, n: usize) -> usize {
     for i in 0..n {
         if draw < p {
             return i;
@@ -86,6 +113,29 @@ mod tests {
             for _ in 0..200 {
                 let expected = sample(&weights, total, &mut walked);
                 assert_eq!(sample_uniform(n, &mut uniform), expected, "{n} actions");
+            }
+        }
+    }
+
+    #[test]
+    fn a_draw_next_to_a_boundary_is_walked_to_the_same_index() {
+        // Where the walk's rounding could decide: around every multiple of p the walk
+        // itself crosses, a few representable draws either side.
+        for n in (1..=64).chain([100, 1000, 4096]) {
+            let p = 1.0 / n as f64;
+            let mut boundary = 0.0f64;
+            for _ in 0..n {
+                let mut draw = boundary;
+                for _ in 0..8 {
+                    draw = draw.next_down();
+                }
+                for _ in 0..16 {
+                    if (0.0..1.0).contains(&draw) {
+                        assert_eq!(uniform_index(draw, n), walk_uniform(draw, p, n), "{n}, {draw}");
+                    }
+                    draw = draw.next_up();
+                }
+                boundary += p;
             }
         }
     }

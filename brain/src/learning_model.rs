@@ -14,7 +14,6 @@ use crate::plan_geometry::PlanGeometry;
 use crate::q_learning::Environment;
 
 /// The team model with its reward scale and its geometry (computed once).
-#[derive(Clone)]
 pub struct ScaledModel {
     model: TeamModel,
     scale: f64,
@@ -27,6 +26,32 @@ pub struct ScaledModel {
     /// Each robot's last collect, if it stands where that collect's load was dropped: its
     /// way to the next collect is then in the geometry.
     dropped_at: Vec<Option<usize>>,
+}
+
+/// By field, so that [`Clone::clone_from`] (the learner's reset to its start at every
+/// episode) reuses every list.
+impl Clone for ScaledModel {
+    fn clone(&self) -> Self {
+        Self {
+            model: self.model.clone(),
+            scale: self.scale,
+            geometry: Rc::clone(&self.geometry),
+            key: self.key.clone(),
+            listing: self.listing.clone(),
+            dropped_at: self.dropped_at.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        self.model.clone_from(&source.model);
+        self.scale = source.scale;
+        if !Rc::ptr_eq(&self.geometry, &source.geometry) {
+            self.geometry = Rc::clone(&source.geometry);
+        }
+        self.key.copy_from(&source.key);
+        self.listing.clone_from(&source.listing);
+        self.dropped_at.clone_from(&source.dropped_at);
+    }
 }
 
 /// The geometry, and where each robot stands if it dropped a load last.

@@ -157,12 +157,32 @@ pub struct Outcome {
     pub reward: f64,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct TeamModel {
     pub robots: Vec<ModelRobot>,
     pub entities: Vec<ModelEntity>,
     pub params: ModelParams,
     pub goal: TeamGoal,
+}
+
+/// By field, so that [`Clone::clone_from`] reuses the lists: a learner starts every
+/// episode from a copy of one model.
+impl Clone for TeamModel {
+    fn clone(&self) -> Self {
+        Self {
+            robots: self.robots.clone(),
+            entities: self.entities.clone(),
+            params: self.params.clone(),
+            goal: self.goal,
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        self.robots.clone_from(&source.robots);
+        self.entities.clone_from(&source.entities);
+        self.params.clone_from(&source.params);
+        self.goal = source.goal;
+    }
 }
 
 /// Where a sweep starts and stops, as the robot's sweep controller runs it

@@ -196,6 +196,7 @@ pub fn learn<E: Environment>(
 ) -> Learned<E::Action> {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut scratch = Scratch::new(config.alpha);
+    let mut env = start.clone();
     let began = Instant::now();
     let mut best = Learned {
         best_actions: Vec::new(),
@@ -213,7 +214,8 @@ pub fn learn<E: Environment>(
             break;
         }
         let tau = config.temperature.at(best.episodes);
-        let total = episode(start, config, table, tau, &mut rng, &mut scratch);
+        env.clone_from(start);
+        let total = episode(&mut env, config, table, tau, &mut rng, &mut scratch);
         best.episodes += 1;
         best.updates += scratch.taken.len() as u64;
         if let (1, Budget::Episodes(n)) = (best.episodes, config.budget) {
@@ -287,33 +289,32 @@ fn value_of_next<E: Environment>(
     }
 }
 
-/// One episode from `start`; returns its return (−∞ if cut off) and leaves its actions,
-/// one update each, in `scratch.taken`.
+/// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
+/// leaves its actions, one update each, in `scratch.taken`.
 fn episode<E: Environment>(
-    start: &E,
+    env: &mut E,
     config: &LearningConfig,
     table: &mut QTable<E::Key, E::Action>,
     tau: f64,
     rng: &mut ChaCha8Rng,
     scratch: &mut Scratch<E::Key, E::Action>,
 ) -> f64 {
-    let mut env = start.clone();
     let mut total = 0.0;
     let s = scratch;
     s.taken.clear();
-    let mut row = find(&env, table, &mut s.key);
+    let mut row = find(env, table, &mut s.key);
     let mut listed = false;
     while !env.is_terminal() && s.taken.len() < config.max_steps {
-        let Some((chosen, action)) = choose(&env, table, (row, listed), tau, rng, s) else {
+        let Some((chosen, action)) = choose(env, table, (row, listed), tau, rng, s) else {
             break;
         };
         let reward = env.step(action);
         let mut next_row = match env.is_terminal() {
             true => None,
-            false => Some(find(&env, table, &mut s.next_key)),
+            false => Some(find(env, table, &mut s.next_key)),
         };
         let (next, next_listed) = match next_row {
-            Some(next) => value_of_next(&env, table, next, &mut s.next_actions),
+            Some(next) => value_of_next(env, table, next, &mut s.next_actions),
             None => (0.0, false),
         };
         let target = reward + config.gamma * next;

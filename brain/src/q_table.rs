@@ -38,6 +38,7 @@ struct Entry<A> {
 
 impl<A: Copy + Eq> Entry<A> {
     /// The position of this entry's action in `actions`, if the state offers it.
+    #[inline]
     fn position_in(&self, actions: &[A]) -> Option<usize> {
         let slot = self.slot as usize;
         if actions.get(slot) == Some(&self.action) {
