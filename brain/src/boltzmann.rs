@@ -131,7 +131,11 @@ mod tests {
                 }
                 for _ in 0..16 {
                     if (0.0..1.0).contains(&draw) {
-                        assert_eq!(uniform_index(draw, n), walk_uniform(draw, p, n), "{n}, {draw}");
+                        assert_eq!(
+                            uniform_index(draw, n),
+                            walk_uniform(draw, p, n),
+                            "{n}, {draw}"
+                        );
                     }
                     draw = draw.next_up();
                 }
