@@ -16,10 +16,17 @@
 //! s with objects still out; beyond the paper's sizes, also a robot that has done its
 //! whole list while a teammate has two collects or more ahead ([`work_left`]). All of
 //! these are read off the common sensation, so think-alike robots trigger together.
+//!
+//! "Beyond the paper's sizes" is of the field or of the team (more than 24 entities, or
+//! more than 3 robots: `regions::team_beyond_the_paper`), as for dealing the lists. A
+//! large team's end game is a small field: with the field's size alone, a team of 32
+//! fell back to the paper's rules once 24 entities were left, and relearned at every
+//! switch a plan made mid-list, each time dealing the last far objects to other robots
+//! (docs/PERFORMANCE.md, "The end game of a large team").
 
 use brain::model::PlanAction;
 use brain::pipeline::{BrainConfig, TeamPlan};
-use brain::regions::beyond_the_paper;
+use brain::regions::team_beyond_the_paper;
 use brain::relearn::{inconsistencies, Inconsistency};
 use brain::sensation::View;
 use geometry::distance;
@@ -72,7 +79,7 @@ pub(super) fn inconsistent(
         Vec::new()
     };
     let slack = config.pick_radius_factor * view.info.reach as f64 + tolerance;
-    let at_scale = beyond_the_paper(adopted.team.entities.len());
+    let at_scale = team_beyond_the_paper(adopted.team.entities.len(), adopted.team.robot_ids.len());
     // Whether an inconsistency other than a displacement is a surprise to the plan.
     let unplanned = |i: &Inconsistency| match *i {
         Inconsistency::RoleChanged { robot, to } => {

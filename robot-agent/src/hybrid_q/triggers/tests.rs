@@ -57,6 +57,8 @@ struct SwitchToS {
     planned: bool,
     /// The robot's role when the plan was adopted (the plan saw it in P1).
     role_at_adoption: Role,
+    /// P2 robots in the team besides it, with nothing to do.
+    teammates: usize,
 }
 
 impl SwitchToS {
@@ -66,7 +68,9 @@ impl SwitchToS {
         let objects: Vec<[f32; 2]> = (0..self.entities)
             .map(|i| [0.5 + 0.3 * (i % 30) as f32, 0.5 + 0.3 * (i / 30) as f32])
             .collect();
-        let mut s = sensation(&[([9.0, 9.0], Capability::SweepOrPick1)], &objects);
+        let mut robots = vec![([9.0, 9.0], Capability::SweepOrPick1)];
+        robots.extend((0..self.teammates).map(|i| ([1.0 + i as f32, 9.0], Capability::P2)));
+        let mut s = sensation(&robots, &objects);
         s.robots[0].role = Role::P1 as u8;
         s.robots[0].target_role = Role::P1 as u8;
         let config = BrainConfig::default();
@@ -82,7 +86,10 @@ impl SwitchToS {
             takes: Takes::of(&team),
             team,
             view: before.clone(),
-            roles_at_adoption: vec![self.role_at_adoption],
+            roles_at_adoption: [self.role_at_adoption]
+                .into_iter()
+                .chain(std::iter::repeat_n(Role::P2, self.teammates))
+                .collect(),
             at_time_s: 0.0,
             sweeps_due_s: 50.0,
         };
@@ -107,7 +114,11 @@ impl SwitchToS {
             role: Role::P1,
         }));
         let members = (0..self.entities).map(|id| vec![id]).collect();
-        hand_made_plan(view, members, vec![tasks], vec![Role::P1])
+        let mut lists = vec![tasks];
+        lists.resize(1 + self.teammates, Vec::new());
+        let mut roles = vec![Role::P1];
+        roles.resize(1 + self.teammates, Role::P2);
+        hand_made_plan(view, members, lists, roles)
     }
 }
 
@@ -118,6 +129,7 @@ fn a_switch_the_plan_makes_is_no_surprise_beyond_the_paper_s_sizes_only() {
         entities,
         planned: true,
         role_at_adoption: Role::P1,
+        teammates: 2,
     };
     assert!(
         !obeyed(at_scale).relearns(),
@@ -126,6 +138,14 @@ fn a_switch_the_plan_makes_is_no_surprise_beyond_the_paper_s_sizes_only() {
     assert!(
         obeyed(12).relearns(),
         "at the paper's sizes Table I compares with the final role, as it did"
+    );
+    let a_large_team = SwitchToS {
+        teammates: 3,
+        ..obeyed(12)
+    };
+    assert!(
+        !a_large_team.relearns(),
+        "a team of four is beyond the paper's sizes on a small field too"
     );
     let unplanned = SwitchToS {
         planned: false,
@@ -223,15 +243,16 @@ fn beyond_the_paper_s_sizes_a_nudge_that_leaves_one_pick_is_no_surprise() {
 #[test]
 fn a_robot_done_while_a_teammate_has_two_collects_ahead_relearns_beyond_the_paper_s_sizes_only() {
     use crate::hybrid_q::work_left::tests::{collect, plan_and_sensation, view_with_taken};
-    let relearns = |entities: usize| {
-        let lists = [vec![collect(0)], (1..entities).map(collect).collect()];
+    let relearns = |entities: usize, robots: usize| {
+        let mut lists = vec![vec![collect(0)], (1..entities).map(collect).collect()];
+        lists.resize(robots, Vec::new());
         let (team, s) = plan_and_sensation(&lists, entities);
         let planned_on = view_with_taken(&s, &[]);
         let adopted = Adopted {
             takes: Takes::of(&team),
             team,
             view: planned_on,
-            roles_at_adoption: vec![Role::P2; 2],
+            roles_at_adoption: vec![Role::P2; robots],
             at_time_s: 0.0,
             sweeps_due_s: 0.0,
         };
@@ -239,8 +260,15 @@ fn a_robot_done_while_a_teammate_has_two_collects_ahead_relearns_beyond_the_pape
         let config = BrainConfig::default();
         inconsistent(&adopted, None, &done, 1.0, &Settling::default(), &config)
     };
-    assert!(relearns(brain::regions::WHOLE_ENTITIES + 1));
-    assert!(!relearns(12), "at the paper's sizes Table I alone decides");
+    assert!(relearns(brain::regions::WHOLE_ENTITIES + 1, 2));
+    assert!(
+        !relearns(12, 3),
+        "at the paper's sizes Table I alone decides"
+    );
+    assert!(
+        relearns(12, 4),
+        "a team of four is beyond the paper's sizes"
+    );
 }
 
 #[test]
