@@ -17,8 +17,9 @@ pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
 /// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
 pub(crate) fn weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
     let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    // Rewards are costs, so an unseen pair is most often the best: e⁰ is exactly 1.
-    let unseen = match max == 0.0 {
+    // Rewards are costs, so an unseen pair is most often the best: e⁰ is exactly 1 (for
+    // any τ > 0; a τ of 0 or NaN keeps the NaN it always gave).
+    let unseen = match max == 0.0 && tau > 0.0 {
         true => 1.0,
         false => ((0.0 - max) / tau).exp(),
     };
@@ -117,29 +118,47 @@ mod tests {
         }
     }
 
+    /// The least draw the walk over `n` equal weights takes to index `k` or beyond (the
+    /// walk is monotonic in the draw), by bisection on the bits of draws in [0, 1).
+    fn walks_crossing(k: usize, n: usize) -> f64 {
+        let p = 1.0 / n as f64;
+        let (mut below, mut at) = (0u64, 1.0f64.to_bits()); // walk(below) < k ≤ walk(at)
+        while at - below > 1 {
+            let mid = below + (at - below) / 2;
+            match walk_uniform(f64::from_bits(mid), p, n) >= k {
+                true => at = mid,
+                false => below = mid,
+            }
+        }
+        f64::from_bits(at)
+    }
+
     #[test]
-    fn a_draw_next_to_a_boundary_is_walked_to_the_same_index() {
-        // Where the walk's rounding could decide: around every multiple of p the walk
-        // itself crosses, a few representable draws either side.
-        for n in (1..=64).chain([100, 1000, 4096]) {
+    fn a_draw_near_a_boundary_draws_what_the_walk_draws() {
+        // Around the walk's own crossing into each index: a few representable draws
+        // either side (walked), and draws just beyond the margin, where the product
+        // decides. A margin of n·ε instead of n²·ε fails here.
+        let lists = (1..=64).chain([100, 1000, 4096]);
+        for n in lists {
             let p = 1.0 / n as f64;
-            let mut boundary = 0.0f64;
-            for _ in 0..n {
-                let mut draw = boundary;
+            let margin = n as f64 * n as f64 * f64::EPSILON;
+            for k in (1..n).step_by((n / 64).max(1)) {
+                let crossing = walks_crossing(k, n);
+                let mut around = Vec::new();
+                let (mut down, mut up) = (crossing, crossing);
                 for _ in 0..8 {
-                    draw = draw.next_down();
+                    down = down.next_down();
+                    around.extend([down, up]);
+                    up = up.next_up();
                 }
-                for _ in 0..16 {
-                    if (0.0..1.0).contains(&draw) {
-                        assert_eq!(
-                            uniform_index(draw, n),
-                            walk_uniform(draw, p, n),
-                            "{n}, {draw}"
-                        );
-                    }
-                    draw = draw.next_up();
+                for beyond in [1.01, 1.5, 3.0, 100.0] {
+                    let off = beyond * margin;
+                    around.extend([(k as f64 - off) / n as f64, (k as f64 + off) / n as f64]);
                 }
-                boundary += p;
+                for draw in around.into_iter().filter(|d| (0.0..1.0).contains(d)) {
+                    let walked = walk_uniform(draw, p, n);
+                    assert_eq!(uniform_index(draw, n), walked, "{n} actions, draw {draw}");
+                }
             }
         }
     }

@@ -29,7 +29,7 @@ pub struct ScaledModel {
 }
 
 /// By field, so that [`Clone::clone_from`] (the learner's reset to its start at every
-/// episode) reuses every list.
+/// episode) reuses the model's lists and the robots' places.
 impl Clone for ScaledModel {
     fn clone(&self) -> Self {
         Self {
@@ -236,6 +236,15 @@ mod tests {
                     }
                 }
             }
+            // The learner's reset for its next episode leaves nothing of this one.
+            let start = ScaledModel::whole(&m);
+            env.clone_from(&start);
+            prop_assert_eq!(&env.model, &start.model);
+            prop_assert_eq!(&env.key, &start.key);
+            prop_assert_eq!(&env.listing, &start.listing);
+            prop_assert_eq!(&env.dropped_at, &start.dropped_at);
+            prop_assert_eq!(env.scale, start.scale);
+            prop_assert_eq!(&*env.geometry, &*start.geometry);
         }
     }
 }

@@ -47,8 +47,7 @@ pub fn region_entities(robots: usize) -> usize {
 }
 
 /// Whether a field of `entities` is beyond the paper's sizes: the brain plans it by
-/// region, and a robot executing its plan relaxes what only costs at scale. At the
-/// paper's sizes everything stays as the paper has it.
+/// region. At the paper's sizes everything stays as the paper has it.
 pub fn beyond_the_paper(entities: usize) -> bool {
     entities > WHOLE_ENTITIES
 }
@@ -59,11 +58,13 @@ pub const PAPER_TEAM: usize = 3;
 /// Whether a team of `robots` on a field of `entities` is beyond the paper's sizes in
 /// either: Progressive Reschedule then deals its lists as at scale (`plan::reschedule`),
 /// even once the field has shrunk to the paper's sizes (while more than three robots are
-/// alive: `robots` counts those planned for). DP's learning and the robots' relearning
-/// triggers still ask [`beyond_the_paper`] of the field alone. The last two dozen piles
-/// of a 32-robot field are no field of the paper's: dealt as the paper deals them, list
-/// k to the k-th robot of the role, they go to the lowest ids, wherever those robots
-/// stand and however long they are still busy.
+/// alive: `robots` counts those planned for), and a robot's relearning triggers relax
+/// what only costs at scale (`robot_agent::hybrid_q::triggers`). DP's learning still
+/// asks [`beyond_the_paper`] of the field alone. The last two dozen piles of a 32-robot
+/// field are no field of the paper's: dealt as the paper deals them, list k to the k-th
+/// robot of the role, they go to the lowest ids, wherever those robots stand and however
+/// long they are still busy; relearned by the paper's triggers, a switch the plan makes
+/// mid-list is a surprise and the team relearns the moment the robot obeys.
 pub fn team_beyond_the_paper(entities: usize, robots: usize) -> bool {
     beyond_the_paper(entities) || robots > PAPER_TEAM
 }
