@@ -45,9 +45,7 @@ impl Clone for ScaledModel {
     fn clone_from(&mut self, source: &Self) {
         self.model.clone_from(&source.model);
         self.scale = source.scale;
-        if !Rc::ptr_eq(&self.geometry, &source.geometry) {
-            self.geometry = Rc::clone(&source.geometry);
-        }
+        self.geometry.clone_from(&source.geometry);
         self.key.copy_from(&source.key);
         self.listing.clone_from(&source.listing);
         self.dropped_at.clone_from(&source.dropped_at);
