@@ -46,8 +46,10 @@ impl Listing {
     /// a switch changes the roles.
     pub fn follow(&mut self, model: &TeamModel, action: PlanAction) {
         match action {
-            PlanAction::Collect { entity, .. } => self.live.follow(&model.entities, entity),
-            PlanAction::Sweep { from, .. } => self.live.follow(&model.entities, from),
+            PlanAction::Collect { entity, .. } => {
+                self.live.follow(&model.entities, entity as usize)
+            }
+            PlanAction::Sweep { from, .. } => self.live.follow(&model.entities, from as usize),
             PlanAction::Switch { .. } => self.roles = RolesHeld::of(model),
         }
     }
@@ -66,14 +68,14 @@ impl Listing {
         actions.reserve(live.count * (2 + SWEEP_TARGETS) + 2);
         for role in roles.picking() {
             for entity in live.iter() {
-                actions.push(PlanAction::Collect { entity, role });
+                actions.push(PlanAction::collect(entity, role));
             }
         }
         if roles.sweeping() {
             for from in live.iter() {
                 let mut to = [0; SWEEP_TARGETS];
                 let found = live.first_live(geometry.sweep_targets(from), &mut to);
-                actions.extend(to[..found].iter().map(|&to| PlanAction::Sweep { from, to }));
+                actions.extend(to[..found].iter().map(|&to| PlanAction::sweep(from, to)));
             }
         }
         actions.extend(roles.switches(live.count));
@@ -99,7 +101,7 @@ impl Listing {
         for role in roles.picking() {
             if n < live.count {
                 let entity = live.iter().nth(n)?;
-                return Some(PlanAction::Collect { entity, role });
+                return Some(PlanAction::collect(entity, role));
             }
             n -= live.count;
         }
@@ -109,7 +111,7 @@ impl Listing {
                 if n < found {
                     let mut to = [0; SWEEP_TARGETS];
                     live.first_live(geometry.sweep_targets(from), &mut to);
-                    return Some(PlanAction::Sweep { from, to: to[n] });
+                    return Some(PlanAction::sweep(from, to[n]));
                 }
                 n -= found;
             }
@@ -353,7 +355,7 @@ pub(crate) mod tests {
         let collects: Vec<usize> = actions
             .iter()
             .filter_map(|a| match *a {
-                PlanAction::Collect { entity, .. } => Some(entity),
+                PlanAction::Collect { entity, .. } => Some(entity as usize),
                 _ => None,
             })
             .collect();
@@ -361,7 +363,7 @@ pub(crate) mod tests {
         // Each live entity is swept onto its nearest live neighbours, at most three.
         let onto = |from: usize| -> Vec<usize> {
             let sweeps = actions.iter().filter_map(|a| match *a {
-                PlanAction::Sweep { from: f, to } if f == from => Some(to),
+                PlanAction::Sweep { from: f, to } if f as usize == from => Some(to as usize),
                 _ => None,
             });
             sweeps.collect()
@@ -384,10 +386,7 @@ pub(crate) mod tests {
         let live: Vec<usize> = (0..m.entities.len()).filter(|&e| is_live(e)).collect();
         for role in [Role::P2, Role::P1] {
             if has(role) {
-                actions.extend(
-                    live.iter()
-                        .map(|&entity| PlanAction::Collect { entity, role }),
-                );
+                actions.extend(live.iter().map(|&entity| PlanAction::collect(entity, role)));
             }
         }
         if has(Role::S) {
@@ -397,10 +396,7 @@ pub(crate) mod tests {
                     .iter()
                     .copied()
                     .filter(|&e| is_live(e));
-                actions.extend(
-                    to.take(SWEEP_TARGETS)
-                        .map(|to| PlanAction::Sweep { from, to }),
-                );
+                actions.extend(to.take(SWEEP_TARGETS).map(|to| PlanAction::sweep(from, to)));
             }
         }
         if flexible(Role::S) {

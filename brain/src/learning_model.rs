@@ -124,14 +124,15 @@ pub fn complete_naively(model: &mut TeamModel, geometry: &PlanGeometry) -> Vec<P
 impl ScaledModel {
     /// Writes what `action`, just taken, changed into the key.
     fn follow_in_key(&mut self, action: PlanAction) {
-        let count = |model: &TeamModel, entity: usize| model.entities[entity].count;
+        let count = |model: &TeamModel, entity: u32| model.entities[entity as usize].count;
         match action {
             PlanAction::Collect { entity, .. } => {
-                self.key.set_count(entity, count(&self.model, entity));
+                self.key
+                    .set_count(entity as usize, count(&self.model, entity));
             }
             PlanAction::Sweep { from, to } => {
-                self.key.set_count(from, count(&self.model, from));
-                self.key.set_count(to, count(&self.model, to));
+                self.key.set_count(from as usize, count(&self.model, from));
+                self.key.set_count(to as usize, count(&self.model, to));
             }
             PlanAction::Switch { .. } => self.key.set_roles(self.model.role_counts()),
         }
@@ -165,7 +166,7 @@ impl Environment for ScaledModel {
             self.follow_in_key(action);
             self.listing.follow(&self.model, action);
             self.dropped_at[outcome.robot] = match action {
-                PlanAction::Collect { entity, .. } => Some(entity),
+                PlanAction::Collect { entity, .. } => Some(entity as usize),
                 PlanAction::Sweep { .. } => None,
                 PlanAction::Switch { .. } => self.dropped_at[outcome.robot],
             };

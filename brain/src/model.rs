@@ -139,11 +139,39 @@ impl Precomputed for Computed {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PlanAction {
     /// A robot in `role` collects up to its capacity from `entity` and deposits it.
-    Collect { entity: usize, role: Role },
+    Collect { entity: u32, role: Role },
     /// A sweeper pushes entity `from` onto entity `to`, merging them.
-    Sweep { from: usize, to: usize },
+    Sweep { from: u32, to: u32 },
     /// A flexible (S/P1) robot switches to `to`.
     Switch { to: Role },
+}
+
+impl PlanAction {
+    /// A collect of entity number `entity` by a robot in `role`.
+    pub fn collect(entity: usize, role: Role) -> Self {
+        PlanAction::Collect {
+            entity: entity_number(entity),
+            role,
+        }
+    }
+
+    /// A sweep of entity number `from` onto entity number `to`.
+    pub fn sweep(from: usize, to: usize) -> Self {
+        PlanAction::Sweep {
+            from: entity_number(from),
+            to: entity_number(to),
+        }
+    }
+}
+
+/// An entity's number as an action holds it: 32 bits, so that an action takes 12 bytes
+/// rather than 24 (the learner lists a state's actions and keeps one in every entry of
+/// its table: docs/PERFORMANCE.md, "The learner's fifth pass"). A model holds at most
+/// `protocol::limits::MAX_OBJECTS` entities, so the cast is exact (a checked conversion
+/// cost the learner 1.7 %: it lists actions at every step).
+fn entity_number(entity: usize) -> u32 {
+    debug_assert!(u32::try_from(entity).is_ok(), "entity {entity}");
+    entity as u32
 }
 
 /// What one action did in the model: who did it, from when to when, and the reward.
@@ -345,8 +373,10 @@ impl TeamModel {
     ) -> Option<Outcome> {
         let before = self.objective();
         let (start, end, cost, travelled) = match *action {
-            PlanAction::Collect { entity, role } => self.collect(robot, entity, role, known)?,
-            PlanAction::Sweep { from, to } => self.sweep(robot, from, to)?,
+            PlanAction::Collect { entity, role } => {
+                self.collect(robot, entity as usize, role, known)?
+            }
+            PlanAction::Sweep { from, to } => self.sweep(robot, from as usize, to as usize)?,
             PlanAction::Switch { to } => {
                 let r = &mut self.robots[robot];
                 r.role = to;

@@ -87,7 +87,7 @@ impl TeamPlan {
             .iter()
             .flatten()
             .filter_map(|a| match *a {
-                PlanAction::Sweep { from, to } => Some((from, to)),
+                PlanAction::Sweep { from, to } => Some((from as usize, to as usize)),
                 _ => None,
             })
             .collect()
@@ -285,14 +285,11 @@ mod tests {
     }
 
     fn sweep(from: usize, to: usize) -> PlanAction {
-        PlanAction::Sweep { from, to }
+        PlanAction::sweep(from, to)
     }
 
     fn collect(entity: usize) -> PlanAction {
-        PlanAction::Collect {
-            entity,
-            role: Role::P2,
-        }
+        PlanAction::collect(entity, Role::P2)
     }
 
     /// Entities a (objects 10, 11), b (12), c (13) and d (14, 15), at known centres.

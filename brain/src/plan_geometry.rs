@@ -178,9 +178,9 @@ mod tests {
             // Any action, possible or not: both ways must refuse the same ones.
             for (kind, a, b) in picks {
                 let action = match kind {
-                    0 => PlanAction::Collect { entity: a % n, role: Role::P2 },
-                    1 => PlanAction::Collect { entity: a % n, role: Role::P1 },
-                    2 => PlanAction::Sweep { from: a % n, to: b % n },
+                    0 => PlanAction::collect(a % n, Role::P2),
+                    1 => PlanAction::collect(a % n, Role::P1),
+                    2 => PlanAction::sweep(a % n, b % n),
                     _ => PlanAction::Switch { to: [Role::P1, Role::S][a % 2] },
                 };
                 let a = with.apply_with(&geometry, &action);

@@ -108,14 +108,10 @@ fn region_model(team: &TeamModel, region: &[usize]) -> TeamModel {
 /// A region's action in the whole model's entity numbering.
 fn to_whole(action: PlanAction, region: &[usize]) -> PlanAction {
     match action {
-        PlanAction::Collect { entity, role } => PlanAction::Collect {
-            entity: region[entity],
-            role,
-        },
-        PlanAction::Sweep { from, to } => PlanAction::Sweep {
-            from: region[from],
-            to: region[to],
-        },
+        PlanAction::Collect { entity, role } => PlanAction::collect(region[entity as usize], role),
+        PlanAction::Sweep { from, to } => {
+            PlanAction::sweep(region[from as usize], region[to as usize])
+        }
         switch @ PlanAction::Switch { .. } => switch,
     }
 }

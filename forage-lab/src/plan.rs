@@ -29,12 +29,12 @@ struct Output {
 fn describe(action: &PlanAction, team: &TeamPlan) -> Value {
     match *action {
         PlanAction::Collect { entity, role } => json!({
-            "action": "collect", "entity": entity, "objects": team.object_ids[entity],
+            "action": "collect", "entity": entity, "objects": team.object_ids[entity as usize],
             "role": role.label(),
         }),
         PlanAction::Sweep { from, to } => json!({
             "action": "sweep", "from": from, "to": to,
-            "objects": team.object_ids[from], "onto": team.object_ids[to],
+            "objects": team.object_ids[from as usize], "onto": team.object_ids[to as usize],
         }),
         PlanAction::Switch { to } => json!({"action": "switch", "role": to.label()}),
     }

@@ -196,7 +196,7 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
     let switching: Vec<bool> = (0..roles.len()).map(switches).collect();
     let swept = swept_entities(model.entities.len(), best);
     let untouched_by_sweeps = |action: &PlanAction| match *action {
-        PlanAction::Collect { entity, .. } => !swept[entity],
+        PlanAction::Collect { entity, .. } => !swept[entity as usize],
         _ => false,
     };
     let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
@@ -247,7 +247,7 @@ fn swept_entities(entities: usize, best: &[PlanAction]) -> Vec<bool> {
     for action in best {
         if let PlanAction::Sweep { from, to } = *action {
             for e in [from, to] {
-                if let Some(s) = swept.get_mut(e) {
+                if let Some(s) = swept.get_mut(e as usize) {
                     *s = true;
                 }
             }
@@ -345,8 +345,8 @@ fn soonest_start(model: &TeamModel, robot: usize, candidates: &[PlanAction]) -> 
 /// wherever its robot is.
 fn starts_at(model: &TeamModel, task: &PlanAction) -> Option<geometry::Point> {
     match *task {
-        PlanAction::Collect { entity, .. } => Some(model.entities[entity].position),
-        PlanAction::Sweep { from, .. } => Some(model.entities[from].position),
+        PlanAction::Collect { entity, .. } => Some(model.entities[entity as usize].position),
+        PlanAction::Sweep { from, .. } => Some(model.entities[from as usize].position),
         PlanAction::Switch { .. } => None,
     }
 }
@@ -397,7 +397,7 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         tasks.iter().zip(next).any(|(list, &from)| {
             list[from..]
                 .iter()
-                .any(|a| matches!(*a, PlanAction::Sweep { to, .. } if to == entity))
+                .any(|a| matches!(*a, PlanAction::Sweep { to, .. } if to as usize == entity))
         })
     };
     loop {
@@ -408,7 +408,7 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         };
         let ready = |robot: usize| match as_done(robot) {
             None => false,
-            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, entity),
+            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, entity as usize),
             Some(_) => true,
         };
         let waiting: Vec<usize> = (0..tasks.len())
@@ -434,7 +434,7 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         };
         if m.apply_by(robot, &action).is_some() {
             if let PlanAction::Sweep { from, to } = action {
-                swept_onto[from] = Some(to);
+                swept_onto[from as usize] = Some(to as usize);
             }
         }
         next[robot] += 1;
@@ -447,11 +447,12 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
 /// A sweep empties its entity and never lands on an empty one, so a chain has no cycle.
 fn where_it_lies(swept_onto: &[Option<usize>], action: &PlanAction) -> PlanAction {
     match *action {
-        PlanAction::Collect { mut entity, role } => {
+        PlanAction::Collect { entity, role } => {
+            let mut entity = entity as usize;
             while let Some(&Some(onto)) = swept_onto.get(entity) {
                 entity = onto;
             }
-            PlanAction::Collect { entity, role }
+            PlanAction::collect(entity, role)
         }
         other => other,
     }

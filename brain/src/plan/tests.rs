@@ -319,10 +319,7 @@ fn a_flexible_robot_keeps_the_sweeps_it_made_before_switching() {
 
 /// A collect by a P2 robot.
 fn p2_collect(entity: usize) -> PlanAction {
-    PlanAction::Collect {
-        entity,
-        role: Role::P2,
-    }
+    PlanAction::collect(entity, Role::P2)
 }
 
 #[test]
@@ -335,7 +332,7 @@ fn a_collect_of_a_pile_swept_on_first_collects_it_where_it_now_lies() {
     );
     let (x, y) = (0, 1);
     let tasks = vec![
-        vec![PlanAction::Sweep { from: x, to: y }],
+        vec![PlanAction::sweep(x, y)],
         vec![p2_collect(x), p2_collect(y), p2_collect(y)],
     ];
     let end = worked_through(&m, &tasks);

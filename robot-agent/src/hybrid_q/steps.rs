@@ -93,6 +93,7 @@ pub(super) fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<
     match *action {
         PlanAction::Switch { to } => vec![Step::Then(Task::SwitchRole { role: to })],
         PlanAction::Collect { entity, role } => {
+            let entity = entity as usize;
             let (swept, origins): (Vec<usize>, Vec<[f32; 2]>) = team
                 .swept_into(entity)
                 .into_iter()
@@ -118,8 +119,8 @@ pub(super) fn expand(action: &PlanAction, team: &TeamPlan, start_s: f64) -> Vec<
             }]
         }
         PlanAction::Sweep { from, to } => vec![Step::Then(Task::sweep(
-            to_f32(team.entities[from].center),
-            to_f32(team.entities[to].center),
+            to_f32(team.entities[from as usize].center),
+            to_f32(team.entities[to as usize].center),
         ))],
     }
 }

@@ -103,6 +103,7 @@ fn collects_ahead(tasks: &[PlanAction], free: &[usize], count: impl Fn(usize) ->
     let mut ahead = 0;
     for task in tasks {
         if let PlanAction::Collect { entity, role } = *task {
+            let entity = entity as usize;
             let Some(here) = left.get_mut(entity).filter(|_| count(entity)) else {
                 continue;
             };
@@ -125,10 +126,7 @@ pub(super) mod tests {
     use rand_chacha::ChaCha8Rng;
 
     pub(in crate::hybrid_q) fn collect(entity: usize) -> PlanAction {
-        PlanAction::Collect {
-            entity,
-            role: Role::P2,
-        }
+        PlanAction::collect(entity, Role::P2)
     }
 
     /// P2 robots, one per list, and `objects` lone objects 0.3 m apart, one entity each;

@@ -109,10 +109,7 @@ impl SwitchToS {
         } else {
             Vec::new()
         };
-        tasks.extend((0..self.entities).map(|entity| PlanAction::Collect {
-            entity,
-            role: Role::P1,
-        }));
+        tasks.extend((0..self.entities).map(|entity| PlanAction::collect(entity, Role::P1)));
         let members = (0..self.entities).map(|id| vec![id]).collect();
         let mut lists = vec![tasks];
         lists.resize(1 + self.teammates, Vec::new());
@@ -190,10 +187,7 @@ fn relearns_after_nudging(object: usize, entities: usize, away: f32) -> bool {
     let mut members: Vec<Vec<usize>> = vec![vec![0, 1]];
     members.extend((2..objects.len()).map(|o| vec![o]));
     let collects = (0..entities)
-        .map(|entity| PlanAction::Collect {
-            entity,
-            role: Role::P2,
-        })
+        .map(|entity| PlanAction::collect(entity, Role::P2))
         .collect();
     let team = hand_made_plan(&before, members, vec![collects], vec![Role::P2]);
     let adopted = Adopted {
