@@ -142,8 +142,8 @@ impl ScaledModel {
 impl Environment for ScaledModel {
     type Key = StateKey;
     type Action = PlanAction;
-    fn write_key(&self, key: &mut StateKey) {
-        key.copy_from(&self.key);
+    fn key(&self) -> &StateKey {
+        &self.key
     }
     fn write_actions(&self, actions: &mut Vec<PlanAction>) {
         self.listing.write(&self.geometry, actions);

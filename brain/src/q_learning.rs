@@ -16,18 +16,19 @@ use rand_chacha::ChaCha8Rng;
 
 pub use crate::boltzmann::boltzmann;
 use crate::boltzmann::{self, sample, sample_uniform};
-use crate::q_table::Lookup;
 pub use crate::q_table::QTable;
+use crate::q_table::RowId;
 
 /// A learning environment: the internal model pseudo-actions run in.
 ///
-/// The key and the actions are written into buffers the learner keeps, so that a step
-/// allocates nothing.
+/// The actions are written into buffers the learner keeps, so that a step allocates
+/// nothing; the key is read where the environment keeps it, and copied only into the
+/// table, for a state met for the first time.
 pub trait Environment: Clone {
-    type Key: Clone + Eq + Hash + Default;
+    type Key: Clone + Eq + Hash;
     type Action: Copy + Eq;
-    /// Writes the current state's key into `key`.
-    fn write_key(&self, key: &mut Self::Key);
+    /// The current state's key.
+    fn key(&self) -> &Self::Key;
     /// Writes the actions possible now into `actions` (cleared first): distinct, in a
     /// fixed order (ties between them go to the first).
     fn write_actions(&self, actions: &mut Vec<Self::Action>);
@@ -152,10 +153,8 @@ const RESERVED_UPDATES: usize = 1 << 16;
 const RATES: usize = 64;
 
 /// The buffers one learning run reuses from step to step.
-struct Scratch<K, A> {
-    key: K,
+struct Scratch<A> {
     actions: Vec<A>,
-    next_key: K,
     next_actions: Vec<A>,
     values: Vec<f64>,
     weights: Vec<f64>,
@@ -166,12 +165,10 @@ struct Scratch<K, A> {
     rates: Vec<f64>,
 }
 
-impl<K: Default, A> Scratch<K, A> {
+impl<A> Scratch<A> {
     fn new(alpha: LearningRate) -> Self {
         Self {
-            key: K::default(),
             actions: Vec::new(),
-            next_key: K::default(),
             next_actions: Vec::new(),
             values: Vec::new(),
             weights: Vec::new(),
@@ -233,33 +230,26 @@ pub fn learn<E: Environment>(
     best
 }
 
-/// The state's key into `key`, and its row. Its actions are listed only when they are
-/// needed: for a state with a row (its values and V(s)), not for one without.
-fn find<E: Environment>(env: &E, table: &QTable<E::Key, E::Action>, key: &mut E::Key) -> Lookup {
-    env.write_key(key);
-    table.lookup(key)
-}
-
-/// The action the learner takes in the current state (Boltzmann over its values, or
-/// uniform in a state without a row), and its position in the state's list; None if the
-/// state offers none. A state without a row is not listed; one with a row is, unless
-/// `listed` says `s.actions` holds its list already.
+/// The action the learner takes in the current state, whose row is `row` (Boltzmann over
+/// its values, or uniform in a state never updated), and its position in the state's
+/// list; None if the state offers none. A state never updated is not listed; an updated
+/// one is, unless `listed` says `s.actions` holds its list already.
 fn choose<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
-    (row, listed): (Lookup, bool),
+    (row, listed): (RowId, bool),
     tau: f64,
     rng: &mut ChaCha8Rng,
-    s: &mut Scratch<E::Key, E::Action>,
+    s: &mut Scratch<E::Action>,
 ) -> Option<(usize, E::Action)> {
-    let Some(row) = row.row() else {
+    if !table.is_updated(row) {
         let n = env.count_actions(&mut s.actions);
         if n == 0 {
             return None;
         }
         let chosen = sample_uniform(n, rng);
         return Some((chosen, env.nth_action(chosen, &s.actions)));
-    };
+    }
     if !listed {
         env.write_actions(&mut s.actions);
     }
@@ -272,21 +262,19 @@ fn choose<E: Environment>(
     Some((chosen, s.actions[chosen]))
 }
 
-/// V(s') of the state `next` found (eq. 2), and whether `next_actions` now holds its
-/// list: 0 for a state without a row, which is not listed.
+/// V(s') of the state `next`, whose row is `next` (eq. 2), and whether `next_actions` now
+/// holds its list: 0 for a state never updated, which is not listed.
 fn value_of_next<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
-    next: Lookup,
+    next: RowId,
     next_actions: &mut Vec<E::Action>,
 ) -> (f64, bool) {
-    match next.row() {
-        None => (0.0, false),
-        Some(row) => {
-            env.write_actions(next_actions);
-            (table.value_of(Some(row), next_actions), true)
-        }
+    if !table.is_updated(next) {
+        return (0.0, false);
     }
+    env.write_actions(next_actions);
+    (table.value_of(Some(next), next_actions), true)
 }
 
 /// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
@@ -297,21 +285,21 @@ fn episode<E: Environment>(
     table: &mut QTable<E::Key, E::Action>,
     tau: f64,
     rng: &mut ChaCha8Rng,
-    scratch: &mut Scratch<E::Key, E::Action>,
+    scratch: &mut Scratch<E::Action>,
 ) -> f64 {
     let mut total = 0.0;
     let s = scratch;
     s.taken.clear();
-    let mut row = find(env, table, &mut s.key);
+    let mut row = table.row_of(env.key());
     let mut listed = false;
     while !env.is_terminal() && s.taken.len() < config.max_steps {
         let Some((chosen, action)) = choose(env, table, (row, listed), tau, rng, s) else {
             break;
         };
         let reward = env.step(action);
-        let mut next_row = match env.is_terminal() {
+        let next_row = match env.is_terminal() {
             true => None,
-            false => Some(find(env, table, &mut s.next_key)),
+            false => Some(table.row_of(env.key())),
         };
         let (next, next_listed) = match next_row {
             Some(next) => value_of_next(env, table, next, &mut s.next_actions),
@@ -319,18 +307,14 @@ fn episode<E: Environment>(
         };
         let target = reward + config.gamma * next;
         let alpha = |n| s.alpha(config.alpha, n);
-        let updated = table.update(&s.key, row, (action, chosen), target, alpha);
-        if let Some(next) = next_row.filter(|next| next.row().is_none()) {
-            if s.next_key == s.key {
-                next_row = Some(next.with_row(updated)); // back in the state just given a row
-            }
-        }
+        // A step back into the same state finds the row it updates here: its next turn
+        // sees the update.
+        table.update(row, (action, chosen), target, alpha);
         s.taken.push(action);
         total += reward;
         let Some(next_row) = next_row else {
             break; // the end
         };
-        std::mem::swap(&mut s.key, &mut s.next_key);
         std::mem::swap(&mut s.actions, &mut s.next_actions);
         row = next_row;
         listed = next_listed;
@@ -356,8 +340,8 @@ mod tests {
     impl Environment for Corridor {
         type Key = u32;
         type Action = u8;
-        fn write_key(&self, key: &mut u32) {
-            *key = self.at;
+        fn key(&self) -> &u32 {
+            &self.at
         }
         fn write_actions(&self, actions: &mut Vec<u8>) {
             actions.clear();
@@ -441,7 +425,9 @@ mod tests {
     impl Environment for Counting {
         type Key = ();
         type Action = ();
-        fn write_key(&self, _: &mut ()) {}
+        fn key(&self) -> &() {
+            &()
+        }
         fn write_actions(&self, actions: &mut Vec<()>) {
             actions.clear();
             actions.push(());

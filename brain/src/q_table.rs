@@ -6,9 +6,14 @@
 //! state offers (up to 45 on the default field, more at scale), and a state first met
 //! costs nothing until it is updated. The entries of every row live in one arena, each
 //! row a chain through it, so that a new pair costs no allocation of its own. A hash
-//! index (Fx: a planning model is not an adversary) finds the rows by key. A key is
-//! hashed once: its [`Lookup`] carries the hash to the insertion that may follow, and the
-//! index keeps it, so that growing hashes no key again.
+//! index (Fx: a planning model is not an adversary) finds the rows by key, and keeps each
+//! key's hash, so that growing hashes no key again.
+//!
+//! The learner asks for a state's row as it enters the state ([`QTable::row_of`]): a
+//! state met for the first time gets its row then, empty, in the same probe of the index
+//! that found none, and its key is copied once, into the table. A row that holds no
+//! entry is a state never updated, like a state without a row: Q = 0 everywhere, and it
+//! does not count among the table's states.
 //!
 //! An entry names its action, so a row learned over one model serves a warm start over
 //! another (relearning): each action the state still offers keeps its value, and one it
@@ -48,32 +53,9 @@ impl<A: Copy + Eq> Entry<A> {
     }
 }
 
-/// A row of the table, as [`QTable::row`] returns it.
+/// A row of the table, as [`QTable::row_of`] and [`QTable::row`] return it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RowId(u32);
-
-/// A state's row, if it has one, and its key's hash, as [`QTable::lookup`] found them:
-/// what [`QTable::update`] needs to make the row without hashing the key again.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Lookup {
-    row: Option<RowId>,
-    hash: u64,
-}
-
-impl Lookup {
-    pub fn row(&self) -> Option<RowId> {
-        self.row
-    }
-
-    /// This lookup, once its state has `row` (the learner came back to the state whose
-    /// row it just made).
-    pub fn with_row(self, row: RowId) -> Lookup {
-        Lookup {
-            row: Some(row),
-            ..self
-        }
-    }
-}
 
 /// A Q table, kept between plans so that relearning can warm-start.
 pub struct QTable<K, A> {
@@ -82,6 +64,8 @@ pub struct QTable<K, A> {
     /// The first entry of each row, or [`END`].
     heads: Vec<u32>,
     entries: Vec<Entry<A>>,
+    /// The rows that hold an entry: the states updated at least once.
+    updated: usize,
 }
 
 impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
@@ -90,6 +74,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
             index: HashTable::new(),
             heads: Vec::new(),
             entries: Vec::new(),
+            updated: 0,
         }
     }
 }
@@ -113,7 +98,7 @@ impl<'t, A> Iterator for Chain<'t, A> {
 impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// The states updated at least once.
     pub fn states(&self) -> usize {
-        self.index.len()
+        self.updated
     }
 
     /// The (state, action) pairs updated at least once: the table's size.
@@ -127,6 +112,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         self.index.clear();
         self.heads.clear();
         self.entries.clear();
+        self.updated = 0;
     }
 
     /// Room for `updates` more updates: as many new pairs at most, and as many new rows.
@@ -142,17 +128,34 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
 
     /// The row of state `key`, if it was ever updated.
     pub fn row(&self, key: &K) -> Option<RowId> {
-        self.lookup(key).row
+        let hash = FxBuildHasher.hash_one(key);
+        let found = self.index.find(hash, |(k, _, _)| k == key);
+        found
+            .map(|&(_, _, row)| row)
+            .filter(|&row| self.is_updated(row))
     }
 
-    /// The row of state `key`, if it was ever updated, and the key's hash.
-    pub fn lookup(&self, key: &K) -> Lookup {
+    /// The row of state `key`, made (empty) if the state has none: what the learner asks
+    /// as it enters a state.
+    pub fn row_of(&mut self, key: &K) -> RowId {
         let hash = FxBuildHasher.hash_one(key);
-        let row = self.index.find(hash, |(k, _, _)| k == key);
-        Lookup {
-            row: row.map(|&(_, _, row)| row),
-            hash,
+        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
+        let next = RowId(arena_index(self.heads.len()));
+        let entry = self.index.entry(hash, |(k, _, _)| k == key, rehash);
+        match entry {
+            hashbrown::hash_table::Entry::Occupied(row) => row.get().2,
+            hashbrown::hash_table::Entry::Vacant(vacant) => {
+                vacant.insert((key.clone(), hash, next));
+                self.heads.push(END);
+                next
+            }
         }
+    }
+
+    /// Whether `row` holds an entry: its state was updated at least once.
+    #[inline]
+    pub fn is_updated(&self, row: RowId) -> bool {
+        self.heads[row.0 as usize] != END
     }
 
     fn chain(&self, row: RowId) -> Chain<'_, A> {
@@ -179,7 +182,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// V(s) = max over `actions` of Q(s, a) (eq. 2): 0 for a state never updated, −∞ for
     /// an updated state offered no action.
     pub fn value_of(&self, row: Option<RowId>, actions: &[A]) -> f64 {
-        let Some(row) = row else {
+        let Some(row) = row.filter(|&row| self.is_updated(row)) else {
             return 0.0;
         };
         let mut offered = 0;
@@ -197,20 +200,15 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     }
 
     /// Updates Q(s, `action`) towards `target` at the learning rate `alpha(n)` of its
-    /// n-th visit (eq. 1); `chosen` is the action's position in the state's action list.
-    /// `at` is `key`'s [`QTable::lookup`]; if the key was given a row since, pass
-    /// [`Lookup::with_row`] (a lookup without a row makes one, even for a key that has one
-    /// by now). Returns the state's row.
+    /// n-th visit (eq. 1), in the state's row `row` ([`QTable::row_of`]); `chosen` is the
+    /// action's position in the state's action list.
     pub fn update(
         &mut self,
-        key: &K,
-        at: Lookup,
+        row: RowId,
         (action, chosen): (A, usize),
         target: f64,
         alpha: impl FnOnce(u32) -> f64,
-    ) -> RowId {
-        debug_assert_eq!(at.hash, FxBuildHasher.hash_one(key), "another key's lookup");
-        let row = at.row.unwrap_or_else(|| self.insert(key, at.hash));
+    ) {
         let found = self.chain(row).find(|(_, e)| e.action == action);
         let at = match found.map(|(at, _)| at) {
             Some(at) => {
@@ -223,16 +221,6 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         entry.visits += 1;
         let alpha = alpha(entry.visits);
         entry.q = (1.0 - alpha) * entry.q + alpha * target;
-        row
-    }
-
-    fn insert(&mut self, key: &K, hash: u64) -> RowId {
-        let row = RowId(arena_index(self.heads.len()));
-        self.heads.push(END);
-        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
-        self.index
-            .insert_unique(hash, (key.clone(), hash, row), rehash);
-        row
     }
 
     /// A new entry (Q = 0, no visit) for `action`, at `slot` of its state's action
@@ -240,6 +228,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     fn push(&mut self, row: RowId, action: A, slot: usize) -> usize {
         let at = self.entries.len();
         let head = &mut self.heads[row.0 as usize];
+        self.updated += usize::from(*head == END);
         self.entries.push(Entry {
             action,
             q: 0.0,
@@ -280,8 +269,8 @@ mod tests {
 
     /// One update of (`key`, `offered[chosen]`) towards `target` at α = 1.
     fn learn(table: &mut QTable<u8, char>, key: u8, offered: &[char], chosen: usize, target: f64) {
-        let at = table.lookup(&key);
-        table.update(&key, at, (offered[chosen], chosen), target, |_| 1.0);
+        let row = table.row_of(&key);
+        table.update(row, (offered[chosen], chosen), target, |_| 1.0);
     }
 
     #[test]
@@ -289,7 +278,15 @@ mod tests {
         let mut table: QTable<u8, char> = QTable::default();
         assert_eq!(table.values(&0, &['a', 'b']), vec![0.0, 0.0]);
         assert_eq!(table.value_of(None, &['a', 'b']), 0.0);
-        let id = table.update(&0, table.lookup(&0), ('b', 1), -4.0, |_| 0.5);
+        let id = table.row_of(&0);
+        assert_eq!(
+            table.row(&0),
+            None,
+            "a row of no entry is a state never updated"
+        );
+        assert_eq!(table.value_of(Some(id), &[]), 0.0);
+        assert_eq!(table.states(), 0);
+        table.update(id, ('b', 1), -4.0, |_| 0.5);
         assert_eq!(table.values(&0, &['a', 'b']), vec![0.0, -2.0]);
         assert_eq!(table.value_of(Some(id), &['a', 'b']), 0.0, "a is still 0");
         assert_eq!(table.value_of(Some(id), &['b']), -2.0);
@@ -303,8 +300,8 @@ mod tests {
         let offered: Vec<u16> = (0..40).collect();
         for key in 0..100 {
             for chosen in [3, 7, 3] {
-                let at = table.lookup(&key);
-                table.update(&key, at, (offered[chosen], chosen), 1.0, |_| 1.0);
+                let row = table.row_of(&key);
+                table.update(row, (offered[chosen], chosen), 1.0, |_| 1.0);
             }
         }
         assert_eq!(table.states(), 100);
@@ -345,8 +342,8 @@ mod tests {
         let mut table: QTable<u8, char> = QTable::default();
         let mut seen = Vec::new();
         for chosen in [0, 0, 1, 0] {
-            let at = table.lookup(&0);
-            table.update(&0, at, (['a', 'b'][chosen], chosen), 0.0, |n| {
+            let row = table.row_of(&0);
+            table.update(row, (['a', 'b'][chosen], chosen), 0.0, |n| {
                 seen.push(n);
                 1.0
             });
