@@ -17,6 +17,11 @@ pub fn boltzmann(values: &[f64], tau: f64) -> Vec<f64> {
 /// sum. Unseen pairs (Q = 0, most of a young table) share one exponential.
 pub(crate) fn weights(values: &[f64], tau: f64, weights: &mut Vec<f64>) -> f64 {
     let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    weights_under(values, max, tau, weights)
+}
+
+/// [`weights`] for values whose largest, `max`, is known (the learner found it as V(s)).
+pub(crate) fn weights_under(values: &[f64], max: f64, tau: f64, weights: &mut Vec<f64>) -> f64 {
     // Rewards are costs, so an unseen pair is most often the best: e⁰ is exactly 1 (for
     // any τ > 0; a τ of 0 or NaN keeps the NaN it always gave).
     let unseen = match max == 0.0 && tau > 0.0 {

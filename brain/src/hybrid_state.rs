@@ -69,6 +69,7 @@ impl Default for StateKey {
 /// A word at a time inline, without a branch on the words (the derived equality calls
 /// `bcmp` on them).
 impl PartialEq for StateKey {
+    #[inline]
     fn eq(&self, other: &Self) -> bool {
         match (&self.0, &other.0) {
             (Bytes::Inline { len, words }, Bytes::Inline { len: l, words: w }) => {
@@ -86,6 +87,7 @@ impl Eq for StateKey {}
 /// A word at a time inline, as a byte string on the heap. Equal keys hash alike: the
 /// same variant (a key that fits is inline), and inline the same length and words.
 impl Hash for StateKey {
+    #[inline]
     fn hash<H: Hasher>(&self, state: &mut H) {
         match &self.0 {
             Bytes::Inline { len, words } => {
@@ -117,6 +119,7 @@ impl StateKey {
     }
 
     /// How many bytes the key has.
+    #[inline]
     pub fn len(&self) -> usize {
         match &self.0 {
             Bytes::Inline { len, .. } => *len as usize,
@@ -141,6 +144,7 @@ impl StateKey {
     }
 
     /// Byte `at` (below the length) becomes `value`.
+    #[inline]
     fn set(&mut self, at: usize, value: u8) {
         match &mut self.0 {
             Bytes::Inline { len, words } => {
@@ -173,11 +177,13 @@ impl StateKey {
 
     /// Entity `entity`'s byte, for its count now `count` (the learner's model keeps its
     /// key up to date a step at a time, rather than rewriting every entity's).
+    #[inline]
     pub fn set_count(&mut self, entity: usize, count: u32) {
         self.set(entity, byte(count));
     }
 
     /// The role counts' bytes, for counts now `roles`.
+    #[inline]
     pub fn set_roles(&mut self, roles: [u32; 3]) {
         let entities = self.len() - roles.len();
         for (at, count) in roles.into_iter().enumerate() {

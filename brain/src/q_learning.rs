@@ -156,7 +156,9 @@ const RATES: usize = 64;
 struct Scratch<A> {
     actions: Vec<A>,
     next_actions: Vec<A>,
+    /// Q(s, a) of the current state's actions, and of the next state's.
     values: Vec<f64>,
+    next_values: Vec<f64>,
     weights: Vec<f64>,
     /// The episode's actions so far: one buffer for every episode, copied out only when
     /// an episode is the best so far.
@@ -171,6 +173,7 @@ impl<A> Scratch<A> {
             actions: Vec::new(),
             next_actions: Vec::new(),
             values: Vec::new(),
+            next_values: Vec::new(),
             weights: Vec::new(),
             taken: Vec::new(),
             rates: (1..=RATES as u32).map(|n| alpha.at(n)).collect(),
@@ -230,19 +233,29 @@ pub fn learn<E: Environment>(
     best
 }
 
-/// The action the learner takes in the current state, whose row is `row` (Boltzmann over
-/// its values, or uniform in a state never updated), and its position in the state's
-/// list; None if the state offers none. A state never updated is not listed; an updated
-/// one is, unless `listed` says `s.actions` holds its list already.
+/// What the learner knows of the state it is in: its row, and whether `s.actions` holds
+/// its list and `s.values` its values already (found as V(s') a step before).
+#[derive(Clone, Copy)]
+struct Here {
+    row: RowId,
+    listed: bool,
+    /// The largest of the values, if they are known.
+    valued: Option<f64>,
+}
+
+/// The action the learner takes in the current state (Boltzmann over its values, or
+/// uniform in a state never updated), and its position in the state's list; None if the
+/// state offers none. A state never updated is not listed; an updated one is, unless
+/// `here` says it was, and so are its values.
 fn choose<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
-    (row, listed): (RowId, bool),
+    here: Here,
     tau: f64,
     rng: &mut ChaCha8Rng,
     s: &mut Scratch<E::Action>,
 ) -> Option<(usize, E::Action)> {
-    if !table.is_updated(row) {
+    if !table.is_updated(here.row) {
         let n = env.count_actions(&mut s.actions);
         if n == 0 {
             return None;
@@ -250,31 +263,43 @@ fn choose<E: Environment>(
         let chosen = sample_uniform(n, rng);
         return Some((chosen, env.nth_action(chosen, &s.actions)));
     }
-    if !listed {
+    if !here.listed {
         env.write_actions(&mut s.actions);
     }
     if s.actions.is_empty() {
         return None;
     }
-    table.values_of(Some(row), &s.actions, &mut s.values);
-    let weight = boltzmann::weights(&s.values, tau, &mut s.weights);
+    let largest = here.valued.unwrap_or_else(|| {
+        table.values_of(Some(here.row), &s.actions, &mut s.values);
+        largest(&s.values)
+    });
+    let weight = boltzmann::weights_under(&s.values, largest, tau, &mut s.weights);
     let chosen = sample(&s.weights, weight, rng);
     Some((chosen, s.actions[chosen]))
 }
 
-/// V(s') of the state `next`, whose row is `next` (eq. 2), and whether `next_actions` now
-/// holds its list: 0 for a state never updated, which is not listed.
+/// V(s') of the next state, whose row is `next` (eq. 2), and whether `s.next_actions` and
+/// `s.next_values` now hold its list and its values: 0 for a state never updated, which
+/// is not listed. The largest of its values is [`QTable::value_of`] (a property test
+/// checks), and Boltzmann needs the values when the learner moves on into the state.
 fn value_of_next<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
     next: RowId,
-    next_actions: &mut Vec<E::Action>,
+    s: &mut Scratch<E::Action>,
 ) -> (f64, bool) {
     if !table.is_updated(next) {
         return (0.0, false);
     }
-    env.write_actions(next_actions);
-    (table.value_of(Some(next), next_actions), true)
+    env.write_actions(&mut s.next_actions);
+    table.values_of(Some(next), &s.next_actions, &mut s.next_values);
+    (largest(&s.next_values), true)
+}
+
+/// The largest of `values` (−∞ for none): V(s) over a state's values, Q = 0 for each
+/// action never updated.
+fn largest(values: &[f64]) -> f64 {
+    values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
@@ -290,10 +315,13 @@ fn episode<E: Environment>(
     let mut total = 0.0;
     let s = scratch;
     s.taken.clear();
-    let mut row = table.row_of(env.key());
-    let mut listed = false;
+    let mut here = Here {
+        row: table.row_of(env.key()),
+        listed: false,
+        valued: None,
+    };
     while !env.is_terminal() && s.taken.len() < config.max_steps {
-        let Some((chosen, action)) = choose(env, table, (row, listed), tau, rng, s) else {
+        let Some((chosen, action)) = choose(env, table, here, tau, rng, s) else {
             break;
         };
         let reward = env.step(action);
@@ -302,22 +330,26 @@ fn episode<E: Environment>(
             false => Some(table.row_of(env.key())),
         };
         let (next, next_listed) = match next_row {
-            Some(next) => value_of_next(env, table, next, &mut s.next_actions),
+            Some(next) => value_of_next(env, table, next, s),
             None => (0.0, false),
         };
         let target = reward + config.gamma * next;
         let alpha = |n| s.alpha(config.alpha, n);
         // A step back into the same state finds the row it updates here: its next turn
-        // sees the update.
-        table.update(row, (action, chosen), target, alpha);
+        // sees the update, in values read again.
+        table.update(here.row, (action, chosen), target, alpha);
         s.taken.push(action);
         total += reward;
         let Some(next_row) = next_row else {
             break; // the end
         };
         std::mem::swap(&mut s.actions, &mut s.next_actions);
-        row = next_row;
-        listed = next_listed;
+        std::mem::swap(&mut s.values, &mut s.next_values);
+        here = Here {
+            row: next_row,
+            listed: next_listed,
+            valued: (next_listed && next_row != here.row).then_some(next),
+        };
     }
     if !env.is_terminal() {
         total = f64::NEG_INFINITY; // cut off: not a plan
@@ -328,6 +360,33 @@ fn episode<E: Environment>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// V(s') as the learner finds it, the largest of the state's values, is eq. 2 as
+        /// the table defines it, whatever the table holds and the state offers.
+        #[test]
+        fn the_largest_value_is_the_tables_v(
+            updates in proptest::collection::vec((0u8..4, 0u8..12, -3.0f64..3.0), 1..60),
+            offered in proptest::collection::vec(0u8..12, 0..12),
+        ) {
+            let mut table: QTable<u8, u8> = QTable::default();
+            for (key, action, target) in updates {
+                let row = table.row_of(&key);
+                table.update(row, (action, usize::from(action)), target, |_| 0.5);
+            }
+            let mut offered = offered;
+            offered.sort_unstable();
+            offered.dedup();
+            let mut values = Vec::new();
+            for key in 0..4 {
+                let Some(row) = table.row(&key) else {
+                    continue;
+                };
+                table.values_of(Some(row), &offered, &mut values);
+                proptest::prop_assert_eq!(largest(&values), table.value_of(Some(row), &offered));
+            }
+        }
+    }
 
     /// A corridor of `length` cells: "step" moves one cell for −1, "leap" jumps to the end
     /// for −(length + 2). The optimum is to step all the way: return −length.

@@ -43,7 +43,8 @@ struct Entry<A> {
 
 impl<A: Copy + Eq> Entry<A> {
     /// The position of this entry's action in `actions`, if the state offers it.
-    #[inline]
+    /// Inlined into every walk of a row, which calls it for each of the row's entries.
+    #[inline(always)]
     fn position_in(&self, actions: &[A]) -> Option<usize> {
         let slot = self.slot as usize;
         if actions.get(slot) == Some(&self.action) {
@@ -256,6 +257,7 @@ fn slot_of(position: usize) -> u32 {
 
 /// An arena position as a chain link. A table holds at most one entry per learning step,
 /// far below 2³² − 1 under any budget the brain accepts.
+#[inline]
 fn arena_index(at: usize) -> u32 {
     u32::try_from(at)
         .ok()
