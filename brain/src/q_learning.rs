@@ -269,10 +269,9 @@ fn choose<E: Environment>(
     if s.actions.is_empty() {
         return None;
     }
-    let largest = here.valued.unwrap_or_else(|| {
-        table.values_of(Some(here.row), &s.actions, &mut s.values);
-        largest(&s.values)
-    });
+    let largest = here
+        .valued
+        .unwrap_or_else(|| table.values_and_largest(here.row, &s.actions, &mut s.values));
     let weight = boltzmann::weights_under(&s.values, largest, tau, &mut s.weights);
     let chosen = sample(&s.weights, weight, rng);
     Some((chosen, s.actions[chosen]))
@@ -280,8 +279,8 @@ fn choose<E: Environment>(
 
 /// V(s') of the next state, whose row is `next` (eq. 2), and whether `s.next_actions` and
 /// `s.next_values` now hold its list and its values: 0 for a state never updated, which
-/// is not listed. The largest of its values is [`QTable::value_of`] (a property test
-/// checks), and Boltzmann needs the values when the learner moves on into the state.
+/// is not listed. Boltzmann needs the values, and their largest, when the learner moves
+/// on into the state.
 fn value_of_next<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
@@ -292,14 +291,8 @@ fn value_of_next<E: Environment>(
         return (0.0, false);
     }
     env.write_actions(&mut s.next_actions);
-    table.values_of(Some(next), &s.next_actions, &mut s.next_values);
-    (largest(&s.next_values), true)
-}
-
-/// The largest of `values` (−∞ for none): V(s) over a state's values, Q = 0 for each
-/// action never updated.
-fn largest(values: &[f64]) -> f64 {
-    values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    let largest = table.values_and_largest(next, &s.next_actions, &mut s.next_values);
+    (largest, true)
 }
 
 /// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
@@ -360,33 +353,6 @@ fn episode<E: Environment>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    proptest::proptest! {
-        /// V(s') as the learner finds it, the largest of the state's values, is eq. 2 as
-        /// the table defines it, whatever the table holds and the state offers.
-        #[test]
-        fn the_largest_value_is_the_tables_v(
-            updates in proptest::collection::vec((0u8..4, 0u8..12, -3.0f64..3.0), 1..60),
-            offered in proptest::collection::vec(0u8..12, 0..12),
-        ) {
-            let mut table: QTable<u8, u8> = QTable::default();
-            for (key, action, target) in updates {
-                let row = table.row_of(&key);
-                table.update(row, (action, usize::from(action)), target, |_| 0.5);
-            }
-            let mut offered = offered;
-            offered.sort_unstable();
-            offered.dedup();
-            let mut values = Vec::new();
-            for key in 0..4 {
-                let Some(row) = table.row(&key) else {
-                    continue;
-                };
-                table.values_of(Some(row), &offered, &mut values);
-                proptest::prop_assert_eq!(largest(&values), table.value_of(Some(row), &offered));
-            }
-        }
-    }
 
     /// A corridor of `length` cells: "step" moves one cell for −1, "leap" jumps to the end
     /// for −(length + 2). The optimum is to step all the way: return −length.

@@ -180,6 +180,26 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         }
     }
 
+    /// [`QTable::values_of`] of an updated row, and the largest of the values: V(s),
+    /// what [`QTable::value_of`] gives, found as the values are (a property test checks).
+    pub fn values_and_largest(&self, row: RowId, actions: &[A], values: &mut Vec<f64>) -> f64 {
+        values.clear();
+        values.resize(actions.len(), 0.0);
+        let mut offered = 0;
+        let mut largest = f64::NEG_INFINITY;
+        for (_, entry) in self.chain(row) {
+            if let Some(at) = entry.position_in(actions) {
+                values[at] = entry.q;
+                offered += 1;
+                largest = largest.max(entry.q);
+            }
+        }
+        if offered < actions.len() {
+            largest = largest.max(0.0); // an action never updated: Q = 0
+        }
+        largest
+    }
+
     /// V(s) = max over `actions` of Q(s, a) (eq. 2): 0 for a state never updated, −∞ for
     /// an updated state offered no action.
     pub fn value_of(&self, row: Option<RowId>, actions: &[A]) -> f64 {
@@ -268,6 +288,37 @@ fn arena_index(at: usize) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// The values and their largest, as the learner reads them in one walk of a row,
+        /// are the values and eq. 2's V(s), whatever the table holds and the state offers.
+        #[test]
+        fn the_values_largest_is_v(
+            updates in proptest::collection::vec((0u8..4, 0u8..12, -3.0f64..3.0), 1..60),
+            offered in proptest::collection::vec(0u8..12, 0..12),
+        ) {
+            let mut table: QTable<u8, u8> = QTable::default();
+            for (key, action, target) in updates {
+                let row = table.row_of(&key);
+                table.update(row, (action, usize::from(action)), target, |_| 0.5);
+            }
+            let mut offered = offered;
+            offered.sort_unstable();
+            offered.dedup();
+            let (mut values, mut read) = (Vec::new(), Vec::new());
+            for key in 0..4 {
+                let Some(row) = table.row(&key) else {
+                    continue;
+                };
+                let largest = table.values_and_largest(row, &offered, &mut read);
+                table.values_of(Some(row), &offered, &mut values);
+                proptest::prop_assert_eq!(&read, &values);
+                proptest::prop_assert_eq!(largest, table.value_of(Some(row), &offered));
+                let fold = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                proptest::prop_assert_eq!(largest, fold, "what Boltzmann took as the largest");
+            }
+        }
+    }
 
     /// One update of (`key`, `offered[chosen]`) towards `target` at α = 1.
     fn learn(table: &mut QTable<u8, char>, key: u8, offered: &[char], chosen: usize, target: f64) {
