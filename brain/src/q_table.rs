@@ -5,9 +5,12 @@
 //! pair a step, so the table grows by at most one entry a step, however many actions a
 //! state offers (up to 45 on the default field, more at scale), and a state first met
 //! costs nothing until it is updated. The entries of every row live in one arena, each
-//! row a chain through it, so that a new pair costs no allocation of its own. A hash
-//! index (Fx: a planning model is not an adversary) finds the rows by key, and keeps each
-//! key's hash, so that growing hashes no key again.
+//! row a chain through it, so that a new pair costs no allocation of its own. The rows'
+//! keys, with their hashes, are kept in the order the rows were made, and a hash index of
+//! row numbers (Fx: a planning model is not an adversary) finds them: a new row writes
+//! four bytes into the index and its key at the end of a list, rather than the key into a
+//! slot of an index a hundred times larger, whose every new slot is a cache miss
+//! (docs/PERFORMANCE.md, "The learner's fifth pass"). Growing hashes no key again.
 //!
 //! The learner asks for a state's row as it enters the state ([`QTable::row_of`]): a
 //! state met for the first time gets its row then, empty, in the same probe of the index
@@ -60,8 +63,10 @@ pub struct RowId(u32);
 
 /// A Q table, kept between plans so that relearning can warm-start.
 pub struct QTable<K, A> {
-    /// Each row's key, its hash and the row.
-    index: HashTable<(K, u64, RowId)>,
+    /// The rows, by their keys' hashes.
+    index: HashTable<RowId>,
+    /// Each row's key and its hash, by row.
+    keys: Vec<(K, u64)>,
     /// The first entry of each row, or [`END`].
     heads: Vec<u32>,
     entries: Vec<Entry<A>>,
@@ -73,6 +78,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
     fn default() -> Self {
         Self {
             index: HashTable::new(),
+            keys: Vec::new(),
             heads: Vec::new(),
             entries: Vec::new(),
             updated: 0,
@@ -111,6 +117,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// learns its regions one after another in one table).
     pub fn clear(&mut self) {
         self.index.clear();
+        self.keys.clear();
         self.heads.clear();
         self.entries.clear();
         self.updated = 0;
@@ -121,8 +128,9 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// (and its index rehashed as often), which cost the learner a third of its time on
     /// the default scenario (docs/PERFORMANCE.md, "The learner's third pass").
     pub fn reserve(&mut self, updates: usize) {
-        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
-        self.index.reserve(updates, rehash);
+        let keys = &self.keys;
+        self.index.reserve(updates, |row| keys[row.0 as usize].1);
+        self.keys.reserve(updates);
         self.heads.reserve(updates);
         self.entries.reserve(updates);
     }
@@ -130,23 +138,23 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// The row of state `key`, if it was ever updated.
     pub fn row(&self, key: &K) -> Option<RowId> {
         let hash = FxBuildHasher.hash_one(key);
-        let found = self.index.find(hash, |(k, _, _)| k == key);
-        found
-            .map(|&(_, _, row)| row)
-            .filter(|&row| self.is_updated(row))
+        let found = self.index.find(hash, |row| self.keys[row.0 as usize].0 == *key);
+        found.copied().filter(|&row| self.is_updated(row))
     }
 
     /// The row of state `key`, made (empty) if the state has none: what the learner asks
     /// as it enters a state.
     pub fn row_of(&mut self, key: &K) -> RowId {
         let hash = FxBuildHasher.hash_one(key);
-        let rehash = |&(_, hash, _): &(K, u64, RowId)| hash;
+        let keys = &self.keys;
         let next = RowId(arena_index(self.heads.len()));
-        let entry = self.index.entry(hash, |(k, _, _)| k == key, rehash);
+        let same = |row: &RowId| keys[row.0 as usize].0 == *key;
+        let entry = self.index.entry(hash, same, |row| keys[row.0 as usize].1);
         match entry {
-            hashbrown::hash_table::Entry::Occupied(row) => row.get().2,
+            hashbrown::hash_table::Entry::Occupied(row) => *row.get(),
             hashbrown::hash_table::Entry::Vacant(vacant) => {
-                vacant.insert((key.clone(), hash, next));
+                vacant.insert(next);
+                self.keys.push((key.clone(), hash));
                 self.heads.push(END);
                 next
             }
