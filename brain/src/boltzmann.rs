@@ -29,14 +29,18 @@ pub(crate) fn weights_under(values: &[f64], max: f64, tau: f64, weights: &mut Ve
         false => ((0.0 - max) / tau).exp(),
     };
     weights.clear();
+    // Summed as they are made, in order: the sum of the list, without reading it again.
+    let mut total = 0.0;
     weights.extend(values.iter().map(|&q| {
-        if q == 0.0 {
+        let weight = if q == 0.0 {
             unseen
         } else {
             ((q - max) / tau).exp()
-        }
+        };
+        total += weight;
+        weight
     }));
-    weights.iter().sum()
+    total
 }
 
 /// Draws an index with probability `weights[i] / total`, each probability computed only
