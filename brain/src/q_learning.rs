@@ -143,7 +143,7 @@ pub struct Learned<A> {
     pub q_states: usize,
 }
 
-/// The most updates a learning run makes room for at once (about 11 MB of table): the
+/// The most updates a learning run makes room for at once (about 7 MB of table): the
 /// default budget's runs need a tenth of it (docs/PERFORMANCE.md, "The learner's third
 /// pass"); a far larger budget grows its table as it goes. A wall-clock budget, whose
 /// episodes are not counted ahead, always does.
