@@ -6,9 +6,9 @@
 //! while two entities are left.
 //!
 //! The learner asks for a state's actions at every step (docs/PERFORMANCE.md, "The brain
-//! at scale", has what that costs): the list where the state has a row in its table, and
-//! where it has none only how many there are and the one it drew ([`Listing::count`],
-//! [`Listing::nth`]). So they are listed off bit masks, without a branch per entity, from
+//! at scale", has what that costs): the list where the table updated the state before,
+//! and where it never did only how many there are and the one it drew
+//! ([`Listing::count`], [`Listing::nth`]). So they are listed off bit masks, without a branch per entity, from
 //! a [`Listing`] its model keeps up to date.
 
 use protocol::{Capability, Role};

@@ -148,7 +148,8 @@ impl StateKey {
     fn set(&mut self, at: usize, value: u8) {
         match &mut self.0 {
             Bytes::Inline { len, words } => {
-                debug_assert!(at < *len as usize, "byte {at} of a key of {len}");
+                // As a slice's index would: a byte past the length would break equality.
+                assert!(at < *len as usize, "byte {at} of a key of {len}");
                 let (word, shift) = (&mut words[at / 8], at % 8 * 8);
                 *word = *word & !(0xff << shift) | u64::from(value) << shift;
             }

@@ -33,7 +33,7 @@ pub trait Environment: Clone {
     /// fixed order (ties between them go to the first).
     fn write_actions(&self, actions: &mut Vec<Self::Action>);
     /// How many actions [`Environment::write_actions`] would write now. In a state the
-    /// table has no row for, the learner draws uniformly and needs only this and
+    /// table never updated, the learner draws uniformly and needs only this and
     /// [`Environment::nth_action`]: an environment that can tell them without listing
     /// overrides both. By default they list into `actions`.
     fn count_actions(&self, actions: &mut Vec<Self::Action>) -> usize {
@@ -233,13 +233,14 @@ pub fn learn<E: Environment>(
     best
 }
 
-/// What the learner knows of the state it is in: its row, and whether `s.actions` holds
-/// its list and `s.values` its values already (found as V(s') a step before).
+/// What the learner knows of the state it is in: its row, whether `s.actions` holds its
+/// list already, and whether `s.values` holds its values (found as V(s') a step before,
+/// and not changed since: a step back into the same state has updated them).
 #[derive(Clone, Copy)]
 struct Here {
     row: RowId,
     listed: bool,
-    /// The largest of the values, if they are known.
+    /// The largest of the values, if `s.values` holds them.
     valued: Option<f64>,
 }
 
@@ -353,6 +354,151 @@ fn episode<E: Environment>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::{HashMap, HashSet};
+    use std::rc::Rc;
+
+    /// A small decision process with `next[s][a]` and `reward[s][a]` (state s offers the
+    /// actions 0..next[s].len()), whose steps often lead back into the same state.
+    #[derive(Clone, Debug)]
+    struct Process {
+        at: u8,
+        next: Rc<Vec<Vec<u8>>>,
+        reward: Rc<Vec<Vec<f64>>>,
+        terminal: Rc<Vec<bool>>,
+    }
+
+    impl Environment for Process {
+        type Key = u8;
+        type Action = u8;
+        fn key(&self) -> &u8 {
+            &self.at
+        }
+        fn write_actions(&self, actions: &mut Vec<u8>) {
+            actions.clear();
+            actions.extend(0..self.next[usize::from(self.at)].len() as u8);
+        }
+        fn step(&mut self, action: u8) -> f64 {
+            let (at, action) = (usize::from(self.at), usize::from(action));
+            self.at = self.next[at][action];
+            self.reward[at][action]
+        }
+        fn is_terminal(&self) -> bool {
+            self.terminal[usize::from(self.at)]
+        }
+    }
+
+    /// What a learning run leaves: π*, its return, the updates, and Q of every pair.
+    type Outcome = (Vec<u8>, f64, u64, HashMap<(u8, u8), f64>);
+
+    /// Table I's learner written plainly, a map of pairs and nothing kept from step to
+    /// step, with the same draws: what `learn` must compute, bit for bit.
+    fn plainly(start: &Process, config: &LearningConfig) -> Outcome {
+        let Budget::Episodes(episodes) = config.budget else {
+            unreachable!("an episode budget")
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let mut q: HashMap<(u8, u8), (f64, u32)> = HashMap::new();
+        let mut updated: HashSet<u8> = HashSet::new();
+        let (mut best, mut best_return, mut updates) = (Vec::new(), f64::NEG_INFINITY, 0);
+        let list = |env: &Process| {
+            let mut actions = Vec::new();
+            env.write_actions(&mut actions);
+            actions
+        };
+        let values = |q: &HashMap<(u8, u8), (f64, u32)>, s: u8, actions: &[u8]| -> Vec<f64> {
+            let value = |a: &u8| q.get(&(s, *a)).map_or(0.0, |&(v, _)| v);
+            actions.iter().map(value).collect()
+        };
+        for episode in 0..episodes {
+            let tau = config.temperature.at(episode);
+            let mut env = start.clone();
+            let (mut taken, mut total) = (Vec::new(), 0.0);
+            while !env.is_terminal() && taken.len() < config.max_steps {
+                let (s, actions) = (env.at, list(&env));
+                if actions.is_empty() {
+                    break;
+                }
+                let chosen = match updated.contains(&s) {
+                    false => sample_uniform(actions.len(), &mut rng),
+                    true => {
+                        let mut weights = Vec::new();
+                        let sum = boltzmann::weights(&values(&q, s, &actions), tau, &mut weights);
+                        sample(&weights, sum, &mut rng)
+                    }
+                };
+                let reward = env.step(actions[chosen]);
+                let next = match env.is_terminal() || !updated.contains(&env.at) {
+                    true => 0.0,
+                    false => {
+                        let values = values(&q, env.at, &list(&env));
+                        values.into_iter().fold(f64::NEG_INFINITY, f64::max)
+                    }
+                };
+                let entry = q.entry((s, actions[chosen])).or_insert((0.0, 0));
+                entry.1 += 1;
+                let alpha = config.alpha.at(entry.1);
+                entry.0 = (1.0 - alpha) * entry.0 + alpha * (reward + config.gamma * next);
+                updated.insert(s);
+                taken.push(actions[chosen]);
+                total += reward;
+            }
+            updates += taken.len() as u64;
+            if !env.is_terminal() {
+                total = f64::NEG_INFINITY;
+            }
+            if total > best_return {
+                (best, best_return) = (taken, total);
+            }
+        }
+        let q = q.into_iter().map(|(pair, (v, _))| (pair, v)).collect();
+        (best, best_return, updates, q)
+    }
+
+    proptest::proptest! {
+        /// The learner, with what it keeps from step to step (a state's row, its list
+        /// and values found a step before), learns what the plain learner learns, on
+        /// processes that return into the state they leave, dead ends included.
+        #[test]
+        fn the_learner_is_table_i_written_plainly(
+            states in proptest::collection::vec(
+                (proptest::collection::vec((0u8..5, -2.0f64..0.0), 0..4), proptest::bool::weighted(0.2)),
+                1..6,
+            ),
+            seed in 0u64..1000,
+            initial in 0.05f64..2.0,
+        ) {
+            let n = states.len() as u8;
+            let next = states.iter().map(|(acts, _)| acts.iter().map(|&(to, _)| to % n).collect());
+            let reward = states.iter().map(|(acts, _)| acts.iter().map(|&(_, r)| r).collect());
+            let terminal = states.iter().map(|&(_, terminal)| terminal).collect();
+            let start = Process {
+                at: 0,
+                next: Rc::new(next.collect()),
+                reward: Rc::new(reward.collect()),
+                terminal: Rc::new(terminal),
+            };
+            let config = LearningConfig {
+                budget: Budget::Episodes(40),
+                max_steps: 12,
+                seed,
+                temperature: Temperature { initial, decay: 0.95, min: 0.01 },
+                ..LearningConfig::default()
+            };
+            let mut table = QTable::default();
+            let learned = learn(&start, &config, &mut table);
+            let (best, best_return, updates, q) = plainly(&start, &config);
+            proptest::prop_assert_eq!(&learned.best_actions, &best);
+            proptest::prop_assert_eq!(learned.best_return.to_bits(), best_return.to_bits());
+            proptest::prop_assert_eq!(learned.updates, updates);
+            let updated: HashSet<u8> = q.keys().map(|&(s, _)| s).collect();
+            proptest::prop_assert_eq!(learned.q_states, updated.len());
+            for (&(s, a), &v) in &q {
+                let actions: Vec<u8> = (0..start.next[usize::from(s)].len() as u8).collect();
+                let learned = table.values(&s, &actions)[usize::from(a)];
+                proptest::prop_assert_eq!(learned.to_bits(), v.to_bits(), "Q({}, {})", s, a);
+            }
+        }
+    }
 
     /// A corridor of `length` cells: "step" moves one cell for −1, "leap" jumps to the end
     /// for −(length + 2). The optimum is to step all the way: return −length.

@@ -9,7 +9,7 @@
 //! keys, with their hashes, are kept in the order the rows were made, and a hash index of
 //! row numbers (Fx: a planning model is not an adversary) finds them: a new row writes
 //! four bytes into the index and its key at the end of a list, rather than the key into a
-//! slot of an index a hundred times larger, whose every new slot is a cache miss
+//! slot of an index sixteen times larger, whose every new slot is a cache miss
 //! (docs/PERFORMANCE.md, "The learner's fifth pass"). Growing hashes no key again.
 //!
 //! The learner asks for a state's row as it enters the state ([`QTable::row_of`]): a
@@ -123,7 +123,8 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         self.updated = 0;
     }
 
-    /// Room for `updates` more updates: as many new pairs at most, and as many new rows.
+    /// Room for `updates` more updates: as many new pairs at most, and as many new rows
+    /// (a state entered but never updated, an episode's last, has a row too: a few more).
     /// A table grown a step at a time is copied about a dozen times over a learning run
     /// (and its index rehashed as often), which cost the learner a third of its time on
     /// the default scenario (docs/PERFORMANCE.md, "The learner's third pass").
@@ -138,7 +139,9 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// The row of state `key`, if it was ever updated.
     pub fn row(&self, key: &K) -> Option<RowId> {
         let hash = FxBuildHasher.hash_one(key);
-        let found = self.index.find(hash, |row| self.keys[row.0 as usize].0 == *key);
+        let found = self
+            .index
+            .find(hash, |row| self.keys[row.0 as usize].0 == *key);
         found.copied().filter(|&row| self.is_updated(row))
     }
 
