@@ -8,8 +8,8 @@
 //! The learner asks for a state's actions at every step (docs/PERFORMANCE.md, "The brain
 //! at scale", has what that costs): the list where the table updated the state before,
 //! and where it never did only how many there are and the one it drew
-//! ([`Listing::count`], [`Listing::nth`]). So they are listed off bit masks, without a branch per entity, from
-//! a [`Listing`] its model keeps up to date.
+//! ([`Listing::count`], [`Listing::nth`]). So they are listed off bit masks, without a
+//! branch per entity, from a [`Listing`] its model keeps up to date.
 
 use protocol::{Capability, Role};
 
