@@ -56,12 +56,13 @@ fn a_plan_by_regions_is_pinned() {
 fn plans_on_scaled_fields_are_pinned() {
     // The first plan of seed 1 on the scaled field, as `forage-lab scale --seed 1` plans
     // it, up to and past the paper's sizes of the field (regions) and of the team (more
-    // than 3 robots: the lists are dealt by `plan::deal`). (digest, (states, updates)).
+    // than 3 robots: the lists are dealt by `plan::deal`, and their ends evened out by
+    // `plan::ends`). (digest, (states, updates)).
     let pinned = [
         (24, 3, 0x24c6_030c_ec06_74d0, (8_599, 10_334)),
         (64, 3, 0x8dba_7199_9479_93dd, (28_818, 50_490)),
-        (128, 8, 0x00b8_cc27_b5d8_e5bc, (68_953, 112_719)),
-        (256, 32, 0x273d_0349_7027_f38a, (188_702, 218_482)),
+        (128, 8, 0xb230_c0d5_56c7_065c, (68_953, 112_719)),
+        (256, 32, 0xd038_6cef_c7bd_de0b, (188_702, 218_482)),
     ];
     for (objects, robots, digest, learned) in pinned {
         let spec = scaled_field(objects, robots).expect("a scaled field builds");

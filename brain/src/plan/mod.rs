@@ -8,7 +8,9 @@
 //! list. Every other task goes to a robot of its role by Least Workload (LPT on the
 //! costs; beyond the paper's sizes, of the field or of the team, a list of collects that
 //! no sweep touches is then worked farthest first, and each list goes to the robot that
-//! can start it soonest). The per-robot lists are then simulated in the model (a collect
+//! can start it soonest; then, while the list that ends last ends with a collect that a
+//! picker of either role can make in one trip and finish sooner, it moves to that
+//! picker: `ends`). The per-robot lists are then simulated in the model (a collect
 //! of an entity waits for the sweeps onto it, and a collect of one already swept on takes
 //! its objects where they now lie) to predict the team completion time. The plan's
 //! digest is what think-alike robots compare.
@@ -19,6 +21,8 @@ use crate::learning_model::ScaledModel;
 use crate::model::{PlanAction, TeamModel};
 use crate::q_learning::{self, Learned, LearningConfig, QTable};
 use crate::{regions, schedule};
+
+mod ends;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -108,8 +112,13 @@ fn learn_both_ways(
 /// `learned`'s π* shared out by Progressive Reschedule and its timeline, and the model
 /// once the lists are worked through.
 fn scheduled(model: &TeamModel, learned: Learned<PlanAction>) -> (Plan, TeamModel) {
-    let (tasks, roles) = reschedule(model, &learned.best_actions);
-    let end = worked_through(model, &tasks);
+    let (mut tasks, roles) = reschedule(model, &learned.best_actions);
+    let end = if regions::team_beyond_the_paper(model.entities.len(), model.robots.len()) {
+        let movable = untouched_by_sweeps(model, &learned.best_actions);
+        ends::even_out(model, &mut tasks, &movable)
+    } else {
+        worked_through(model, &tasks)
+    };
     let (predicted_completion_s, sweeps_done_s) = predicted(&end);
     let plan = Plan {
         digest: digest(&tasks, &roles),
@@ -194,11 +203,7 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
             .any(|(r, a, _)| *r == robot && matches!(a, PlanAction::Switch { .. }))
     };
     let switching: Vec<bool> = (0..roles.len()).map(switches).collect();
-    let swept = swept_entities(model.entities.len(), best);
-    let untouched_by_sweeps = |action: &PlanAction| match *action {
-        PlanAction::Collect { entity, .. } => !swept[entity as usize],
-        _ => false,
-    };
+    let untouched_by_sweeps = untouched_by_sweeps(model, best);
     let mut tasks: Vec<Vec<PlanAction>> = vec![Vec::new(); model.robots.len()];
     for (robot, action, _) in done.iter().filter(|t| switching[t.0]) {
         tasks[*robot].push(*action);
@@ -239,6 +244,16 @@ pub fn reschedule(model: &TeamModel, best: &[PlanAction]) -> (Vec<Vec<PlanAction
         }
     }
     (tasks, roles)
+}
+
+/// Whether a task is a collect of an entity that no sweep of `best` touches: one whose
+/// list may be reordered, and which may move to another list.
+fn untouched_by_sweeps(model: &TeamModel, best: &[PlanAction]) -> impl Fn(&PlanAction) -> bool {
+    let swept = swept_entities(model.entities.len(), best);
+    move |action: &PlanAction| match *action {
+        PlanAction::Collect { entity, .. } => !swept[entity as usize],
+        _ => false,
+    }
 }
 
 /// `swept[e]`: whether a sweep of `best` moves objects from or onto entity `e`.
@@ -393,13 +408,17 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
     let mut next = vec![0; tasks.len()];
     // `swept_onto[e]`: the entity that a sweep in the timeline moved `e`'s objects onto.
     let mut swept_onto: Vec<Option<usize>> = vec![None; model.entities.len()];
-    let pending_sweep = |next: &[usize], entity: usize| {
-        tasks.iter().zip(next).any(|(list, &from)| {
-            list[from..]
-                .iter()
-                .any(|a| matches!(*a, PlanAction::Sweep { to, .. } if to as usize == entity))
-        })
-    };
+    // `sweeps_onto[e]`: the sweeps onto `e` that the timeline has not come to yet, kept
+    // as it goes rather than looked for in every list at every step (the ends are
+    // evened out on many timelines of a plan: `ends`).
+    let mut sweeps_onto = vec![0u32; model.entities.len()];
+    for action in tasks.iter().flatten() {
+        if let PlanAction::Sweep { to, .. } = *action {
+            if let Some(pending) = sweeps_onto.get_mut(to as usize) {
+                *pending += 1;
+            }
+        }
+    }
     loop {
         let as_done = |robot: usize| {
             tasks[robot]
@@ -408,7 +427,9 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         };
         let ready = |robot: usize| match as_done(robot) {
             None => false,
-            Some(PlanAction::Collect { entity, .. }) => !pending_sweep(&next, entity as usize),
+            Some(PlanAction::Collect { entity, .. }) => {
+                sweeps_onto.get(entity as usize).is_none_or(|&n| n == 0)
+            }
             Some(_) => true,
         };
         let waiting: Vec<usize> = (0..tasks.len())
@@ -435,6 +456,11 @@ fn worked_through(model: &TeamModel, tasks: &[Vec<PlanAction>]) -> TeamModel {
         if m.apply_by(robot, &action).is_some() {
             if let PlanAction::Sweep { from, to } = action {
                 swept_onto[from as usize] = Some(to as usize);
+            }
+        }
+        if let Some(&PlanAction::Sweep { to, .. }) = tasks[robot].get(next[robot]) {
+            if let Some(pending) = sweeps_onto.get_mut(to as usize) {
+                *pending -= 1;
             }
         }
         next[robot] += 1;
