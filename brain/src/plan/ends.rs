@@ -1,7 +1,7 @@
 //! Beyond the paper's sizes, the lists' ends evened out: while the list that ends last
 //! ends with a collect that another picker can make in one trip and finish sooner, that
-//! collect moves to the end of that picker's list (section IV's goal, the team's
-//! completion time, read off the plan's own timeline).
+//! collect moves into that picker's list (section IV's goal, the team's completion time,
+//! read off the plan's own timeline).
 //!
 //! Why: Progressive Reschedule shares each role's tasks among that role's robots only,
 //! and Least Workload balances the model's costs along π*, not the times the lists end
@@ -22,9 +22,10 @@ use super::worked_through;
 use crate::model::{PlanAction, TeamModel};
 
 /// Evens out the ends of `tasks` (per-robot lists, as Progressive Reschedule deals them):
-/// at most one move per robot, each taking the last task of the list that ends last in
-/// the timeline (the first robot on a tie) to the robot that would finish it soonest,
-/// and kept only if the team's completion time falls. A task moves only if `movable`
+/// at most as many moves as robots, each taking the last task of the list that ends last
+/// in the timeline (the first robot on a tie) to the robot that would finish it soonest
+/// (as if it came last in that robot's list; it goes where [`insert_farthest_first`] puts
+/// it), and kept only if the team's completion time falls. A task moves only if `movable`
 /// (a collect that no sweep touches) and if both its role and the taker's collect its
 /// entity whole. Returns the model once the lists are worked through.
 pub(super) fn even_out(
@@ -37,7 +38,7 @@ pub(super) fn even_out(
         return end;
     }
     for _ in 0..tasks.len() {
-        let Some((from, to, moved)) = best_move(model, &end, tasks, movable) else {
+        let Some((from, to, moved)) = candidate_move(model, &end, tasks, movable) else {
             break;
         };
         let mut trial = tasks.to_vec();
@@ -56,7 +57,7 @@ pub(super) fn even_out(
 /// The move to try: the last task of the list that ends last, as the collect of the
 /// robot that would finish it soonest by the timeline's `end`, if that is sooner than the
 /// list ends now.
-fn best_move(
+fn candidate_move(
     model: &TeamModel,
     end: &TeamModel,
     tasks: &[Vec<PlanAction>],
@@ -212,6 +213,43 @@ mod tests {
         assert_eq!(tasks, unchanged);
     }
 
+    #[test]
+    fn a_moved_collect_keeps_its_taker_s_list_farthest_first_after_its_first_task() {
+        let (m, _) = far_object_to_a_busy_picker();
+        // The deposit is at [5, 5]: 5.7 m from entity 0, 1 m from entity 1, 7.1 m from 2.
+        let mut entities = m.clone();
+        entities.entities.push(crate::model::ModelEntity {
+            position: [10.0, 10.0],
+            count: 1,
+            ready_at: 0.0,
+        });
+        let (near, far, farther) = (
+            PlanAction::collect(1, Role::P2),
+            PlanAction::collect(0, Role::P2),
+            PlanAction::collect(2, Role::P2),
+        );
+        let mut list = vec![near, near];
+        insert_farthest_first(&entities, &mut list, far, &any_collect);
+        assert_eq!(
+            list,
+            vec![near, far, near],
+            "after the first, before nearer ones"
+        );
+        let mut list = vec![near, far];
+        insert_farthest_first(&entities, &mut list, farther, &any_collect);
+        assert_eq!(list, vec![near, farther, far]);
+        let mut list = vec![far];
+        insert_farthest_first(&entities, &mut list, near, &any_collect);
+        assert_eq!(list, vec![far, near], "nearer than all: last");
+        // A list with a task that may not move keeps π*'s order: the collect goes last.
+        let sweep = PlanAction::sweep(0, 1);
+        let mut list = vec![near, sweep, near];
+        insert_farthest_first(&entities, &mut list, far, &|a| {
+            matches!(a, PlanAction::Collect { .. })
+        });
+        assert_eq!(list, vec![near, sweep, near, far]);
+    }
+
     fn team_member() -> impl Strategy<Value = ((Capability, Role), f64, (f64, f64))> {
         let robot = prop_oneof![
             Just((Capability::P2, Role::P2)),
@@ -223,13 +261,15 @@ mod tests {
 
     proptest! {
         /// Whatever the lists, evening out never makes the team later, moves collects
-        /// only (each entity is still collected once, by a picker that takes it whole),
-        /// and returns the timeline of the lists it leaves.
+        /// only, and only those it may (each entity is still collected once, by a picker
+        /// that takes it whole; one it may not move stays with its robot), and returns
+        /// the timeline of the lists it leaves.
         #[test]
         fn evening_out_never_makes_the_team_later_and_loses_no_collect(
             team in proptest::collection::vec(team_member(), 2..7),
             entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 1u32..3), 1..14),
             owners in proptest::collection::vec(0usize..100, 14),
+            frozen in proptest::collection::vec(proptest::bool::weighted(0.3), 14),
         ) {
             let robots: Vec<(Capability, Role)> = team.iter().map(|t| t.0).collect();
             let piles: Vec<([f64; 2], u32)> =
@@ -251,7 +291,11 @@ mod tests {
             }
             let before = worked_through(&m, &tasks);
             let mut evened = tasks.clone();
-            let end = even_out(&m, &mut evened, &any_collect);
+            let movable = |a: &PlanAction| match *a {
+                PlanAction::Collect { entity, .. } => !frozen[entity as usize],
+                _ => false,
+            };
+            let end = even_out(&m, &mut evened, &movable);
             prop_assert!(end.makespan() <= before.makespan());
             prop_assert_eq!(&end, &worked_through(&m, &evened));
             let collected = |lists: &[Vec<PlanAction>]| {
@@ -267,6 +311,15 @@ mod tests {
                 entities
             };
             prop_assert_eq!(collected(&evened), collected(&tasks));
+            let holder = |lists: &[Vec<PlanAction>], entity: u32| {
+                lists.iter().position(|list| {
+                    list.iter()
+                        .any(|a| matches!(*a, PlanAction::Collect { entity: e, .. } if e == entity))
+                })
+            };
+            for entity in (0..piles.len() as u32).filter(|&e| frozen[e as usize]) {
+                prop_assert_eq!(holder(&evened, entity), holder(&tasks, entity));
+            }
             for (robot, list) in evened.iter().enumerate() {
                 for action in list {
                     let PlanAction::Collect { entity, role } = *action else {
