@@ -16,8 +16,6 @@
 use protocol::team::TeamGoal;
 use protocol::Role;
 
-use geometry::distance;
-
 use super::worked_through;
 use crate::model::{PlanAction, TeamModel};
 
@@ -48,7 +46,7 @@ pub(super) fn even_out(
         if trial_end.makespan() >= end.makespan() {
             break;
         }
-        tasks.clone_from_slice(&trial);
+        tasks.swap_with_slice(&mut trial);
         end = trial_end;
     }
     end
@@ -98,9 +96,7 @@ fn insert_farthest_first(
     collect: PlanAction,
     movable: &dyn Fn(&PlanAction) -> bool,
 ) {
-    let far = |task: &PlanAction| {
-        super::starts_at(model, task).map_or(0.0, |at| distance(at, model.params.deposit))
-    };
+    let far = |task: &PlanAction| super::from_deposit(model, task);
     let at = match list.iter().all(movable) {
         true => (1..list.len())
             .find(|&i| far(&list[i]) < far(&collect))
@@ -123,6 +119,7 @@ fn ends_last(end: &TeamModel, tasks: &[Vec<PlanAction>]) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::action_space::tests::capability_and_role;
     use crate::model::tests::model;
     use proptest::prelude::*;
     use protocol::Capability;
@@ -251,12 +248,8 @@ mod tests {
     }
 
     fn team_member() -> impl Strategy<Value = ((Capability, Role), f64, (f64, f64))> {
-        let robot = prop_oneof![
-            Just((Capability::P2, Role::P2)),
-            Just((Capability::SweepOrPick1, Role::P1)),
-            Just((Capability::SweepOrPick1, Role::S)),
-        ];
-        (robot, 0.0f64..60.0, (0.0f64..20.0, 0.0f64..20.0))
+        let place = (0.0f64..20.0, 0.0f64..20.0);
+        (capability_and_role(), 0.0f64..60.0, place)
     }
 
     proptest! {

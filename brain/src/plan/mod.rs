@@ -369,10 +369,13 @@ fn starts_at(model: &TeamModel, task: &PlanAction) -> Option<geometry::Point> {
 /// `list` (collects only) sorted by how far each entity lies from the deposit, farthest
 /// first; equally far ones keep their order.
 fn farthest_first(model: &TeamModel, list: &mut [PlanAction]) {
-    let far = |task: &PlanAction| {
-        starts_at(model, task).map_or(0.0, |at| geometry::distance(at, model.params.deposit))
-    };
+    let far = |task: &PlanAction| from_deposit(model, task);
     list.sort_by(|a, b| far(b).total_cmp(&far(a)));
+}
+
+/// How far from the deposit `task` starts (0 for a switch): what farthest first orders by.
+fn from_deposit(model: &TeamModel, task: &PlanAction) -> f64 {
+    starts_at(model, task).map_or(0.0, |at| geometry::distance(at, model.params.deposit))
 }
 
 /// The team completion time of per-robot task lists in the model.
