@@ -5,11 +5,11 @@
 //! robot sweeps; then S → P1 for a flexible sweeper, and P1 → S for a flexible picker
 //! while two entities are left.
 //!
-//! The learner asks for a state's actions at every step (docs/PERFORMANCE.md, "The brain
-//! at scale", has what that costs): the list where the table updated the state before,
-//! and where it never did only how many there are and the one it drew
-//! ([`Listing::count`], [`Listing::nth`]). So they are listed off bit masks, without a
-//! branch per entity, from a [`Listing`] its model keeps up to date.
+//! The learner asks how many actions a state offers once a run for each state, and the
+//! one it drew at every step ([`Listing::count`], [`Listing::nth`]); the whole list only
+//! of a state an earlier run updated (docs/PERFORMANCE.md, "The brain at scale", has what
+//! that costs). So they are listed off bit masks, without a branch per entity, from a
+//! [`Listing`] its model keeps up to date.
 
 use protocol::{Capability, Role};
 
@@ -81,9 +81,8 @@ impl Listing {
         actions.extend(roles.switches(live.count));
     }
 
-    /// How many actions [`Listing::write`] lists, without listing them: a learner
-    /// drawing uniformly in a state it never updated needs only this and
-    /// [`Listing::nth`].
+    /// How many actions [`Listing::write`] lists, without listing them: with
+    /// [`Listing::nth`], all a learner needs of a state's list.
     pub fn count(&self, geometry: &PlanGeometry) -> usize {
         let (roles, live) = (&self.roles, &self.live);
         let collects = roles.picking().count() * live.count;
@@ -120,7 +119,10 @@ impl Listing {
     }
 }
 
-/// Which roles some robot holds, and which a flexible (S/P1) robot holds.
+/// Which roles some robot holds, and which a flexible (S/P1) robot holds. Both follow
+/// from the state key's role counts within a learning run (`q_learning::Environment`):
+/// only a flexible robot switches, so every other robot's role is the run's start's, and
+/// the flexible robots in a role are its count less the others'.
 #[derive(Debug, Clone, PartialEq)]
 struct RolesHeld {
     has: [bool; 3],

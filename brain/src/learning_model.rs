@@ -151,7 +151,7 @@ impl Environment for ScaledModel {
     fn count_actions(&self, _: &mut Vec<PlanAction>) -> usize {
         self.listing.count(&self.geometry)
     }
-    fn nth_action(&self, n: usize, _: &[PlanAction]) -> PlanAction {
+    fn nth_action(&self, n: usize, _: &mut Vec<PlanAction>) -> PlanAction {
         self.listing
             .nth(&self.geometry, n)
             .expect("n is below the count")
@@ -218,7 +218,7 @@ mod tests {
                     break;
                 }
                 let n = pick % actions.len();
-                prop_assert_eq!(env.nth_action(n, &[]), actions[n]);
+                prop_assert_eq!(env.nth_action(n, &mut Vec::new()), actions[n]);
                 let reward = env.step(actions[n]);
                 let before = plain.objective();
                 let outcome = plain.apply(&actions[n]).expect("a listed action is possible");
@@ -244,6 +244,35 @@ mod tests {
             prop_assert_eq!(&env.dropped_at, &start.dropped_at);
             prop_assert_eq!(env.scale, start.scale);
             prop_assert_eq!(&*env.geometry, &*start.geometry);
+        }
+
+        /// The learner's contract (`q_learning::Environment`): within a run, states of
+        /// one key offer one list of actions, however they were reached (flexible robots
+        /// in other roles, entities emptied in another order), over many episodes from
+        /// one start.
+        #[test]
+        fn states_of_one_key_offer_one_list(
+            robots in proptest::collection::vec(capability_and_role(), 1..5),
+            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..4), 1..12),
+            episodes in proptest::collection::vec(proptest::collection::vec(0usize..1000, 1..30), 1..12),
+        ) {
+            let entities: Vec<(Point, u32)> =
+                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
+            let start = ScaledModel::whole(&model(&robots, &entities));
+            let mut lists: std::collections::HashMap<StateKey, Vec<PlanAction>> = Default::default();
+            for picks in episodes {
+                let mut env = start.clone();
+                for pick in picks {
+                    let mut actions = Vec::new();
+                    env.write_actions(&mut actions);
+                    let listed = lists.entry(env.key().clone()).or_insert_with(|| actions.clone());
+                    prop_assert_eq!(&*listed, &actions, "{:?}", env.key());
+                    if actions.is_empty() || env.is_terminal() {
+                        break;
+                    }
+                    env.step(actions[pick % actions.len()]);
+                }
+            }
         }
     }
 }

@@ -15,15 +15,22 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 pub use crate::boltzmann::boltzmann;
-use crate::boltzmann::{self, sample, sample_uniform};
+use crate::boltzmann::{self, sample_uniform, Drawn};
 pub use crate::q_table::QTable;
-use crate::q_table::RowId;
+use crate::q_table::{Offered, RowId};
 
 /// A learning environment: the internal model pseudo-actions run in.
 ///
 /// The actions are written into buffers the learner keeps, so that a step allocates
 /// nothing; the key is read where the environment keeps it, and copied only into the
 /// table, for a state met for the first time.
+///
+/// Within one learning run (one [`learn`] from one start), the actions a state offers
+/// must be a function of its key: two states of one key offer the same list. So the
+/// learner counts a state's actions once a run, and in a state it updated before it reads
+/// the values off the places its table keeps, listing nothing. An environment that breaks
+/// this would have the learner draw over a stale count and update another action's
+/// value: debug builds check it at every step.
 pub trait Environment: Clone {
     type Key: Clone + Eq + Hash;
     type Action: Copy + Eq;
@@ -32,18 +39,20 @@ pub trait Environment: Clone {
     /// Writes the actions possible now into `actions` (cleared first): distinct, in a
     /// fixed order (ties between them go to the first).
     fn write_actions(&self, actions: &mut Vec<Self::Action>);
-    /// How many actions [`Environment::write_actions`] would write now. In a state the
-    /// table never updated, the learner draws uniformly and needs only this and
-    /// [`Environment::nth_action`]: an environment that can tell them without listing
-    /// overrides both. By default they list into `actions`.
+    /// How many actions [`Environment::write_actions`] would write now. The learner
+    /// needs only this once a run for each state, and the action it drew
+    /// ([`Environment::nth_action`]), listing only a state an earlier run updated, once:
+    /// an environment that can tell them without listing overrides both. By default
+    /// they list into `actions`.
     fn count_actions(&self, actions: &mut Vec<Self::Action>) -> usize {
         self.write_actions(actions);
         actions.len()
     }
     /// The action at position `n` (below the count) of the list
-    /// [`Environment::write_actions`] would write now; `actions` is the buffer
-    /// [`Environment::count_actions`] was just given.
-    fn nth_action(&self, n: usize, actions: &[Self::Action]) -> Self::Action {
+    /// [`Environment::write_actions`] would write now; `actions` is a buffer to list
+    /// into.
+    fn nth_action(&self, n: usize, actions: &mut Vec<Self::Action>) -> Self::Action {
+        self.write_actions(actions);
         actions[n]
     }
     /// Takes `action`; returns its reward.
@@ -155,28 +164,34 @@ const RATES: usize = 64;
 /// The buffers one learning run reuses from step to step.
 struct Scratch<A> {
     actions: Vec<A>,
-    next_actions: Vec<A>,
-    /// Q(s, a) of the current state's actions, and of the next state's.
-    values: Vec<f64>,
-    next_values: Vec<f64>,
+    /// The valued actions the current state offers, in list order, and the next
+    /// state's.
+    valued: Vec<Offered<A>>,
+    next_valued: Vec<Offered<A>>,
     weights: Vec<f64>,
     /// The episode's actions so far: one buffer for every episode, copied out only when
     /// an episode is the best so far.
     taken: Vec<A>,
     /// `rates[n - 1]` = α at the n-th visit, for n ≤ [`RATES`].
     rates: Vec<f64>,
+    /// How many actions each row's state offers in this run, by row ([`UNCOUNTED`] for
+    /// a row the run has not entered).
+    counts: Vec<u32>,
 }
+
+/// A row this run has not entered.
+const UNCOUNTED: u32 = u32::MAX;
 
 impl<A> Scratch<A> {
     fn new(alpha: LearningRate) -> Self {
         Self {
             actions: Vec::new(),
-            next_actions: Vec::new(),
-            values: Vec::new(),
-            next_values: Vec::new(),
+            valued: Vec::new(),
+            next_valued: Vec::new(),
             weights: Vec::new(),
             taken: Vec::new(),
             rates: (1..=RATES as u32).map(|n| alpha.at(n)).collect(),
+            counts: Vec::new(),
         }
     }
 
@@ -233,21 +248,65 @@ pub fn learn<E: Environment>(
     best
 }
 
-/// What the learner knows of the state it is in: its row, whether `s.actions` holds its
-/// list already, and whether `s.values` holds its values (found as V(s') a step before,
-/// and not changed since: a step back into the same state has updated them).
+/// What the learner knows of the state it is in: its row, how many actions it offers,
+/// and whether `s.valued` holds the row's valued actions (found for V(s') a step
+/// before, and not changed since: a step back into the same state has updated them).
 #[derive(Clone, Copy)]
 struct Here {
     row: RowId,
-    listed: bool,
-    /// The largest of the values, if `s.values` holds them.
+    count: usize,
+    /// V(s), the largest Q (0 included if an action is unvalued), if `s.valued` holds
+    /// the row's valued actions.
     valued: Option<f64>,
+}
+
+/// How many actions the state of `row` (the environment's now) offers: counted once a
+/// run. A row an earlier run updated has its entries placed in this run's list first.
+fn count_of<E: Environment>(
+    env: &E,
+    table: &mut QTable<E::Key, E::Action>,
+    row: RowId,
+    s: &mut Scratch<E::Action>,
+) -> usize {
+    match s.counts.get(row.index()) {
+        Some(&count) if count != UNCOUNTED => {
+            debug_assert_eq!(
+                count as usize,
+                env.count_actions(&mut s.actions),
+                "a state's actions are a function of its key within a run"
+            );
+            count as usize
+        }
+        _ => first_count(env, table, row, s),
+    }
+}
+
+/// [`count_of`] for a row the run enters for the first time (most rows are entered
+/// once: a new state).
+fn first_count<E: Environment>(
+    env: &E,
+    table: &mut QTable<E::Key, E::Action>,
+    row: RowId,
+    s: &mut Scratch<E::Action>,
+) -> usize {
+    let count = match table.is_updated(row) {
+        true => {
+            env.write_actions(&mut s.actions);
+            table.reslot(row, &s.actions);
+            s.actions.len()
+        }
+        false => env.count_actions(&mut s.actions),
+    };
+    if s.counts.len() <= row.index() {
+        s.counts.resize(row.index() + 1, UNCOUNTED);
+    }
+    s.counts[row.index()] = u32::try_from(count).expect("fewer than 2^32 - 1 actions");
+    count
 }
 
 /// The action the learner takes in the current state (Boltzmann over its values, or
 /// uniform in a state never updated), and its position in the state's list; None if the
-/// state offers none. A state never updated is not listed; an updated one is, unless
-/// `here` says it was, and so are its values.
+/// state offers none.
 fn choose<E: Environment>(
     env: &E,
     table: &QTable<E::Key, E::Action>,
@@ -256,44 +315,45 @@ fn choose<E: Environment>(
     rng: &mut ChaCha8Rng,
     s: &mut Scratch<E::Action>,
 ) -> Option<(usize, E::Action)> {
-    if !table.is_updated(here.row) {
-        let n = env.count_actions(&mut s.actions);
-        if n == 0 {
-            return None;
-        }
-        let chosen = sample_uniform(n, rng);
-        return Some((chosen, env.nth_action(chosen, &s.actions)));
-    }
-    if !here.listed {
-        env.write_actions(&mut s.actions);
-    }
-    if s.actions.is_empty() {
+    if here.count == 0 {
         return None;
+    }
+    if !table.is_updated(here.row) {
+        let chosen = sample_uniform(here.count, rng);
+        return Some((chosen, env.nth_action(chosen, &mut s.actions)));
     }
     let largest = here
         .valued
-        .unwrap_or_else(|| table.values_and_largest(here.row, &s.actions, &mut s.values));
-    let weight = boltzmann::weights_under(&s.values, largest, tau, &mut s.weights);
-    let chosen = sample(&s.weights, weight, rng);
-    Some((chosen, s.actions[chosen]))
+        .unwrap_or_else(|| table.offered(here.row, here.count, &mut s.valued));
+    let place = |o: &Offered<E::Action>| (o.slot as usize, o.q);
+    let drawn = boltzmann::draw(
+        here.count,
+        &s.valued,
+        place,
+        largest,
+        tau,
+        &mut s.weights,
+        rng,
+    );
+    Some(match drawn {
+        Drawn::Valued(index) => (s.valued[index].slot as usize, s.valued[index].action),
+        Drawn::Unvalued(at) => (at, env.nth_action(at, &mut s.actions)),
+    })
 }
 
-/// V(s') of the next state, whose row is `next` (eq. 2), and whether `s.next_actions` and
-/// `s.next_values` now hold its list and its values: 0 for a state never updated, which
-/// is not listed. Boltzmann needs the values, and their largest, when the learner moves
-/// on into the state.
-fn value_of_next<E: Environment>(
-    env: &E,
-    table: &QTable<E::Key, E::Action>,
+/// V(s') of the next state, whose row is `next` (eq. 2), and whether `s.next_valued`
+/// now holds its valued actions: 0 for a state never updated. Boltzmann needs them, and
+/// V(s'), when the learner moves on into the state.
+fn value_of_next<K: Clone + Eq + Hash, A: Copy + Eq>(
+    table: &QTable<K, A>,
     next: RowId,
-    s: &mut Scratch<E::Action>,
+    count: usize,
+    s: &mut Scratch<A>,
 ) -> (f64, bool) {
     if !table.is_updated(next) {
         return (0.0, false);
     }
-    env.write_actions(&mut s.next_actions);
-    let largest = table.values_and_largest(next, &s.next_actions, &mut s.next_values);
-    (largest, true)
+    (table.offered(next, count, &mut s.next_valued), true)
 }
 
 /// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
@@ -309,9 +369,10 @@ fn episode<E: Environment>(
     let mut total = 0.0;
     let s = scratch;
     s.taken.clear();
+    let row = table.row_of(env.key());
     let mut here = Here {
-        row: table.row_of(env.key()),
-        listed: false,
+        row,
+        count: count_of(env, table, row, s),
         valued: None,
     };
     while !env.is_terminal() && s.taken.len() < config.max_steps {
@@ -321,10 +382,13 @@ fn episode<E: Environment>(
         let reward = env.step(action);
         let next_row = match env.is_terminal() {
             true => None,
-            false => Some(table.row_of(env.key())),
+            false => {
+                let row = table.row_of(env.key());
+                Some((row, count_of(env, table, row, s)))
+            }
         };
-        let (next, next_listed) = match next_row {
-            Some(next) => value_of_next(env, table, next, s),
+        let (next, next_valued) = match next_row {
+            Some((row, count)) => value_of_next(table, row, count, s),
             None => (0.0, false),
         };
         let target = reward + config.gamma * next;
@@ -334,15 +398,14 @@ fn episode<E: Environment>(
         table.update(here.row, (action, chosen), target, alpha);
         s.taken.push(action);
         total += reward;
-        let Some(next_row) = next_row else {
+        let Some((next_row, count)) = next_row else {
             break; // the end
         };
-        std::mem::swap(&mut s.actions, &mut s.next_actions);
-        std::mem::swap(&mut s.values, &mut s.next_values);
+        std::mem::swap(&mut s.valued, &mut s.next_valued);
         here = Here {
             row: next_row,
-            listed: next_listed,
-            valued: (next_listed && next_row != here.row).then_some(next),
+            count,
+            valued: (next_valued && next_row != here.row).then_some(next),
         };
     }
     if !env.is_terminal() {
@@ -354,6 +417,7 @@ fn episode<E: Environment>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::strategy::Strategy;
     use std::collections::{HashMap, HashSet};
     use std::rc::Rc;
 
@@ -365,6 +429,8 @@ mod tests {
         next: Rc<Vec<Vec<u8>>>,
         reward: Rc<Vec<Vec<f64>>>,
         terminal: Rc<Vec<bool>>,
+        /// Lists a state's actions last first.
+        reversed: bool,
     }
 
     impl Environment for Process {
@@ -375,7 +441,11 @@ mod tests {
         }
         fn write_actions(&self, actions: &mut Vec<u8>) {
             actions.clear();
-            actions.extend(0..self.next[usize::from(self.at)].len() as u8);
+            let offered = 0..self.next[usize::from(self.at)].len() as u8;
+            match self.reversed {
+                true => actions.extend(offered.rev()),
+                false => actions.extend(offered),
+            }
         }
         fn step(&mut self, action: u8) -> f64 {
             let (at, action) = (usize::from(self.at), usize::from(action));
@@ -387,27 +457,44 @@ mod tests {
         }
     }
 
-    /// What a learning run leaves: π*, its return, the updates, and Q of every pair.
-    type Outcome = (Vec<u8>, f64, u64, HashMap<(u8, u8), f64>);
+    /// What a learning run leaves: π*, its return and the updates.
+    type Outcome = (Vec<u8>, f64, u64);
+
+    /// What a plain learner knows: Q and the visits of every pair updated, and the
+    /// states updated.
+    #[derive(Default)]
+    struct Known {
+        q: HashMap<(u8, u8), (f64, u32)>,
+        updated: HashSet<u8>,
+    }
 
     /// Table I's learner written plainly, a map of pairs and nothing kept from step to
-    /// step, with the same draws: what `learn` must compute, bit for bit.
-    fn plainly(start: &Process, config: &LearningConfig) -> Outcome {
+    /// step but what `known` holds (from an earlier run, for a warm start), with the same
+    /// draws: what `learn` must compute, bit for bit.
+    fn plainly(start: &Process, config: &LearningConfig, known: &mut Known) -> Outcome {
         let Budget::Episodes(episodes) = config.budget else {
             unreachable!("an episode budget")
         };
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let mut q: HashMap<(u8, u8), (f64, u32)> = HashMap::new();
-        let mut updated: HashSet<u8> = HashSet::new();
+        let Known { q, updated } = known;
         let (mut best, mut best_return, mut updates) = (Vec::new(), f64::NEG_INFINITY, 0);
         let list = |env: &Process| {
             let mut actions = Vec::new();
             env.write_actions(&mut actions);
             actions
         };
-        let values = |q: &HashMap<(u8, u8), (f64, u32)>, s: u8, actions: &[u8]| -> Vec<f64> {
-            let value = |a: &u8| q.get(&(s, *a)).map_or(0.0, |&(v, _)| v);
-            actions.iter().map(value).collect()
+        // The valued actions of state `s`, in list order, and the largest Q (0 included
+        // for an action without a value).
+        let valued = |q: &HashMap<(u8, u8), (f64, u32)>, s: u8, actions: &[u8]| {
+            let value = |(i, a): (usize, &u8)| q.get(&(s, *a)).map(|&(v, _)| (i, v));
+            let valued: Vec<(usize, f64)> = actions.iter().enumerate().filter_map(value).collect();
+            let unvalued = valued.len() < actions.len();
+            let largest = valued
+                .iter()
+                .map(|&(_, v)| v)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let largest = if unvalued { largest.max(0.0) } else { largest };
+            (valued, largest)
         };
         for episode in 0..episodes {
             let tau = config.temperature.at(episode);
@@ -421,18 +508,20 @@ mod tests {
                 let chosen = match updated.contains(&s) {
                     false => sample_uniform(actions.len(), &mut rng),
                     true => {
-                        let mut weights = Vec::new();
-                        let sum = boltzmann::weights(&values(&q, s, &actions), tau, &mut weights);
-                        sample(&weights, sum, &mut rng)
+                        let (valued, largest) = valued(q, s, &actions);
+                        let n = actions.len();
+                        let place = |&v: &(usize, f64)| v;
+                        let scratch = &mut Vec::new();
+                        match boltzmann::draw(n, &valued, place, largest, tau, scratch, &mut rng) {
+                            Drawn::Valued(index) => valued[index].0,
+                            Drawn::Unvalued(at) => at,
+                        }
                     }
                 };
                 let reward = env.step(actions[chosen]);
                 let next = match env.is_terminal() || !updated.contains(&env.at) {
                     true => 0.0,
-                    false => {
-                        let values = values(&q, env.at, &list(&env));
-                        values.into_iter().fold(f64::NEG_INFINITY, f64::max)
-                    }
+                    false => valued(q, env.at, &list(&env)).1,
                 };
                 let entry = q.entry((s, actions[chosen])).or_insert((0.0, 0));
                 entry.1 += 1;
@@ -450,33 +539,52 @@ mod tests {
                 (best, best_return) = (taken, total);
             }
         }
-        let q = q.into_iter().map(|(pair, (v, _))| (pair, v)).collect();
-        (best, best_return, updates, q)
+        (best, best_return, updates)
+    }
+
+    /// A process of up to five states from proptest's description of each: its actions
+    /// (where each leads, and its reward) and whether it is terminal.
+    fn process(states: &[(Vec<(u8, f64)>, bool)], reversed: bool) -> Process {
+        let n = states.len() as u8;
+        let next = states
+            .iter()
+            .map(|(acts, _)| acts.iter().map(|&(to, _)| to % n).collect());
+        let reward = states
+            .iter()
+            .map(|(acts, _)| acts.iter().map(|&(_, r)| r).collect());
+        let terminal = states.iter().map(|&(_, terminal)| terminal).collect();
+        Process {
+            at: 0,
+            next: Rc::new(next.collect()),
+            reward: Rc::new(reward.collect()),
+            terminal: Rc::new(terminal),
+            reversed,
+        }
+    }
+
+    fn states() -> impl Strategy<Value = Vec<(Vec<(u8, f64)>, bool)>> {
+        proptest::collection::vec(
+            (
+                proptest::collection::vec((0u8..5, -2.0f64..0.0), 0..4),
+                proptest::bool::weighted(0.2),
+            ),
+            1..6,
+        )
     }
 
     proptest::proptest! {
-        /// The learner, with what it keeps from step to step (a state's row, its list
-        /// and values found a step before), learns what the plain learner learns, on
-        /// processes that return into the state they leave, dead ends included.
+        /// The learner, with what it keeps from step to step (a state's row, its count
+        /// of actions, its valued actions found a step before), learns what the plain
+        /// learner learns, on processes that return into the state they leave, dead ends
+        /// included; and so does a second run on the same table over another process,
+        /// whose states offer other actions, listed the other way round (a warm start).
         #[test]
         fn the_learner_is_table_i_written_plainly(
-            states in proptest::collection::vec(
-                (proptest::collection::vec((0u8..5, -2.0f64..0.0), 0..4), proptest::bool::weighted(0.2)),
-                1..6,
-            ),
+            first in states(),
+            second in states(),
             seed in 0u64..1000,
             initial in 0.05f64..2.0,
         ) {
-            let n = states.len() as u8;
-            let next = states.iter().map(|(acts, _)| acts.iter().map(|&(to, _)| to % n).collect());
-            let reward = states.iter().map(|(acts, _)| acts.iter().map(|&(_, r)| r).collect());
-            let terminal = states.iter().map(|&(_, terminal)| terminal).collect();
-            let start = Process {
-                at: 0,
-                next: Rc::new(next.collect()),
-                reward: Rc::new(reward.collect()),
-                terminal: Rc::new(terminal),
-            };
             let config = LearningConfig {
                 budget: Budget::Episodes(40),
                 max_steps: 12,
@@ -484,18 +592,18 @@ mod tests {
                 temperature: Temperature { initial, decay: 0.95, min: 0.01 },
                 ..LearningConfig::default()
             };
-            let mut table = QTable::default();
-            let learned = learn(&start, &config, &mut table);
-            let (best, best_return, updates, q) = plainly(&start, &config);
-            proptest::prop_assert_eq!(&learned.best_actions, &best);
-            proptest::prop_assert_eq!(learned.best_return.to_bits(), best_return.to_bits());
-            proptest::prop_assert_eq!(learned.updates, updates);
-            let updated: HashSet<u8> = q.keys().map(|&(s, _)| s).collect();
-            proptest::prop_assert_eq!(learned.q_states, updated.len());
-            for (&(s, a), &v) in &q {
-                let actions: Vec<u8> = (0..start.next[usize::from(s)].len() as u8).collect();
-                let learned = table.values(&s, &actions)[usize::from(a)];
-                proptest::prop_assert_eq!(learned.to_bits(), v.to_bits(), "Q({}, {})", s, a);
+            let (mut table, mut known) = (QTable::default(), Known::default());
+            for start in [process(&first, false), process(&second, true)] {
+                let learned = learn(&start, &config, &mut table);
+                let (best, best_return, updates) = plainly(&start, &config, &mut known);
+                proptest::prop_assert_eq!(&learned.best_actions, &best);
+                proptest::prop_assert_eq!(learned.best_return.to_bits(), best_return.to_bits());
+                proptest::prop_assert_eq!(learned.updates, updates);
+                proptest::prop_assert_eq!(learned.q_states, known.updated.len());
+                for (&(s, a), &(v, _)) in &known.q {
+                    let learned = table.values(&s, &[a])[0];
+                    proptest::prop_assert_eq!(learned.to_bits(), v.to_bits(), "Q({}, {})", s, a);
+                }
             }
         }
     }

@@ -5,7 +5,8 @@
 //! pair a step, so the table grows by at most one entry a step, however many actions a
 //! state offers (up to 45 on the default field, more at scale), and a state first met
 //! costs nothing until it is updated. The entries of every row live in one arena, each
-//! row a chain through it, so that a new pair costs no allocation of its own. The rows'
+//! row a chain through it in the order of its actions' places in the state's list, so
+//! that a new pair costs no allocation of its own and a row is read in list order. The rows'
 //! keys, with their hashes, are kept in the order the rows were made, and a hash index of
 //! row numbers (Fx: a planning model is not an adversary) finds them: a new row writes
 //! four bytes into the index and its key at the end of a list, rather than the key into a
@@ -20,7 +21,10 @@
 //!
 //! An entry names its action, so a row learned over one model serves a warm start over
 //! another (relearning): each action the state still offers keeps its value, and one it
-//! did not offer before is 0.
+//! did not offer before is 0. Within one learning run a state offers the same list every
+//! time (`q_learning::Environment`), so an entry also keeps its action's place in that
+//! list: the learner reads a row's values off those places, without listing the state's
+//! actions, once [`QTable::reslot`] has placed a warm row's entries in the run's lists.
 
 use std::hash::{BuildHasher, Hash};
 
@@ -30,24 +34,37 @@ use rustc_hash::FxBuildHasher;
 /// The end of a row's chain.
 const END: u32 = u32::MAX;
 
+/// The place of an entry whose action the state does not offer in the current run.
+const NOT_OFFERED: u32 = u32::MAX;
+
+/// An action a row holds a value for, which the state offers in the current learning
+/// run: its place in the state's list, its Q, and the action.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Offered<A> {
+    pub slot: u32,
+    pub q: f64,
+    pub action: A,
+}
+
 #[derive(Clone, Copy)]
 struct Entry<A> {
     action: A,
     q: f64,
     visits: u32,
-    /// Where `action` stood in the state's action list when the entry was made. Within
-    /// a learning run a state offers the same list every time, so this finds the action
-    /// in one comparison; after a warm start over another model it may not, and the
-    /// action is then searched for.
+    /// Where `action` stands in the state's action list in the learning run that last
+    /// entered the row ([`QTable::reslot`], [`QTable::update`]), or [`NOT_OFFERED`] if
+    /// that run's state does not offer it. A list read with another run's places finds
+    /// the action in one comparison where it did not move, and searches for it where it
+    /// did.
     slot: u32,
     /// The row's next entry, or [`END`].
     next: u32,
 }
 
 impl<A: Copy + Eq> Entry<A> {
-    /// The position of this entry's action in `actions`, if the state offers it.
-    /// Inlined into every walk of a row, which calls it for each of the row's entries.
-    #[inline(always)]
+    /// The position of this entry's action in `actions`, if the state offers it (for
+    /// reading a row against a list: reports, tests, V(s) of a list).
+    #[inline]
     fn position_in(&self, actions: &[A]) -> Option<usize> {
         let slot = self.slot as usize;
         if actions.get(slot) == Some(&self.action) {
@@ -60,6 +77,14 @@ impl<A: Copy + Eq> Entry<A> {
 /// A row of the table, as [`QTable::row_of`] and [`QTable::row`] return it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RowId(u32);
+
+impl RowId {
+    /// The row's number: rows are numbered from 0 in the order they were made.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
 
 /// A Q table, kept between plans so that relearning can warm-start.
 pub struct QTable<K, A> {
@@ -86,7 +111,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> Default for QTable<K, A> {
     }
 }
 
-/// The entries of one row, newest first, with their arena positions.
+/// The entries of one row, in the order of their places, with their arena positions.
 struct Chain<'t, A> {
     entries: &'t [Entry<A>],
     at: u32,
@@ -191,24 +216,62 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         }
     }
 
-    /// [`QTable::values_of`] of an updated row, and the largest of the values: V(s),
-    /// what [`QTable::value_of`] gives, found as the values are (a property test checks).
-    pub fn values_and_largest(&self, row: RowId, actions: &[A], values: &mut Vec<f64>) -> f64 {
-        values.clear();
-        values.resize(actions.len(), 0.0);
-        let mut offered = 0;
+    /// The entries of `row` that the current run's state offers, into `offered` (cleared
+    /// first), in the order of the state's list; returns V(s) (eq. 2) of the state, which
+    /// offers `count` actions: the largest of their values, or 0 if it offers an action
+    /// the row has no value for (Q = 0), −∞ if it offers none (a property test checks it
+    /// against [`QTable::value_of`]).
+    pub(crate) fn offered(&self, row: RowId, count: usize, offered: &mut Vec<Offered<A>>) -> f64 {
+        offered.clear();
         let mut largest = f64::NEG_INFINITY;
         for (_, entry) in self.chain(row) {
-            if let Some(at) = entry.position_in(actions) {
-                values[at] = entry.q;
-                offered += 1;
-                largest = largest.max(entry.q);
+            if entry.slot == NOT_OFFERED {
+                break; // the rest are not offered either
             }
+            offered.push(Offered {
+                slot: entry.slot,
+                q: entry.q,
+                action: entry.action,
+            });
+            largest = largest.max(entry.q);
         }
-        if offered < actions.len() {
-            largest = largest.max(0.0); // an action never updated: Q = 0
+        match offered.len() < count {
+            true => largest.max(0.0),
+            false => largest,
         }
-        largest
+    }
+
+    /// Places every entry of `row` in `actions`, the state's list in a new learning run:
+    /// its action's position, or [`NOT_OFFERED`]; and links them again in place order,
+    /// the entries not offered last. A run does this once for each row it enters that an
+    /// earlier run updated (a warm start); its own entries are placed as they are made.
+    pub(crate) fn reslot(&mut self, row: RowId, actions: &[A]) {
+        let mut at = std::mem::replace(&mut self.heads[row.0 as usize], END);
+        while let Some(entry) = self.entries.get_mut(at as usize) {
+            let position = actions.iter().position(|&a| a == entry.action);
+            entry.slot = position.map_or(NOT_OFFERED, slot_of);
+            let (slot, next) = (entry.slot, entry.next);
+            self.link_in_order(row, at, slot);
+            at = next;
+        }
+    }
+
+    /// Links the entry at `at`, placed at `slot`, into `row` in place order (after any
+    /// entry of the same place: only entries not offered share one).
+    fn link_in_order(&mut self, row: RowId, at: u32, slot: u32) {
+        let mut link = self.heads[row.0 as usize];
+        let mut before = END;
+        while let Some(entry) = self.entries.get(link as usize) {
+            if entry.slot > slot {
+                break;
+            }
+            (before, link) = (link, entry.next);
+        }
+        self.entries[at as usize].next = link;
+        match self.entries.get_mut(before as usize) {
+            Some(entry) => entry.next = at,
+            None => self.heads[row.0 as usize] = at,
+        }
     }
 
     /// V(s) = max over `actions` of Q(s, a) (eq. 2): 0 for a state never updated, −∞ for
@@ -233,21 +296,36 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
 
     /// Updates Q(s, `action`) towards `target` at the learning rate `alpha(n)` of its
     /// n-th visit (eq. 1), in the state's row `row` ([`QTable::row_of`]); `chosen` is the
-    /// action's position in the state's action list.
-    pub fn update(
+    /// action's position in the state's action list, in which the row is placed (a row
+    /// made in this run's lists, or [`QTable::reslot`] to them).
+    pub(crate) fn update(
         &mut self,
         row: RowId,
         (action, chosen): (A, usize),
         target: f64,
         alpha: impl FnOnce(u32) -> f64,
     ) {
-        let found = self.chain(row).find(|(_, e)| e.action == action);
-        let at = match found.map(|(at, _)| at) {
-            Some(at) => {
-                self.entries[at].slot = slot_of(chosen); // a warm row's slot follows the model
-                at
+        let slot = slot_of(chosen);
+        // The row is in place order: the action's entry is the first at or past its
+        // place, if it has one; a new entry goes before that one.
+        let (mut before, mut at) = (END, self.heads[row.0 as usize]);
+        while let Some(entry) = self.entries.get(at as usize) {
+            if entry.slot >= slot {
+                break;
             }
-            None => self.push(row, action, chosen),
+            (before, at) = (at, entry.next);
+        }
+        let found = self.entries.get(at as usize).filter(|e| e.slot == slot);
+        // An environment whose lists are not a function of its key
+        // (`q_learning::Environment`) would update another action's value. Checked in
+        // debug builds (every test): one comparison here cost 1.5 % of the learner's rate.
+        debug_assert!(
+            found.is_none_or(|e| e.action == action),
+            "a row placed in another list than its update's"
+        );
+        let at = match found {
+            Some(_) => at as usize,
+            None => self.insert(row, before, action, slot),
         };
         let entry = &mut self.entries[at];
         entry.visits += 1;
@@ -255,20 +333,23 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         entry.q = (1.0 - alpha) * entry.q + alpha * target;
     }
 
-    /// A new entry (Q = 0, no visit) for `action`, at `slot` of its state's action
-    /// list, at the head of `row`.
-    fn push(&mut self, row: RowId, action: A, slot: usize) -> usize {
+    /// A new entry (Q = 0, no visit) for `action`, at place `slot` of its state's list,
+    /// into `row` after the entry at `before` (or first, if [`END`]).
+    fn insert(&mut self, row: RowId, before: u32, action: A, slot: u32) -> usize {
         let at = self.entries.len();
-        let head = &mut self.heads[row.0 as usize];
-        self.updated += usize::from(*head == END);
+        let link = match self.entries.get_mut(before as usize) {
+            Some(entry) => &mut entry.next,
+            None => &mut self.heads[row.0 as usize],
+        };
+        let next = std::mem::replace(link, arena_index(at));
+        self.updated += usize::from(before == END && next == END);
         self.entries.push(Entry {
             action,
             q: 0.0,
             visits: 0,
-            slot: slot_of(slot),
-            next: *head,
+            slot,
+            next,
         });
-        *head = arena_index(at);
         at
     }
 
@@ -280,10 +361,13 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     }
 }
 
-/// A position in an action list as an entry keeps it: one past any list there is, if
-/// it does not fit (the entry's action is then searched for).
+/// A position in an action list as an entry keeps it. A list of 2³² − 1 actions or more
+/// is far beyond any model's (a few thousand at 1 024 objects), and is refused.
 fn slot_of(position: usize) -> u32 {
-    u32::try_from(position).unwrap_or(u32::MAX)
+    u32::try_from(position)
+        .ok()
+        .filter(|&slot| slot != NOT_OFFERED)
+        .expect("an action list of fewer than 2^32 - 1 actions")
 }
 
 /// An arena position as a chain link. A table holds at most one entry per learning step,
@@ -301,12 +385,15 @@ mod tests {
     use super::*;
 
     proptest::proptest! {
-        /// The values and their largest, as the learner reads them in one walk of a row,
-        /// are the values and eq. 2's V(s), whatever the table holds and the state offers.
+        /// A row placed in a list ([`QTable::reslot`]) offers the values that list's
+        /// actions have, in list order, and their largest (0 included if an action is
+        /// unvalued) is eq. 2's V(s), whatever the table holds and the state offers; and
+        /// it is updated where it was placed.
         #[test]
-        fn the_values_largest_is_v(
+        fn a_placed_rows_values_are_the_lists(
             updates in proptest::collection::vec((0u8..4, 0u8..12, -3.0f64..3.0), 1..60),
             offered in proptest::collection::vec(0u8..12, 0..12),
+            chosen in 0usize..12,
         ) {
             let mut table: QTable<u8, u8> = QTable::default();
             for (key, action, target) in updates {
@@ -316,17 +403,34 @@ mod tests {
             let mut offered = offered;
             offered.sort_unstable();
             offered.dedup();
+            offered.reverse(); // places other than the actions' numbers
             let (mut values, mut read) = (Vec::new(), Vec::new());
             for key in 0..4 {
                 let Some(row) = table.row(&key) else {
                     continue;
                 };
-                let largest = table.values_and_largest(row, &offered, &mut read);
+                table.reslot(row, &offered);
+                let v = table.offered(row, offered.len(), &mut read);
                 table.values_of(Some(row), &offered, &mut values);
-                proptest::prop_assert_eq!(&read, &values);
-                proptest::prop_assert_eq!(largest, table.value_of(Some(row), &offered));
-                let fold = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                proptest::prop_assert_eq!(largest, fold, "what Boltzmann took as the largest");
+                let places: Vec<usize> = read.iter().map(|o| o.slot as usize).collect();
+                proptest::prop_assert!(places.is_sorted(), "in list order: {:?}", places);
+                for o in &read {
+                    proptest::prop_assert_eq!(offered[o.slot as usize], o.action);
+                    proptest::prop_assert_eq!(values[o.slot as usize].to_bits(), o.q.to_bits());
+                }
+                proptest::prop_assert_eq!(v, table.value_of(Some(row), &offered), "V(s)");
+                if chosen < offered.len() {
+                    let (pairs, states) = (table.pairs(), table.states());
+                    table.update(row, (offered[chosen], chosen), 1.0, |_| 1.0);
+                    table.values_of(Some(row), &offered, &mut values);
+                    proptest::prop_assert_eq!(values[chosen], 1.0);
+                    let new = read.iter().all(|o| o.slot as usize != chosen);
+                    proptest::prop_assert_eq!(table.pairs(), pairs + usize::from(new));
+                    proptest::prop_assert_eq!(table.states(), states, "the row was updated before");
+                    table.offered(row, offered.len(), &mut read);
+                    let places: Vec<usize> = read.iter().map(|o| o.slot as usize).collect();
+                    proptest::prop_assert!(places.is_sorted(), "still in list order: {:?}", places);
+                }
             }
         }
     }
@@ -382,6 +486,7 @@ mod tests {
         learn(&mut table, 0, &['a', 'b'], 0, 1.0);
         // The next run's model offers b, c, a in this state: a keeps its Q, c is new.
         assert_eq!(table.values(&0, &['b', 'c', 'a']), vec![0.0, 0.0, 1.0]);
+        table.reslot(table.row(&0).expect("updated"), &['b', 'c', 'a']);
         learn(&mut table, 0, &['b', 'c', 'a'], 1, 3.0);
         assert_eq!(table.values(&0, &['c', 'a', 'b']), vec![3.0, 1.0, 0.0]);
         assert_eq!(table.value_of(table.row(&0), &['b', 'c', 'a']), 3.0);
