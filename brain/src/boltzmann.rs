@@ -281,6 +281,37 @@ mod tests {
     }
 
     #[test]
+    fn a_draw_without_weights_to_go_by_lands_on_the_last_action() {
+        // τ = 0 or NaN makes every weight NaN, and no cumulative weight exceeds the draw:
+        // the last action, valued or not, as the walk gave it; no panic.
+        for tau in [0.0, f64::NAN] {
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let valued = [(0usize, -1.0), (2, -0.5)];
+            let last_valued = draw(3, &valued, |&v| v, 0.0, tau, &mut Vec::new(), &mut rng);
+            assert_eq!(last_valued, Drawn::Valued(1), "τ = {tau}");
+            let last_unvalued = draw(4, &valued, |&v| v, 0.0, tau, &mut Vec::new(), &mut rng);
+            assert_eq!(last_unvalued, Drawn::Unvalued(3), "τ = {tau}");
+        }
+    }
+
+    #[test]
+    fn a_draw_over_positive_values_weighs_the_unvalued_below_them() {
+        // Q = 30 at τ = 0.5: an unvalued action weighs e⁻⁶⁰ against 1, so the valued one
+        // is drawn nearly always, and an unvalued one still sometimes at τ = 50.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let valued = [(1usize, 30.0)];
+        for _ in 0..1000 {
+            let drawn = draw(3, &valued, |&v| v, 30.0, 0.5, &mut Vec::new(), &mut rng);
+            assert_eq!(drawn, Drawn::Valued(0));
+        }
+        let hot = (0..1000).filter(|_| {
+            let drawn = draw(3, &valued, |&v| v, 30.0, 50.0, &mut Vec::new(), &mut rng);
+            matches!(drawn, Drawn::Unvalued(_))
+        });
+        assert!(hot.count() > 300, "e^(-0.6) each, against 1");
+    }
+
+    #[test]
     fn a_draw_favours_the_best_action_and_spares_none() {
         // Three actions, the middle one valued −1 at τ = 0.5: weights 1, e⁻², 1.
         let mut rng = ChaCha8Rng::seed_from_u64(7);
