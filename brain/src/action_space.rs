@@ -302,7 +302,7 @@ impl Iterator for LiveIter<'_> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::model::tests::model;
+    use crate::model::tests::{model, piles};
     use geometry::Point;
     use proptest::prelude::*;
 
@@ -425,11 +425,9 @@ pub(crate) mod tests {
         #[test]
         fn the_listing_is_the_entity_by_entity_one(
             robots in proptest::collection::vec(capability_and_role(), 1..6),
-            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..3), 0..150),
+            entities in piles(20.0, 0..3, 0..150),
             max_push in 0.5f64..30.0,
         ) {
-            let entities: Vec<(Point, u32)> =
-                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
             let mut m = model(&robots, &entities);
             m.params.max_push = max_push;
             let geometry = PlanGeometry::of(&m);

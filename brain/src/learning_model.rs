@@ -182,8 +182,7 @@ impl Environment for ScaledModel {
 mod tests {
     use super::*;
     use crate::action_space::tests::capability_and_role;
-    use crate::model::tests::model;
-    use geometry::Point;
+    use crate::model::tests::{model, piles};
     use proptest::prelude::*;
     use protocol::team::TeamGoal;
 
@@ -195,13 +194,11 @@ mod tests {
         #[test]
         fn what_a_step_keeps_up_to_date_is_what_the_model_says(
             robots in proptest::collection::vec(capability_and_role(), 1..5),
-            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..4), 1..40),
+            entities in piles(20.0, 0..4, 1..40),
             picks in proptest::collection::vec(0usize..1000, 1..60),
             max_push in 0.5f64..30.0,
             energy in proptest::bool::ANY,
         ) {
-            let entities: Vec<(Point, u32)> =
-                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
             let mut m = model(&robots, &entities);
             m.params.max_push = max_push;
             if energy {
@@ -253,11 +250,9 @@ mod tests {
         #[test]
         fn states_of_one_key_offer_one_list(
             robots in proptest::collection::vec(capability_and_role(), 1..5),
-            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 0u32..4), 1..12),
+            entities in piles(20.0, 0..4, 1..12),
             episodes in proptest::collection::vec(proptest::collection::vec(0usize..1000, 1..30), 1..12),
         ) {
-            let entities: Vec<(Point, u32)> =
-                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
             let start = ScaledModel::whole(&model(&robots, &entities));
             let mut lists: std::collections::HashMap<StateKey, Vec<PlanAction>> = Default::default();
             for picks in episodes {

@@ -174,6 +174,15 @@ fn entity_number(entity: usize) -> u32 {
     entity as u32
 }
 
+/// A collect's trip ([`TeamModel::collect_trip`]): when it starts and ends, the way
+/// driven, and where the robot stands once it has dropped the load.
+struct CollectTrip {
+    start: f64,
+    end: f64,
+    travelled: f64,
+    drop_at: Point,
+}
+
 /// What one action did in the model: who did it, from when to when, and the reward.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -415,8 +424,25 @@ impl TeamModel {
         role: Role,
         known: &impl Precomputed,
     ) -> Option<(f64, f64, f64, f64)> {
-        let target = self.entities.get(entity).filter(|e| e.count > 0)?;
-        let (position, count, ready_at) = (target.position, target.count, target.ready_at);
+        let count = self.entities.get(entity).filter(|e| e.count > 0)?.count;
+        let trip = self.collect_trip(robot, entity, known);
+        self.entities[entity].count -= (role.capacity() as u32).min(count);
+        self.robots[robot].position = trip.drop_at;
+        Some((trip.start, trip.end, trip.end - trip.start, trip.travelled))
+    }
+
+    /// When `robot` would end a collect of `entity` (whatever it holds now) taken next,
+    /// in the model as it is: what [`TeamModel::apply_by`] would make its busy time.
+    pub(crate) fn collect_ends(&self, robot: usize, entity: usize) -> f64 {
+        self.collect_trip(robot, entity, &Computed).end
+    }
+
+    /// A collect of `entity` by `robot` taken next, without taking it (its entity's count
+    /// aside, a collect's trip is the same whatever the entity holds).
+    #[inline]
+    fn collect_trip(&self, robot: usize, entity: usize, known: &impl Precomputed) -> CollectTrip {
+        let target = &self.entities[entity];
+        let (position, ready_at) = (target.position, target.ready_at);
         let trip = known.drop_trip(&self.params, entity, position);
         let p = &self.params;
         let r = &self.robots[robot];
@@ -424,11 +450,12 @@ impl TeamModel {
             .way(robot, entity)
             .unwrap_or_else(|| distance(r.position, position));
         let arrive = (r.busy_until + to_entity / p.speed).max(ready_at);
-        let end = arrive + p.pick_time + trip.back / p.speed + p.drop_time;
-        let start = r.busy_until;
-        self.entities[entity].count -= (role.capacity() as u32).min(count);
-        self.robots[robot].position = trip.at;
-        Some((start, end, end - start, to_entity + trip.back))
+        CollectTrip {
+            start: r.busy_until,
+            end: arrive + p.pick_time + trip.back / p.speed + p.drop_time,
+            travelled: to_entity + trip.back,
+            drop_at: trip.at,
+        }
     }
 
     fn sweep(&mut self, robot: usize, from: usize, to: usize) -> Option<(f64, f64, f64, f64)> {
@@ -466,6 +493,18 @@ pub(crate) mod tests {
 
     pub fn params() -> ModelParams {
         ModelParams::default_field()
+    }
+
+    /// Entities as property tests draw them: `entities` of them, each of `counts`
+    /// objects, at places on a `side` × `side` m field.
+    pub fn piles(
+        side: f64,
+        counts: std::ops::Range<u32>,
+        entities: std::ops::Range<usize>,
+    ) -> impl proptest::strategy::Strategy<Value = Vec<(Point, u32)>> {
+        use proptest::strategy::Strategy;
+        let pile = ((0.0..side, 0.0..side), counts).prop_map(|((x, y), count)| ([x, y], count));
+        proptest::collection::vec(pile, entities)
     }
 
     pub fn model(robots: &[(Capability, Role)], entities: &[(Point, u32)]) -> TeamModel {

@@ -115,7 +115,7 @@ fn masks_of(lists: &[Vec<usize>]) -> Vec<u64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::tests::model;
+    use crate::model::tests::{model, piles};
     use crate::model::{ModelParams, PlanAction};
     use protocol::{Capability, Role};
 
@@ -161,11 +161,9 @@ mod tests {
     proptest::proptest! {
         #[test]
         fn a_model_stepped_with_its_drop_trips_is_the_model_stepped_without(
-            entities in proptest::collection::vec(((0.0f64..12.0, 0.0f64..12.0), 1u32..4), 1..20),
+            entities in piles(12.0, 1..4, 1..20),
             picks in proptest::collection::vec((0u8..4, 0usize..64, 0usize..64), 1..40),
         ) {
-            let entities: Vec<([f64; 2], u32)> =
-                entities.into_iter().map(|((x, y), count)| ([x, y], count)).collect();
             let robots = [
                 (Capability::P2, Role::P2),
                 (Capability::SweepOrPick1, Role::S),

@@ -341,19 +341,18 @@ fn choose<E: Environment>(
     })
 }
 
-/// V(s') of the next state, whose row is `next` (eq. 2), and whether `s.next_valued`
-/// now holds its valued actions: 0 for a state never updated. Boltzmann needs them, and
-/// V(s'), when the learner moves on into the state.
+/// V(s') of the next state, whose row is `next` (eq. 2), if the table updated it, with
+/// its valued actions now in `s.next_valued` (Boltzmann needs them, and V(s'), when the
+/// learner moves on into the state); None for a state never updated, whose V(s') is 0.
 fn value_of_next<K: Clone + Eq + Hash, A: Copy + Eq>(
     table: &QTable<K, A>,
     next: RowId,
     count: usize,
     s: &mut Scratch<A>,
-) -> (f64, bool) {
-    if !table.is_updated(next) {
-        return (0.0, false);
-    }
-    (table.offered(next, count, &mut s.next_valued), true)
+) -> Option<f64> {
+    table
+        .is_updated(next)
+        .then(|| table.offered(next, count, &mut s.next_valued))
 }
 
 /// One episode from `env`, a copy of the start; returns its return (−∞ if cut off) and
@@ -387,11 +386,8 @@ fn episode<E: Environment>(
                 Some((row, count_of(env, table, row, s)))
             }
         };
-        let (next, next_valued) = match next_row {
-            Some((row, count)) => value_of_next(table, row, count, s),
-            None => (0.0, false),
-        };
-        let target = reward + config.gamma * next;
+        let next = next_row.and_then(|(row, count)| value_of_next(table, row, count, s));
+        let target = reward + config.gamma * next.unwrap_or(0.0);
         let alpha = |n| s.alpha(config.alpha, n);
         // A step back into the same state finds the row it updates here: its next turn
         // sees the update, in values read again.
@@ -405,7 +401,7 @@ fn episode<E: Environment>(
         here = Here {
             row: next_row,
             count,
-            valued: (next_valued && next_row != here.row).then_some(next),
+            valued: next.filter(|_| next_row != here.row),
         };
     }
     if !env.is_terminal() {

@@ -259,19 +259,34 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// Links the entry at `at`, placed at `slot`, into `row` in place order (after any
     /// entry of the same place: only entries not offered share one).
     fn link_in_order(&mut self, row: RowId, at: u32, slot: u32) {
-        let mut link = self.heads[row.0 as usize];
-        let mut before = END;
-        while let Some(entry) = self.entries.get(link as usize) {
-            if entry.slot > slot {
+        let (before, next) = self.seek(row, |place| place > slot);
+        self.entries[at as usize].next = next;
+        self.link_after(row, before, at);
+    }
+
+    /// The first entry of `row` whose place is `past` (or [`END`]), and the entry before
+    /// it (or [`END`], if it is the row's first).
+    #[inline]
+    fn seek(&self, row: RowId, past: impl Fn(u32) -> bool) -> (u32, u32) {
+        let (mut before, mut at) = (END, self.heads[row.0 as usize]);
+        while let Some(entry) = self.entries.get(at as usize) {
+            if past(entry.slot) {
                 break;
             }
-            (before, link) = (link, entry.next);
+            (before, at) = (at, entry.next);
         }
-        self.entries[at as usize].next = link;
-        match self.entries.get_mut(before as usize) {
-            Some(entry) => entry.next = at,
-            None => self.heads[row.0 as usize] = at,
-        }
+        (before, at)
+    }
+
+    /// Makes the entry at `at` follow the entry at `before` in `row` (or lead the row,
+    /// if `before` is [`END`]); returns the link it replaced.
+    #[inline]
+    fn link_after(&mut self, row: RowId, before: u32, at: u32) -> u32 {
+        let link = match self.entries.get_mut(before as usize) {
+            Some(entry) => &mut entry.next,
+            None => &mut self.heads[row.0 as usize],
+        };
+        std::mem::replace(link, at)
     }
 
     /// V(s) = max over `actions` of Q(s, a) (eq. 2): 0 for a state never updated, −∞ for
@@ -308,13 +323,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
         let slot = slot_of(chosen);
         // The row is in place order: the action's entry is the first at or past its
         // place, if it has one; a new entry goes before that one.
-        let (mut before, mut at) = (END, self.heads[row.0 as usize]);
-        while let Some(entry) = self.entries.get(at as usize) {
-            if entry.slot >= slot {
-                break;
-            }
-            (before, at) = (at, entry.next);
-        }
+        let (before, at) = self.seek(row, |place| place >= slot);
         let found = self.entries.get(at as usize).filter(|e| e.slot == slot);
         // An environment whose lists are not a function of its key
         // (`q_learning::Environment`) would update another action's value. Checked in
@@ -337,11 +346,7 @@ impl<K: Clone + Eq + Hash, A: Copy + Eq> QTable<K, A> {
     /// into `row` after the entry at `before` (or first, if [`END`]).
     fn insert(&mut self, row: RowId, before: u32, action: A, slot: u32) -> usize {
         let at = self.entries.len();
-        let link = match self.entries.get_mut(before as usize) {
-            Some(entry) => &mut entry.next,
-            None => &mut self.heads[row.0 as usize],
-        };
-        let next = std::mem::replace(link, arena_index(at));
+        let next = self.link_after(row, before, arena_index(at));
         self.updated += usize::from(before == END && next == END);
         self.entries.push(Entry {
             action,

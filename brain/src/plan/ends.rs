@@ -67,7 +67,7 @@ fn candidate_move(
         return None;
     };
     let objects = model.entities[entity as usize].count as usize;
-    if !movable(&task) || objects > role.capacity() {
+    if !movable(&task) || objects == 0 || objects > role.capacity() {
         return None;
     }
     let finishes = |robot: usize| {
@@ -75,11 +75,8 @@ fn candidate_move(
         if robot == last || taker == Role::S || objects > taker.capacity() {
             return None;
         }
-        let mut trial = end.clone();
-        trial.entities[entity as usize].count = model.entities[entity as usize].count;
         let collect = PlanAction::collect(entity as usize, taker);
-        trial.apply_by(robot, &collect)?;
-        Some((trial.robots[robot].busy_until, robot, collect))
+        Some((end.collect_ends(robot, entity as usize), robot, collect))
     };
     let (finish, to, collect) = (0..tasks.len())
         .filter_map(finishes)
@@ -260,13 +257,11 @@ mod tests {
         #[test]
         fn evening_out_never_makes_the_team_later_and_loses_no_collect(
             team in proptest::collection::vec(team_member(), 2..7),
-            entities in proptest::collection::vec(((0.0f64..20.0, 0.0f64..20.0), 1u32..3), 1..14),
+            piles in crate::model::tests::piles(20.0, 1..3, 1..14),
             owners in proptest::collection::vec(0usize..100, 14),
             frozen in proptest::collection::vec(proptest::bool::weighted(0.3), 14),
         ) {
             let robots: Vec<(Capability, Role)> = team.iter().map(|t| t.0).collect();
-            let piles: Vec<([f64; 2], u32)> =
-                entities.iter().map(|&((x, y), count)| ([x, y], count)).collect();
             let mut m = model(&robots, &piles);
             for (robot, (_, busy, (x, y))) in m.robots.iter_mut().zip(&team) {
                 robot.busy_until = *busy;
