@@ -279,3 +279,64 @@ fn a_cbba_team_of_three_completes_the_default_scenario() {
         );
     }
 }
+
+/// Runs `spec` with the brain and watches the team's plan digests tick by tick: the
+/// summary, how many ticks the robots' digests disagreed, and how many more times the
+/// digest changed than plans were made (every plan adopted changes it once at most; the
+/// rest are collects handed over, `hybrid_q::hand_over`).
+fn run_watching_digests(
+    spec: ScenarioSpec,
+    seed: u64,
+) -> (world_server::summary::Summary, usize, usize) {
+    let team = spec.robots.len();
+    let mut world = World::new(spec.build(seed));
+    let mut brains: Vec<Box<dyn Policy>> = (0..team)
+        .map(|me| by_name("hybrid-q", &PolicyOptions::new(me)).unwrap())
+        .collect();
+    let (mut disagreements, mut changes) = (0, 0);
+    let mut last = 0;
+    while !world.status().is_over() {
+        let sensation = world.sensation();
+        let objects = sensation.object_count as usize;
+        let mut digests = Vec::with_capacity(team);
+        let commands: Vec<_> = brains
+            .iter_mut()
+            .enumerate()
+            .map(|(me, brain)| {
+                let decision = brain.decide(&sensation, me);
+                digests.push(decision.plan_digest);
+                Some(validate_command(&decision.command, me, objects).unwrap())
+            })
+            .collect();
+        disagreements += usize::from(digests.iter().any(|&d| d != digests[0]));
+        changes += usize::from(digests[0] != last);
+        last = digests[0];
+        world.step(&commands);
+    }
+    let plans = brains
+        .iter()
+        .map(|b| b.intent().plans_made)
+        .max()
+        .unwrap_or(0);
+    let summary = world.summary(0.0, "in-process", "hybrid-q", 0);
+    (
+        summary,
+        disagreements,
+        changes.saturating_sub(plans as usize),
+    )
+}
+
+#[test]
+fn beyond_the_papers_sizes_a_last_collect_is_handed_over_and_the_team_still_thinks_alike() {
+    // 8 robots on 64 objects hand collects over at the ends of their episodes (on the
+    // default field's 18 objects they do not).
+    let mut handed = 0;
+    for seed in 1..=4 {
+        let spec = world_server::scenario::fields::scaled_field(64, 8).unwrap();
+        let (summary, disagreements, hand_overs) = run_watching_digests(spec, seed);
+        assert!(summary.completed, "seed {seed}: {summary:?}");
+        assert_eq!(disagreements, 0, "seed {seed}: the robots' plans differed");
+        handed += hand_overs;
+    }
+    assert!(handed > 0, "no collect was handed over in four episodes");
+}

@@ -25,6 +25,7 @@
 //! the leader relearns (`leader`, [`leading`]).
 
 mod gathering;
+mod hand_over;
 mod leading;
 mod picks;
 pub mod planner;
@@ -34,8 +35,10 @@ mod work_left;
 
 use std::collections::VecDeque;
 
+use brain::model::PlanAction;
 use brain::object_memory::ObjectMemory;
 use brain::pipeline::BrainConfig;
+use brain::regions::team_beyond_the_paper;
 use brain::sensation::{noise_rng, sense, View};
 use brain::tracking::Tracker;
 use geometry::distance;
@@ -331,6 +334,49 @@ impl HybridQ {
         )
     }
 
+    /// Beyond the paper's sizes, without perception noise and while no plan is under
+    /// way, moves a teammate's last collect to a robot done with its list nearer to it
+    /// ([`hand_over`]): in the team's copy of the plan, and in this robot's own list if
+    /// it gives or takes one.
+    fn hand_over_if_due(&mut self, view: &View, sensation: &Sensation, me: usize) {
+        let Some(adopted) = self.adopted.as_mut() else {
+            return;
+        };
+        let team = &adopted.team;
+        let at_scale = team_beyond_the_paper(team.entities.len(), team.robot_ids.len());
+        let alike = self.config.noise.is_off();
+        if self.adopt_at.is_some() || !at_scale || !alike || sensation.status().is_over() {
+            return;
+        }
+        let sweeping = sensation.sim_time_s < adopted.sweeps_due_s;
+        for moved in hand_over::due(team, &adopted.takes, view, sweeping) {
+            tracing::debug!(robot = me, tick = view.tick, ?moved, "handed over");
+            let PlanAction::Collect { entity, .. } = moved.collect else {
+                continue;
+            };
+            if moved.from == me {
+                let objects = adopted.takes.objects_of(entity as usize);
+                self.queue.retain(|step| !step.collects_only(objects));
+                if let Some(Task::Pick {
+                    objects: heading_for,
+                }) = &self.current
+                {
+                    if heading_for.iter().all(|o| objects.contains(o)) {
+                        // On its way to the collect given up: it stops going.
+                        self.current = None;
+                        self.after_pick = None;
+                        self.collecting = None;
+                    }
+                }
+            }
+            if moved.to == me {
+                let steps = expand(&moved.collect, &adopted.team, sensation.sim_time_s);
+                self.queue.extend(steps);
+            }
+            hand_over::apply(&mut adopted.team, &moved);
+        }
+    }
+
     fn execute(&mut self, sensation: &Sensation, me: usize) -> Command {
         let pick_radius = pick_radius(&self.config, sensation.info.reach);
         loop {
@@ -448,6 +494,7 @@ impl Policy for HybridQ {
             }
             Vec::new()
         };
+        self.hand_over_if_due(&view, sensation, me);
         self.previous = Some(view);
         let command = self.execute(sensation, me);
         Decision {

@@ -73,6 +73,11 @@ impl Step {
         self.claimed().iter().any(|&o| is_free(sensation, o))
     }
 
+    /// Whether this is a collect whose members are all among `objects`.
+    pub(super) fn collects_only(&self, objects: &[usize]) -> bool {
+        matches!(self, Step::Collect { members, .. } if members.iter().all(|o| objects.contains(o)))
+    }
+
     pub(super) fn claimed(&self) -> &[usize] {
         match self {
             Step::Collect { members, .. } => members,

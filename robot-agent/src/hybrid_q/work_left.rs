@@ -16,7 +16,7 @@
 
 use brain::model::PlanAction;
 use brain::pipeline::TeamPlan;
-use brain::sensation::View;
+use brain::sensation::{SeenRobot, View};
 
 /// Two: a teammate's last collect can only be moved to an idle robot, not shared with it.
 pub(super) const COLLECTS_TO_SHARE: usize = 2;
@@ -29,7 +29,7 @@ pub(super) struct Takes {
     /// trip's objects count as two collects ahead, for one relearning too many.
     objects: Vec<Vec<usize>>,
     /// Per entity, whether the plan's sweeps bring objects onto it.
-    swept_onto: Vec<bool>,
+    pub(super) swept_onto: Vec<bool>,
 }
 
 impl Takes {
@@ -54,7 +54,7 @@ impl Takes {
     }
 
     /// Per entity, how many of the objects a collect of it takes lie free in `view`.
-    fn free(&self, view: &View) -> Vec<usize> {
+    pub(super) fn free(&self, view: &View) -> Vec<usize> {
         let mut lying = vec![false; view.objects.iter().map(|o| o.id + 1).max().unwrap_or(0)];
         for object in &view.objects {
             lying[object.id] = true;
@@ -83,22 +83,39 @@ pub(super) fn ran_dry(team: &TeamPlan, takes: &Takes, view: &View, sweeping: boo
     let mut loaded = false;
     for robot in view.robots.iter().filter(|r| r.alive) {
         let tasks = team.tasks_of(robot.id);
-        let ahead = collects_ahead(tasks, &free, |_| true);
         loaded |= collects_ahead(tasks, &free, settled) >= COLLECTS_TO_SHARE;
-        let had_collects = tasks
-            .iter()
-            .any(|t| matches!(t, PlanAction::Collect { .. }));
-        let sweeps_may_run =
-            sweeping && tasks.iter().any(|t| matches!(t, PlanAction::Sweep { .. }));
-        idle |= had_collects && ahead == 0 && robot.carrying == 0 && !sweeps_may_run;
+        idle |= done_with_its_list(tasks, &free, robot, sweeping);
     }
     idle && loaded
+}
+
+/// Whether `robot`, whose list is `tasks`, had collects in the plan and has done them
+/// all: no collect left with objects to take (`free`, per entity), nothing carried, and
+/// no sweep in its list while the plan's sweeps may still run.
+pub(super) fn done_with_its_list(
+    tasks: &[PlanAction],
+    free: &[usize],
+    robot: &SeenRobot,
+    sweeping: bool,
+) -> bool {
+    let had_collects = tasks
+        .iter()
+        .any(|t| matches!(t, PlanAction::Collect { .. }));
+    let sweeps_may_run = sweeping && tasks.iter().any(|t| matches!(t, PlanAction::Sweep { .. }));
+    had_collects
+        && robot.carrying == 0
+        && !sweeps_may_run
+        && collects_ahead(tasks, free, |_| true) == 0
 }
 
 /// How many of `tasks`' collects of entities that `count` still find objects to take: a
 /// collect of an entity with `n` objects free counts while the list's earlier collects
 /// of it have not taken them all (each takes up to its role's capacity).
-fn collects_ahead(tasks: &[PlanAction], free: &[usize], count: impl Fn(usize) -> bool) -> usize {
+pub(super) fn collects_ahead(
+    tasks: &[PlanAction],
+    free: &[usize],
+    count: impl Fn(usize) -> bool,
+) -> usize {
     let mut left = free.to_vec();
     let mut ahead = 0;
     for task in tasks {
