@@ -487,7 +487,10 @@ fn where_it_lies(swept_onto: &[Option<usize>], action: &PlanAction) -> PlanActio
     }
 }
 
-fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
+/// The digest of per-robot task lists and the roles they leave: what think-alike robots
+/// compare, so equal lists give equal digests however they came about (learned, or
+/// changed while executed: `robot_agent::hybrid_q::hand_over`).
+pub fn digest(tasks: &[Vec<PlanAction>], roles: &[Role]) -> u64 {
     let mut hash = protocol::digest::Fnv1a::default();
     for (robot, list) in tasks.iter().enumerate() {
         hash.u64(robot as u64);

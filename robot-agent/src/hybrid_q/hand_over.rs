@@ -12,9 +12,11 @@
 //!
 //! Every robot reads the same view and knows every list (one plan, think-alike), so every
 //! robot computes the same moves at the same tick and applies them to its copy of the
-//! plan, whose digest then takes them in. That holds only where the team perceives
-//! alike: with perception noise on, a robot makes no move (`HybridQ::hand_over_if_due`),
-//! and the team relies on its consensus mode and its relearnings as before.
+//! plan, whose digest is then that of the new lists. That holds where the team perceives
+//! alike and decides every tick (lockstep): with perception noise on, a robot makes no
+//! move (`HybridQ::hand_over_if_due`), and the team relies on its consensus mode and its
+//! relearnings as before. In realtime a robot that misses a tick may miss a move the
+//! others made; the triggers' overdue rule then relearns what nobody collects.
 
 use brain::model::PlanAction;
 use brain::pipeline::TeamPlan;
@@ -38,10 +40,14 @@ pub(super) struct HandOver {
 /// The moves due in `view`: for each robot whose list has one collect ahead (with
 /// objects still free, of a pile no sweep brings objects onto), the robot that has done
 /// its whole list and holds the role it leaves it in (no switch still ahead), whose role
-/// takes that collect's objects in one trip, and whose way to
-/// the pile is the shortest (ties by id), if that way is shorter than the giver's: to
-/// the pile, or if it carries a load, to the deposit and on to the pile. Givers in id
-/// order; each taker takes one collect.
+/// takes that collect's objects in one trip, and whose way to the pile is the shortest
+/// (ties by id), if that way is shorter than the giver's: to the pile, or if it carries
+/// a load, to the deposit and on to the pile. Givers in id order; each taker takes one
+/// collect.
+///
+/// Known limits (not yet measured): a collect of a pile that two lists share counts as
+/// ahead for a robot that already took its part, and a collect just handed over may be
+/// handed on next tick to a robot that became nearer.
 ///
 /// The ways are straight lines at one speed, as the plan's dealing compares them
 /// (`brain::plan`); a giver's drop is left out, in its favour.
@@ -129,23 +135,16 @@ fn only_collect_ahead(tasks: &[PlanAction], free: &[usize]) -> Option<(usize, us
 }
 
 /// `moved` made in `team`: the collect leaves its giver's list and ends its taker's, and
-/// the plan's digest takes the move in.
+/// the plan's digest is that of the new lists, so that robots whose lists agree show
+/// one digest however many moves each made to get there.
 pub(super) fn apply(team: &mut TeamPlan, moved: &HandOver) {
     let slot = |robot: usize| team.robot_ids.iter().position(|&r| r == robot);
-    let (Some(from), Some(to)) = (slot(moved.from), slot(moved.to)) else {
+    let (Some(giver), Some(taker)) = (slot(moved.from), slot(moved.to)) else {
         return;
     };
-    team.plan.tasks[from].remove(moved.index);
-    team.plan.tasks[to].push(moved.collect);
-    let mut digest = protocol::digest::Fnv1a::default();
-    let entity = match moved.collect {
-        PlanAction::Collect { entity, .. } => entity,
-        _ => u32::MAX,
-    };
-    for word in [team.plan.digest, from as u64, to as u64, entity as u64] {
-        digest.u64(word);
-    }
-    team.plan.digest = digest.finish();
+    team.plan.tasks[giver].remove(moved.index);
+    team.plan.tasks[taker].push(moved.collect);
+    team.plan.digest = brain::plan::digest(&team.plan.tasks, &team.plan.roles);
 }
 
 #[cfg(test)]

@@ -10,6 +10,9 @@
 //! think-alike) and sees the same free objects, so each computes the same work left for
 //! every teammate and the team relearns together.
 //!
+//! A teammate's only collect left is not shared but may move, without a relearning, to
+//! an idle robot nearer it (`hand_over`).
+//!
 //! A robot whose list held no collect is not idle *for lack of work*: a plan that gives
 //! some robots nothing (fewer trips left than robots) would otherwise relearn as soon
 //! as it is adopted, again and again.

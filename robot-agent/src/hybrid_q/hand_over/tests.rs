@@ -34,6 +34,21 @@ fn a_carrier_s_last_collect_goes_to_the_idle_robot_that_can_set_out_sooner() {
 }
 
 #[test]
+fn a_carrier_next_to_the_pile_gives_it_up_all_the_same_its_way_is_by_the_deposit() {
+    let (team, mut s) = carrier_and_idle();
+    s.robots[1].position = [1.1, 5.7];
+    let view = carrying(s, &[0], (1, 1));
+    assert_eq!(due(&team, &Takes::of(&team), &view, false).len(), 1);
+    s.robots[1].carrying = 0;
+    s.objects[1].state = protocol::ObjectState::Deposited as u8;
+    let view = view_with_taken(&s, &[0]);
+    assert!(
+        due(&team, &Takes::of(&team), &view, false).is_empty(),
+        "empty-handed there, it keeps it"
+    );
+}
+
+#[test]
 fn a_carrier_at_the_deposit_keeps_its_collect() {
     let (team, mut s) = carrier_and_idle();
     s.robots[1].position = [5.0, 5.2];
@@ -104,16 +119,21 @@ fn a_pile_that_sweeps_bring_objects_onto_is_not_handed_over() {
 }
 
 #[test]
-fn a_move_changes_two_lists_and_the_digest_the_same_way_for_every_robot() {
+fn a_move_changes_two_lists_and_the_digest_is_the_new_lists() {
     let (team, s) = carrier_and_idle();
     let view = carrying(s, &[0], (1, 1));
     let moved = due(&team, &Takes::of(&team), &view, false)[0];
-    let (mut mine, mut theirs) = (team.clone(), team.clone());
+    let mut mine = team.clone();
     apply(&mut mine, &moved);
-    apply(&mut theirs, &moved);
-    assert_eq!(mine.plan.tasks, theirs.plan.tasks);
-    assert_eq!(mine.plan.digest, theirs.plan.digest);
-    assert_ne!(mine.plan.digest, team.plan.digest);
+    let lists = &mine.plan.tasks;
+    assert_eq!(
+        mine.plan.digest,
+        brain::plan::digest(lists, &mine.plan.roles)
+    );
+    assert_ne!(
+        mine.plan.digest,
+        brain::plan::digest(&team.plan.tasks, &team.plan.roles)
+    );
     assert_eq!(mine.tasks_of(0), &[collect(0), collect(2)]);
     assert_eq!(mine.tasks_of(1), &[collect(1)]);
     assert!(
