@@ -1,6 +1,6 @@
 //! What `forage-lab view` shows of a recording, tick by tick, as the page's data: the
 //! field from the recorded sensations (robots every frame, objects only where they
-//! changed), deaths, rejoins and relearnings from the recorded frames, and what each
+//! changed), deaths, rejoins and new plans from the recorded frames, and what each
 //! robot was doing and the plan's entities from a replay of its brain (the recording
 //! holds what crossed the processes, not what a brain thought: the replay recomputes it,
 //! and checks itself as it goes).
@@ -26,7 +26,8 @@ fn mm(value: f32) -> f64 {
 pub struct Event {
     pub frame: usize,
     pub tick: u64,
-    /// `death`, `rejoin` or `plan` (a robot announced a new plan digest: a relearning).
+    /// `death`, `rejoin` or `plan` (a robot announced a new plan digest: a relearning,
+    /// or beyond the paper's sizes a collect handed over, `robot_agent::hybrid_q::hand_over`).
     pub kind: &'static str,
     pub robot: usize,
     pub detail: String,
@@ -72,7 +73,7 @@ pub struct Timeline {
     /// Served live (`viewer`): the page asks for new frames.
     pub live: bool,
     pub checked: Checked,
-    /// Each robot's last plan digest: a new one is a relearning.
+    /// Each robot's last plan digest: a new one is a new plan.
     #[serde(skip)]
     digests: HashMap<usize, u64>,
     /// The objects of the newest frame, which the next frame's changes are against.
@@ -202,7 +203,7 @@ impl Timeline {
     }
 
     /// A plan digest robot `robot` announced at `tick`: a new one after its first marks
-    /// a relearning.
+    /// a new plan (a relearning, or a collect handed over).
     pub fn hear_digest(&mut self, robot: usize, tick: u64, digest: u64) {
         if self
             .digests
