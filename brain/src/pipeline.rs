@@ -5,6 +5,7 @@
 
 use geometry::distance;
 use protocol::team::TeamGoal;
+use protocol::Role;
 
 use crate::hybrid_state::StateKey;
 use crate::model::{
@@ -71,12 +72,21 @@ pub struct TeamPlan {
 }
 
 impl TeamPlan {
+    /// Where arena robot `robot` stands among the plan's robots (its list in
+    /// `plan.tasks`, its role in `plan.roles`), if it is in the plan.
+    pub fn slot_of(&self, robot: usize) -> Option<usize> {
+        self.robot_ids.iter().position(|&r| r == robot)
+    }
+
     /// The tasks of arena robot `robot`, or none if it is not in the plan.
     pub fn tasks_of(&self, robot: usize) -> &[PlanAction] {
-        self.robot_ids
-            .iter()
-            .position(|&r| r == robot)
+        self.slot_of(robot)
             .map_or(&[], |i| self.plan.tasks[i].as_slice())
+    }
+
+    /// The role arena robot `robot`'s list leaves it in, if it is in the plan.
+    pub fn role_of(&self, robot: usize) -> Option<Role> {
+        self.slot_of(robot).map(|i| self.plan.roles[i])
     }
 
     /// The plan's sweeps, as (from, to) entity pairs: robot by robot, each robot's in
@@ -254,7 +264,6 @@ pub fn perceive_and_plan(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::Role;
 
     /// A plan over entities with these centres and member ids, whose robots' lists are
     /// `tasks`.

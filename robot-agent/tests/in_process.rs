@@ -2,7 +2,7 @@
 //! same world library the world-server runs; so do the brain and the CBBA baseline.
 
 use protocol::validate::{validate_command, validate_sensation};
-use robot_agent::policy::Policy;
+use robot_agent::policy::{Decision, Policy};
 use robot_agent::registry::{by_name, PolicyOptions};
 use world_server::scenario::ScenarioSpec;
 use world_server::world::World;
@@ -40,6 +40,17 @@ fn placed(name: &str, positions: Vec<[f32; 2]>, capabilities: &[&str]) -> Scenar
 }
 
 fn run_spec(policy: &str, spec: ScenarioSpec, seed: u64) -> world_server::summary::Summary {
+    run_watched(policy, spec, seed, |_| {}).0
+}
+
+/// Runs `spec` in lockstep with every robot on `policy`, handing `watch` each tick's
+/// decisions (robot by robot); the summary and the brains at the end.
+fn run_watched(
+    policy: &str,
+    spec: ScenarioSpec,
+    seed: u64,
+    mut watch: impl FnMut(&[Decision]),
+) -> (world_server::summary::Summary, Vec<Box<dyn Policy>>) {
     let team = spec.robots.len();
     let mut world = World::new(spec.build(seed));
     let mut brains: Vec<Box<dyn Policy>> = (0..team)
@@ -49,13 +60,16 @@ fn run_spec(policy: &str, spec: ScenarioSpec, seed: u64) -> world_server::summar
         let sensation = world.sensation();
         validate_sensation(&sensation).unwrap();
         let objects = sensation.object_count as usize;
-        let commands: Vec<_> = brains
+        let decisions: Vec<Decision> = brains
             .iter_mut()
             .enumerate()
-            .map(|(me, brain)| {
-                let command = brain.decide(&sensation, me).command;
-                Some(validate_command(&command, me, objects).unwrap())
-            })
+            .map(|(me, brain)| brain.decide(&sensation, me))
+            .collect();
+        watch(&decisions);
+        let commands: Vec<_> = decisions
+            .iter()
+            .enumerate()
+            .map(|(me, d)| Some(validate_command(&d.command, me, objects).unwrap()))
             .collect();
         world.step(&commands);
         let (free, carried, deposited) = world.object_census();
@@ -65,7 +79,7 @@ fn run_spec(policy: &str, spec: ScenarioSpec, seed: u64) -> world_server::summar
             "no object is ever lost"
         );
     }
-    world.summary(0.0, "in-process", policy, 0)
+    (world.summary(0.0, "in-process", policy, 0), brains)
 }
 
 #[test]
@@ -288,37 +302,18 @@ fn run_watching_digests(
     spec: ScenarioSpec,
     seed: u64,
 ) -> (world_server::summary::Summary, usize, usize) {
-    let team = spec.robots.len();
-    let mut world = World::new(spec.build(seed));
-    let mut brains: Vec<Box<dyn Policy>> = (0..team)
-        .map(|me| by_name("hybrid-q", &PolicyOptions::new(me)).unwrap())
-        .collect();
-    let (mut disagreements, mut changes) = (0, 0);
-    let mut last = 0;
-    while !world.status().is_over() {
-        let sensation = world.sensation();
-        let objects = sensation.object_count as usize;
-        let mut digests = Vec::with_capacity(team);
-        let commands: Vec<_> = brains
-            .iter_mut()
-            .enumerate()
-            .map(|(me, brain)| {
-                let decision = brain.decide(&sensation, me);
-                digests.push(decision.plan_digest);
-                Some(validate_command(&decision.command, me, objects).unwrap())
-            })
-            .collect();
-        disagreements += usize::from(digests.iter().any(|&d| d != digests[0]));
-        changes += usize::from(digests[0] != last);
-        last = digests[0];
-        world.step(&commands);
-    }
+    let (mut disagreements, mut changes, mut last) = (0, 0, 0);
+    let (summary, brains) = run_watched("hybrid-q", spec, seed, |decisions| {
+        let digest = decisions[0].plan_digest;
+        disagreements += usize::from(decisions.iter().any(|d| d.plan_digest != digest));
+        changes += usize::from(digest != last);
+        last = digest;
+    });
     let plans = brains
         .iter()
         .map(|b| b.intent().plans_made)
         .max()
         .unwrap_or(0);
-    let summary = world.summary(0.0, "in-process", "hybrid-q", 0);
     (
         summary,
         disagreements,

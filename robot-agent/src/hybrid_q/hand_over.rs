@@ -22,8 +22,9 @@ use brain::model::PlanAction;
 use brain::pipeline::TeamPlan;
 use brain::sensation::{SeenRobot, View};
 use geometry::distance;
+use protocol::Role;
 
-use super::work_left::{done_with_its_list, Takes};
+use super::work_left::{ahead, done_with_its_list, Ahead, Takes};
 
 /// A collect moved from one robot's list to the end of another's.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,8 +34,16 @@ pub(super) struct HandOver {
     pub(super) to: usize,
     /// Where the collect stands in `from`'s list.
     pub(super) index: usize,
-    /// The collect as its taker makes it: of the taker's role.
-    pub(super) collect: PlanAction,
+    /// The entity it collects, and the taker's role, which it is made in.
+    pub(super) entity: usize,
+    pub(super) role: Role,
+}
+
+impl HandOver {
+    /// The collect as its taker makes it.
+    pub(super) fn collect(&self) -> PlanAction {
+        PlanAction::collect(self.entity, self.role)
+    }
 }
 
 /// The moves due in `view`: for each robot whose list has one collect ahead (with
@@ -70,11 +79,15 @@ pub(super) fn due(team: &TeamPlan, takes: &Takes, view: &View, sweeping: bool) -
         if takers.is_empty() {
             break;
         }
-        let Some((index, entity, share)) = only_collect_ahead(team.tasks_of(giver.id), &free)
+        let Some(Ahead {
+            index,
+            entity,
+            share,
+        }) = only_collect_ahead(team.tasks_of(giver.id), &free)
         else {
             continue;
         };
-        if takes.swept_onto[entity] {
+        if takes.is_swept_onto(entity) {
             continue;
         }
         let pile = team.entities[entity].center;
@@ -96,7 +109,8 @@ pub(super) fn due(team: &TeamPlan, takes: &Takes, view: &View, sweeping: bool) -
                 from: giver.id,
                 to,
                 index,
-                collect: PlanAction::collect(entity, taker.role),
+                entity,
+                role: taker.role,
             });
         }
     }
@@ -106,44 +120,26 @@ pub(super) fn due(team: &TeamPlan, takes: &Takes, view: &View, sweeping: bool) -
 /// Whether `robot` holds the role its list leaves it in: no switch of its list is still
 /// ahead (a collect appended after a switch to S would never be made).
 fn holds_its_last_role(team: &TeamPlan, robot: &SeenRobot) -> bool {
-    let slot = team.robot_ids.iter().position(|&r| r == robot.id);
-    slot.and_then(|slot| team.plan.roles.get(slot)) == Some(&robot.role)
+    team.role_of(robot.id) == Some(robot.role)
 }
 
 /// Of `tasks`, the one collect that still finds objects to take (`free`, per entity, as
-/// `work_left` counts them): its index, its entity and how many objects it takes; `None`
-/// if there is none or more than one.
-fn only_collect_ahead(tasks: &[PlanAction], free: &[usize]) -> Option<(usize, usize, usize)> {
-    let mut left = free.to_vec();
-    let mut found = None;
-    for (index, task) in tasks.iter().enumerate() {
-        let PlanAction::Collect { entity, role } = *task else {
-            continue;
-        };
-        let entity = entity as usize;
-        let Some(here) = left.get_mut(entity).filter(|here| **here > 0) else {
-            continue;
-        };
-        let share = (*here).min(role.capacity().max(1));
-        *here -= share;
-        if found.is_some() {
-            return None;
-        }
-        found = Some((index, entity, share));
-    }
-    found
+/// `work_left` counts them); `None` if there is none or more than one.
+fn only_collect_ahead(tasks: &[PlanAction], free: &[usize]) -> Option<Ahead> {
+    let mut collects = ahead(tasks, free);
+    let first = collects.next();
+    first.filter(|_| collects.next().is_none())
 }
 
 /// `moved` made in `team`: the collect leaves its giver's list and ends its taker's, and
 /// the plan's digest is that of the new lists, so that robots whose lists agree show
 /// one digest however many moves each made to get there.
 pub(super) fn apply(team: &mut TeamPlan, moved: &HandOver) {
-    let slot = |robot: usize| team.robot_ids.iter().position(|&r| r == robot);
-    let (Some(giver), Some(taker)) = (slot(moved.from), slot(moved.to)) else {
+    let (Some(giver), Some(taker)) = (team.slot_of(moved.from), team.slot_of(moved.to)) else {
         return;
     };
     team.plan.tasks[giver].remove(moved.index);
-    team.plan.tasks[taker].push(moved.collect);
+    team.plan.tasks[taker].push(moved.collect());
     team.plan.digest = brain::plan::digest(&team.plan.tasks, &team.plan.roles);
 }
 

@@ -35,7 +35,6 @@ mod work_left;
 
 use std::collections::VecDeque;
 
-use brain::model::PlanAction;
 use brain::object_memory::ObjectMemory;
 use brain::pipeline::BrainConfig;
 use brain::regions::team_beyond_the_paper;
@@ -339,7 +338,7 @@ impl HybridQ {
     /// ([`hand_over`]): in the team's copy of the plan, and in this robot's own list if
     /// it gives or takes one.
     fn hand_over_if_due(&mut self, view: &View, sensation: &Sensation, me: usize) {
-        let Some(adopted) = self.adopted.as_mut() else {
+        let Some(adopted) = &self.adopted else {
             return;
         };
         let team = &adopted.team;
@@ -349,31 +348,36 @@ impl HybridQ {
             return;
         }
         let sweeping = sensation.sim_time_s < adopted.sweeps_due_s;
-        for moved in hand_over::due(team, &adopted.takes, view, sweeping) {
+        let moves = hand_over::due(team, &adopted.takes, view, sweeping);
+        for moved in moves {
             tracing::debug!(robot = me, tick = view.tick, ?moved, "handed over");
-            let PlanAction::Collect { entity, .. } = moved.collect else {
-                continue;
-            };
             if moved.from == me {
-                let objects = adopted.takes.objects_of(entity as usize);
-                self.queue.retain(|step| !step.collects_only(objects));
-                if let Some(Task::Pick {
-                    objects: heading_for,
-                }) = &self.current
-                {
-                    if heading_for.iter().all(|o| objects.contains(o)) {
-                        // On its way to the collect given up: it stops going.
-                        self.current = None;
-                        self.after_pick = None;
-                        self.collecting = None;
-                    }
-                }
+                let objects = team_objects(&self.adopted, moved.entity);
+                self.give_up(&objects);
             }
+            let Some(adopted) = self.adopted.as_mut() else {
+                return;
+            };
             if moved.to == me {
-                let steps = expand(&moved.collect, &adopted.team, sensation.sim_time_s);
+                let steps = expand(&moved.collect(), &adopted.team, sensation.sim_time_s);
                 self.queue.extend(steps);
             }
             hand_over::apply(&mut adopted.team, &moved);
+        }
+    }
+
+    /// Drops this robot's collects of `objects` alone from its list, and its way to them
+    /// if it is on it: a collect it handed over.
+    fn give_up(&mut self, objects: &[usize]) {
+        self.queue.retain(|step| !step.collects_only(objects));
+        let heading_there = matches!(
+            &self.current,
+            Some(Task::Pick { objects: heading_for }) if heading_for.iter().all(|o| objects.contains(o))
+        );
+        if heading_there {
+            self.current = None;
+            self.after_pick = None;
+            self.collecting = None;
         }
     }
 
@@ -552,6 +556,13 @@ impl Policy for HybridQ {
             .map(|adopted| adopted.team.object_ids.clone())
             .unwrap_or_default()
     }
+}
+
+/// The objects a collect of `entity` takes in the adopted plan (none without one).
+fn team_objects(adopted: &Option<Adopted>, entity: usize) -> Vec<usize> {
+    adopted
+        .as_ref()
+        .map_or(Vec::new(), |a| a.takes.objects_of(entity).to_vec())
 }
 
 fn idle(sensation: &Sensation, me: usize) -> Command {

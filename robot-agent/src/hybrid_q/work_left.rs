@@ -32,7 +32,7 @@ pub(super) struct Takes {
     /// trip's objects count as two collects ahead, for one relearning too many.
     objects: Vec<Vec<usize>>,
     /// Per entity, whether the plan's sweeps bring objects onto it.
-    pub(super) swept_onto: Vec<bool>,
+    swept_onto: Vec<bool>,
 }
 
 impl Takes {
@@ -54,6 +54,11 @@ impl Takes {
     /// The objects a collect of `entity` takes.
     pub(super) fn objects_of(&self, entity: usize) -> &[usize] {
         &self.objects[entity]
+    }
+
+    /// Whether the plan's sweeps bring objects onto `entity`.
+    pub(super) fn is_swept_onto(&self, entity: usize) -> bool {
+        self.swept_onto[entity]
     }
 
     /// Per entity, how many of the objects a collect of it takes lie free in `view`.
@@ -81,7 +86,7 @@ pub(super) fn ran_dry(team: &TeamPlan, takes: &Takes, view: &View, sweeping: boo
         return false;
     }
     let free = takes.free(view);
-    let settled = |e: usize| !(sweeping && takes.swept_onto[e]);
+    let settled = |e: usize| !(sweeping && takes.is_swept_onto(e));
     let mut idle = false;
     let mut loaded = false;
     for robot in view.robots.iter().filter(|r| r.alive) {
@@ -111,29 +116,46 @@ pub(super) fn done_with_its_list(
         && collects_ahead(tasks, free, |_| true) == 0
 }
 
-/// How many of `tasks`' collects of entities that `count` still find objects to take: a
-/// collect of an entity with `n` objects free counts while the list's earlier collects
-/// of it have not taken them all (each takes up to its role's capacity).
-pub(super) fn collects_ahead(
-    tasks: &[PlanAction],
+/// How many of `tasks`' collects of entities that `count` still find objects to take
+/// ([`ahead`]).
+fn collects_ahead(tasks: &[PlanAction], free: &[usize], count: impl Fn(usize) -> bool) -> usize {
+    ahead(tasks, free)
+        .filter(|collect| count(collect.entity))
+        .count()
+}
+
+/// A collect of a robot's list that still finds objects to take.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Ahead {
+    /// Where it stands in the list.
+    pub(super) index: usize,
+    pub(super) entity: usize,
+    /// How many objects it takes.
+    pub(super) share: usize,
+}
+
+/// `tasks`' collects that still find objects to take, in list order: a collect of an
+/// entity with `n` objects free (`free`, per entity) counts while the list's earlier
+/// collects of it have not taken them all (each takes up to its role's capacity).
+pub(super) fn ahead<'a>(
+    tasks: &'a [PlanAction],
     free: &[usize],
-    count: impl Fn(usize) -> bool,
-) -> usize {
+) -> impl Iterator<Item = Ahead> + 'a {
     let mut left = free.to_vec();
-    let mut ahead = 0;
-    for task in tasks {
-        if let PlanAction::Collect { entity, role } = *task {
-            let entity = entity as usize;
-            let Some(here) = left.get_mut(entity).filter(|_| count(entity)) else {
-                continue;
-            };
-            if *here > 0 {
-                *here = here.saturating_sub(role.capacity().max(1));
-                ahead += 1;
-            }
-        }
-    }
-    ahead
+    tasks.iter().enumerate().filter_map(move |(index, task)| {
+        let PlanAction::Collect { entity, role } = *task else {
+            return None;
+        };
+        let entity = entity as usize;
+        let here = left.get_mut(entity).filter(|here| **here > 0)?;
+        let share = (*here).min(role.capacity().max(1));
+        *here -= share;
+        Some(Ahead {
+            index,
+            entity,
+            share,
+        })
+    })
 }
 
 #[cfg(test)]

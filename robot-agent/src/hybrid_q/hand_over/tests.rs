@@ -10,6 +10,13 @@ fn carrying(mut s: Sensation, taken: &[usize], (carrier, load): (usize, usize)) 
     view_with_taken(&s, taken)
 }
 
+/// `s` with robot `robot` a flexible S/P1 robot in role P1.
+fn flexible_p1(s: &mut Sensation, robot: usize) {
+    s.robots[robot].capability = protocol::Capability::SweepOrPick1 as u8;
+    s.robots[robot].role = Role::P1 as u8;
+    s.robots[robot].target_role = Role::P1 as u8;
+}
+
 /// Robot 0 has delivered its one collect; robot 1 carries object 1 and has the collect
 /// of object 2 ahead. Lone objects lie along y = 6 (object 2 at x = 1.1), the deposit at
 /// (5, 5), robot r at (1 + r, 1).
@@ -28,7 +35,8 @@ fn a_carrier_s_last_collect_goes_to_the_idle_robot_that_can_set_out_sooner() {
             from: 1,
             to: 0,
             index: 1,
-            collect: PlanAction::collect(2, Role::P2),
+            entity: 2,
+            role: Role::P2,
         }]
     );
 }
@@ -91,9 +99,7 @@ fn nothing_moves_without_an_idle_robot_or_with_two_collects_ahead() {
 #[test]
 fn a_taker_whose_role_cannot_take_the_collect_in_one_trip_gets_nothing() {
     let (_, mut s) = plan_and_sensation(&[vec![], vec![]], 4);
-    s.robots[0].capability = protocol::Capability::SweepOrPick1 as u8;
-    s.robots[0].role = Role::P1 as u8;
-    s.robots[0].target_role = Role::P1 as u8;
+    flexible_p1(&mut s, 0);
     let view = view_with_taken(&s, &[]);
     // Entity 2 holds objects 2 and 3 (0.3 m apart), a P2 collect.
     let members = vec![vec![0], vec![1], vec![2, 3]];
@@ -106,7 +112,7 @@ fn a_taker_whose_role_cannot_take_the_collect_in_one_trip_gets_nothing() {
     assert!(due(&team, &takes, &carrying(s, &[0], (1, 1)), false).is_empty());
     // One of the two taken by robot 1 meanwhile: robot 0 takes the other in one trip.
     let moves = due(&team, &takes, &carrying(s, &[0, 3], (1, 1)), false);
-    assert_eq!(moves[0].collect, PlanAction::collect(2, Role::P1));
+    assert_eq!(moves[0].collect(), PlanAction::collect(2, Role::P1));
 }
 
 #[test]
@@ -147,9 +153,7 @@ fn a_robot_with_a_switch_still_ahead_takes_nothing() {
     // Robot 0 collects object 0 as P1, then switches to S: a collect after that switch
     // would never be made.
     let (_, mut s) = plan_and_sensation(&[vec![], vec![]], 3);
-    s.robots[0].capability = protocol::Capability::SweepOrPick1 as u8;
-    s.robots[0].role = Role::P1 as u8;
-    s.robots[0].target_role = Role::P1 as u8;
+    flexible_p1(&mut s, 0);
     let view = view_with_taken(&s, &[]);
     let members = (0..3).map(|o| vec![o]).collect();
     let lists = vec![

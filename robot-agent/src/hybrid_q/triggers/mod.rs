@@ -215,12 +215,7 @@ pub(super) fn landed_off(
 fn planned_roles(team: &TeamPlan, view: &View) -> Vec<Role> {
     view.robots
         .iter()
-        .map(|r| {
-            team.robot_ids
-                .iter()
-                .position(|&id| id == r.id)
-                .map_or(r.role, |slot| team.plan.roles[slot])
-        })
+        .map(|r| team.role_of(r.id).unwrap_or(r.role))
         .collect()
 }
 
