@@ -120,6 +120,10 @@ pub struct LearningConfig {
     pub budget: Budget,
     /// Steps after which an episode is cut off (guards against endless role switching).
     pub max_steps: usize,
+    /// The most (state, action) pairs a run lets its table reach, whatever its budget:
+    /// once the table holds this many, the run ends after the episode under way (which
+    /// adds at most `max_steps`). The bound on every table's memory ([`MAX_PAIRS`]).
+    pub max_pairs: usize,
     pub seed: u64,
 }
 
@@ -135,6 +139,7 @@ impl Default for LearningConfig {
             },
             budget: Budget::Episodes(400),
             max_steps: 200,
+            max_pairs: MAX_PAIRS,
             seed: 0,
         }
     }
@@ -151,6 +156,13 @@ pub struct Learned<A> {
     /// Distinct states in the Q table.
     pub q_states: usize,
 }
+
+/// The default [`LearningConfig::max_pairs`], 2²⁰ pairs: about 100 MB of table at most
+/// (32 bytes a pair and, at worst, a row of about 70 for each; up to twice that while a
+/// vector grows: docs/PERFORMANCE.md, "Memory: every table bounded"). The default
+/// budget's runs make a few thousand pairs per region; only a budget of tens of
+/// thousands of episodes, or a long wall-clock budget, comes near it.
+pub const MAX_PAIRS: usize = 1 << 20;
 
 /// The most updates a learning run makes room for at once (about 7 MB of table): the
 /// default budget's runs need a tenth of it (docs/PERFORMANCE.md, "The learner's third
@@ -221,10 +233,12 @@ pub fn learn<E: Environment>(
         q_states: 0,
     };
     loop {
-        let more = match config.budget {
+        let within_budget = match config.budget {
             Budget::Episodes(n) => best.episodes < n,
             Budget::WallClock(limit) => best.episodes == 0 || began.elapsed() < limit,
         };
+        let room = best.episodes == 0 || table.pairs() < config.max_pairs;
+        let more = within_budget && room;
         if !more {
             break;
         }
@@ -656,6 +670,63 @@ mod tests {
         let q = table.values(&0, &[0, 1]);
         assert!((q[0] + 6.0).abs() < 0.5, "Q(0, step) → −6, got {}", q[0]);
         assert!(q[0] > q[1]);
+    }
+
+    /// A binary tree as deep as an episode goes: every node is a state, numbered as in
+    /// a heap (the root 1, a node n's children 2n and 2n + 1), so that a random walk of
+    /// 50 steps reaches states no earlier episode did, and a run's table grows by about
+    /// an episode's steps each episode.
+    #[derive(Clone)]
+    struct Tree {
+        node: u64,
+    }
+
+    impl Environment for Tree {
+        type Key = u64;
+        type Action = u8;
+        fn key(&self) -> &u64 {
+            &self.node
+        }
+        fn write_actions(&self, actions: &mut Vec<u8>) {
+            actions.clear();
+            actions.extend([0, 1]);
+        }
+        fn step(&mut self, branch: u8) -> f64 {
+            self.node = 2 * self.node + branch as u64;
+            -1.0
+        }
+        fn is_terminal(&self) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn a_run_ends_once_its_table_holds_max_pairs_whatever_its_budget() {
+        let episodes = LearningConfig {
+            budget: Budget::Episodes(10_000),
+            max_steps: 50,
+            max_pairs: 500,
+            ..LearningConfig::default()
+        };
+        // A wall-clock budget is not counted ahead: the cap is all that bounds its
+        // table. Were it not kept, this run would learn for a minute, and fail below.
+        let wall_clock = LearningConfig {
+            budget: Budget::WallClock(Duration::from_secs(60)),
+            ..episodes.clone()
+        };
+        for config in [episodes, wall_clock] {
+            let mut table = QTable::default();
+            let learned = learn(&Tree { node: 1 }, &config, &mut table);
+            let budget = config.budget;
+            assert!(table.pairs() >= config.max_pairs, "{budget:?}");
+            // The episode under way when the cap is reached is finished, no other.
+            assert!(
+                table.pairs() < config.max_pairs + config.max_steps,
+                "{budget:?}: {} pairs",
+                table.pairs()
+            );
+            assert!(learned.episodes < 100, "{budget:?}: {}", learned.episodes);
+        }
     }
 
     #[test]

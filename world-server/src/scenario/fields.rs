@@ -60,4 +60,25 @@ mod tests {
         let error = scaled_field(4000, 3).unwrap_err();
         assert_eq!(error.key, "objects.count", "{error}");
     }
+
+    /// scenarios/large.toml says it is `scaled_field(512, 32)` with its own name and
+    /// timing: the same arena, deposit, objects, team and starts for a seed.
+    #[test]
+    fn the_shipped_large_scenario_is_the_scaled_field_of_512_objects_and_32_robots() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/large.toml");
+        let large = ScenarioSpec::from_file(std::path::Path::new(path)).unwrap();
+        let scaled = scaled_field(512, 32).unwrap();
+        for seed in [large.seed, 1, 2] {
+            let (a, b) = (large.build(seed), scaled.build(seed));
+            assert_eq!(a.objects.len(), 512);
+            assert_eq!(a.robots.len(), 32);
+            assert_eq!(
+                (a.arena, a.deposit_center, a.deposit_radius, a.object_radius),
+                (b.arena, b.deposit_center, b.deposit_radius, b.object_radius)
+            );
+            assert_eq!(a.objects, b.objects, "seed {seed}");
+            assert_eq!(a.robots, b.robots, "seed {seed}");
+            assert_eq!(a.physics, b.physics);
+        }
+    }
 }
