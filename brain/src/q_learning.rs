@@ -160,8 +160,8 @@ pub struct Learned<A> {
 /// The default [`LearningConfig::max_pairs`], 2²⁰ pairs: about 100 MB of table at most
 /// (32 bytes a pair and, at worst, a row of about 70 for each; up to twice that while a
 /// vector grows: docs/PERFORMANCE.md, "Memory: every table bounded"). The default
-/// budget's runs make a few thousand pairs per region; only a budget of tens of
-/// thousands of episodes, or a long wall-clock budget, comes near it.
+/// budget's runs make a few thousand pairs per region, and the largest episode budget
+/// the flags accept stays well under it; a long wall-clock budget is what can reach it.
 pub const MAX_PAIRS: usize = 1 << 20;
 
 /// The most updates a learning run makes room for at once (about 7 MB of table): the

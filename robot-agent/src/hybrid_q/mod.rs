@@ -187,10 +187,16 @@ impl HybridQ {
         }
         self.plan_tick = Some(view.tick);
         self.planned_alone = false;
+        // A warm table is kept while it is small: by its states (the bound on its memory
+        // between plans), and with room under the learner's cap, which would otherwise
+        // end the plan's learning after one episode.
         let table = self
             .table
             .take()
-            .filter(|t| t.states() <= self.config.max_warm_states)
+            .filter(|t| {
+                t.states() <= self.config.max_warm_states
+                    && t.pairs() < self.config.learning.max_pairs / 2
+            })
             .unwrap_or_default();
         self.adopt_at = Some(view.tick + self.plan_lag_ticks);
         self.planner.start(view, config, table);
