@@ -216,3 +216,51 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--spin-us 0`: the team is woken by events alone, and so are its raw floor (the pair)
+/// and its team floor; the pair that looks before it sleeps is not run.
+#[test]
+fn forage_lab_latency_woken_by_events_alone_divides_by_the_event_pair() {
+    let dir = scratch("latency-events");
+    let forage_lab = binaries().world_server.with_file_name("forage-lab");
+    let output = std::process::Command::new(&forage_lab)
+        .args([
+            "latency",
+            "--robots",
+            "2",
+            "--ticks",
+            "100",
+            "--repeats",
+            "1",
+        ])
+        .args(["--policy", "greedy", "--spin-us", "0"])
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let line: Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(line["spin_us"], 0, "{line}");
+    let raw = line["raw_p99_us"].as_f64().unwrap();
+    assert!(raw.is_finite() && raw > 0.0, "{line}");
+    assert_eq!(line["raw_event_p99_us"].as_f64(), Some(raw), "{line}");
+    assert!(
+        line["raw_team_p99_us"].as_f64().is_some_and(f64::is_finite),
+        "{line}"
+    );
+    let report = profile::merge(&dir.join("repeat-1")).unwrap();
+    let count = |stage: &str| report.stage(stage).map_or(0, |s| s.count);
+    assert_eq!(count("raw_event"), 100);
+    assert_eq!(count("raw"), 0, "no pair that looks before it sleeps");
+    assert_eq!(
+        count("raw_team"),
+        2 * 100,
+        "the team's floor: one flight per echo"
+    );
+    assert_eq!(count("sensation"), line["ticks"].as_u64().unwrap() * 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -337,6 +337,10 @@ fn latency_refuses_bad_flags_before_starting_anything() {
             "--budget: 0 is outside the allowed range [1, 100000]",
         ),
         (
+            vec!["--spin-us", "100001"],
+            "--spin-us: 100001 is outside the allowed range [0, 100000]",
+        ),
+        (
             vec!["--scenario", "/nonexistent.toml"],
             "--scenario /nonexistent.toml: scenario key `(file)`: cannot read /nonexistent.toml: No such file or directory (os error 2)",
         ),
@@ -513,10 +517,6 @@ fn a_latency_probe_refuses_a_bad_floor_naming_the_flag_and_the_range() {
         (
             vec!["--role", "echo", "--spin-us", "1000", "--robot", "40"],
             "--robot: 40 is outside the allowed range [0, 31]",
-        ),
-        (
-            vec!["--role", "ping", "--spin-us", "0", "--echoes", "3"],
-            "--echoes 3: a team's floor has the team's wake-up: --spin-us must be above 0",
         ),
     ] {
         let mut all = base.to_vec();

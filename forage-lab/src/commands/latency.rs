@@ -41,6 +41,11 @@ pub struct LatencyArgs {
     /// the default mix for --robots.
     #[arg(long)]
     scenario: Option<PathBuf>,
+    /// How long the team's processes look for a message before they sleep on its event,
+    /// µs, as world-server's and robot-agent's --spin-us; the raw pair waits the same way.
+    /// 0: woken by events alone.
+    #[arg(long, default_value_t = protocol::ipc::DEFAULT_SPIN_US)]
+    spin_us: u64,
 }
 
 /// `latency --ticks`: from a handful to a million.
@@ -54,6 +59,7 @@ pub fn run_latency(args: &LatencyArgs) -> Result<(), String> {
     let repeats = bounded("--repeats", args.repeats, REPEATS)?;
     policy_name(&args.policy)?;
     let budget = bounded("--budget", args.budget, BUDGET_EPISODES)?;
+    let spin_us = bounded("--spin-us", args.spin_us, protocol::ipc::SPIN_US)?;
     let speedup = args
         .speedup
         .map(|s| bounded("--speedup", s, SPEEDUP))
@@ -83,6 +89,7 @@ pub fn run_latency(args: &LatencyArgs) -> Result<(), String> {
         budget,
         speedup,
         repeats,
+        spin_us,
     };
     let outcome = forage_lab::latency::run(&study, &args.out)?;
     println!(

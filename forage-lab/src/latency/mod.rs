@@ -5,8 +5,10 @@
 //! 1. **the raw floor**: two probe processes (`forage-lab latency-probe`) exchanging a
 //!    Sensation and a Command over the team's own services (`protocol::ipc::floor`),
 //!    `--ticks` times, profiled: once with the team's own wake-up (look for up to
-//!    `protocol::ipc::DEFAULT_SPIN_US`, then sleep until the event: stages `raw` and
-//!    `raw_round_trip`), once woken by events alone (`raw_event`, `raw_event_round_trip`);
+//!    `--spin-us`, by default `protocol::ipc::DEFAULT_SPIN_US`, then sleep until the
+//!    event: stages `raw` and `raw_round_trip`), once woken by events alone
+//!    (`raw_event`, `raw_event_round_trip`). With `--spin-us 0` the team too is woken by
+//!    events alone, the event pair is its raw floor, and the first pair is not run;
 //!    With `--robots` N > 1 it also runs **the team's floor**: a ping and N echoes, the
 //!    ping waiting for every echo's answer as a lockstep world waits for its robots, with
 //!    the team's wake-up (`raw_team`, `raw_team_round_trip`): N + 1 processes, as many as
@@ -66,6 +68,9 @@ pub struct LatencyStudy {
     /// Realtime at this speedup, or lockstep.
     pub speedup: Option<f64>,
     pub repeats: usize,
+    /// The team's wake-up: how long its processes look before they sleep, µs (0: woken
+    /// by events alone). The raw pair the ratios divide by waits the same way.
+    pub spin_us: u64,
 }
 
 /// One repeat's figures.
@@ -128,6 +133,9 @@ pub struct Outcome {
     pub robots: usize,
     pub policy: String,
     pub clock: String,
+    /// The team's and the raw pair's wake-up, µs of looking before they sleep (0: events
+    /// alone).
+    pub spin_us: u64,
     pub repeats: usize,
     pub ticks: u64,
     pub sensation_p99_us: f64,
@@ -187,11 +195,16 @@ pub fn run(study: &LatencyStudy, out: &Path) -> Result<Outcome, String> {
 
 fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, String> {
     let tag = format!("lat{index}");
-    let spin = protocol::ipc::DEFAULT_SPIN_US;
-    run_probes(study.ticks, spin, 1, dir, &format!("{tag}s"))?;
+    let spin = study.spin_us;
+    let woken_by_events = spin == 0;
+    if !woken_by_events {
+        run_probes(study.ticks, spin, 1, dir, &format!("{tag}s"))?;
+    }
     run_probes(study.ticks, 0, 1, dir, &format!("{tag}e"))?;
     let team_size = study.field.robots.len();
-    if team_size > 1 {
+    // The team's floor: a ping and N echoes, with the team's wake-up.
+    let team_floor = team_size > 1;
+    if team_floor {
         run_probes(study.ticks, spin, team_size, dir, &format!("{tag}t"))?;
     }
     let robots = RobotConfig {
@@ -208,13 +221,19 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
             speedup.to_string().into(),
         ];
     }
+    let wake_up: Vec<std::ffi::OsString> = vec!["--spin-us".into(), spin.to_string().into()];
     let profiled = ExtraFlags {
         world: [
             clock.clone(),
+            wake_up.clone(),
             vec!["--profile".into(), dir.as_os_str().to_owned()],
         ]
         .concat(),
-        robot: vec!["--profile".into(), dir.as_os_str().to_owned()],
+        robot: [
+            wake_up.clone(),
+            vec!["--profile".into(), dir.as_os_str().to_owned()],
+        ]
+        .concat(),
     };
     let turns_dir = dir.join("turns");
     let turn_flags = |profile: &Path| -> Vec<std::ffi::OsString> {
@@ -226,12 +245,12 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         ]
     };
     let by_turns = ExtraFlags {
-        world: turn_flags(&turns_dir),
-        robot: turn_flags(&turns_dir),
+        world: [wake_up.clone(), turn_flags(&turns_dir)].concat(),
+        robot: [wake_up.clone(), turn_flags(&turns_dir)].concat(),
     };
     let plain = ExtraFlags {
-        world: clock,
-        robot: Vec::new(),
+        world: [clock, wake_up.clone()].concat(),
+        robot: wake_up,
     };
     let spec = &study.field;
     let run = |flags: &ExtraFlags, what: &str| {
@@ -282,11 +301,17 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
     let stage = |name: &str| report.stage(name).cloned();
     let figure =
         |name: &str, f: fn(&profile::StageStats) -> f64| stage(name).map_or(f64::NAN, |s| f(&s));
-    // With one robot the team's floor is the pair's.
-    let (team_one_way, team_round_trip) = if team_size > 1 {
-        ("raw_team", "raw_team_round_trip")
+    // The pair's floor with the team's wake-up; with one robot the team's floor is the
+    // pair's.
+    let (raw_one_way, raw_round_trip) = if woken_by_events {
+        ("raw_event", "raw_event_round_trip")
     } else {
         ("raw", "raw_round_trip")
+    };
+    let (team_one_way, team_round_trip) = if team_floor {
+        ("raw_team", "raw_team_round_trip")
+    } else {
+        (raw_one_way, raw_round_trip)
     };
     Ok(Repeat {
         ticks: with_profile.ticks,
@@ -296,10 +321,10 @@ fn run_repeat(study: &LatencyStudy, index: usize, dir: &Path) -> Result<Repeat, 
         command_p99_us: figure("command", |s| s.p99_us),
         tick_p50_us: figure("tick", |s| s.p50_us),
         tick_p99_us: figure("tick", |s| s.p99_us),
-        raw_p50_us: figure("raw", |s| s.p50_us),
-        raw_p99_us: figure("raw", |s| s.p99_us),
-        raw_round_trip_p50_us: figure("raw_round_trip", |s| s.p50_us),
-        raw_round_trip_mean_us: figure("raw_round_trip", |s| s.mean_us),
+        raw_p50_us: figure(raw_one_way, |s| s.p50_us),
+        raw_p99_us: figure(raw_one_way, |s| s.p99_us),
+        raw_round_trip_p50_us: figure(raw_round_trip, |s| s.p50_us),
+        raw_round_trip_mean_us: figure(raw_round_trip, |s| s.mean_us),
         raw_event_p99_us: figure("raw_event", |s| s.p99_us),
         raw_event_round_trip_p50_us: figure("raw_event_round_trip", |s| s.p50_us),
         raw_event_round_trip_mean_us: figure("raw_event_round_trip", |s| s.mean_us),
@@ -335,6 +360,7 @@ fn medians(study: &LatencyStudy, repeats: &[Repeat]) -> Outcome {
             None => "lockstep".into(),
             Some(s) => format!("realtime x{s}"),
         },
+        spin_us: study.spin_us,
         repeats: repeats.len(),
         ticks: repeats.iter().map(|r| r.ticks).max().unwrap_or(0),
         sensation_p99_us: m(|r| r.sensation_p99_us),
@@ -436,10 +462,9 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
     format!(
         "\n## Side by side, per repeat (µs)\n\n{robots} robots, policy {policy}, {clock}. \
          \"raw\" is the floor: a Sensation-sized sample between two processes over the \
-         team's own iceoryx2 services, with the team's wake-up (look for up to \
-         {spin} µs, then sleep until the event); \"event\" the same woken by events alone; \
-         \"team floor\" a ping and {robots} echoes (the team's processes, no work in \
-         any), the team's wake-up. RT = round trip. Crossing = the process tick period (not profiled) minus the \
+         team's own iceoryx2 services, with the team's wake-up ({wake_up}); \"event\" \
+         the same woken by events alone; \"team floor\" a ping and {robots} echoes (the \
+         team's processes, no work in any), the team's wake-up. RT = round trip. Crossing = the process tick period (not profiled) minus the \
          in-process one.\n\n{table}\n\
          Medians: sensation p99 / raw p99 = {ratio:.2}, / team floor p99 = {ratio_team:.2}; \
          crossing / raw RT mean = \
@@ -450,7 +475,11 @@ fn repeats_markdown(repeats: &[Repeat], outcome: &Outcome) -> String {
         robots = o.robots,
         policy = o.policy,
         clock = o.clock,
-        spin = protocol::ipc::DEFAULT_SPIN_US,
+        wake_up = if o.spin_us == 0 {
+            "woken by events alone".to_string()
+        } else {
+            format!("look for up to {} µs, then sleep until the event", o.spin_us)
+        },
         table = markdown_table(&header, &rows),
         ratio = o.ratio_p99,
         ratio_team = o.ratio_p99_team,

@@ -138,13 +138,7 @@ pub fn probe(probe: &Probe) -> Result<(), String> {
     within("--robot", probe.robot, 0..=MAX_ROBOTS - 1).map_err(bounded)?;
     let spin = Duration::from_micros(probe.spin_us);
     let (one_way, round_trip) = match (probe.echoes > 1, probe.spin_us > 0) {
-        (true, false) => {
-            return Err(format!(
-                "--echoes {}: a team's floor has the team's wake-up: --spin-us must be above 0",
-                probe.echoes
-            ))
-        }
-        (true, true) => ("raw_team", "raw_team_round_trip"),
+        (true, _) => ("raw_team", "raw_team_round_trip"),
         (false, true) => ("raw", "raw_round_trip"),
         (false, false) => ("raw_event", "raw_event_round_trip"),
     };
