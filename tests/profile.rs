@@ -141,22 +141,15 @@ fn a_profiled_lockstep_team_traces_every_process_and_counts_every_message() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
-    let dir = scratch("latency");
+/// Runs `forage-lab latency` with a team of 2 robots, one repeat, `args` and `--out dir`,
+/// and returns the JSON line it prints.
+fn latency_line(dir: &Path, args: &[&str]) -> Value {
     let forage_lab = binaries().world_server.with_file_name("forage-lab");
     let output = std::process::Command::new(&forage_lab)
-        .args([
-            "latency",
-            "--robots",
-            "2",
-            "--ticks",
-            "200",
-            "--repeats",
-            "1",
-        ])
+        .args(["latency", "--robots", "2", "--repeats", "1"])
+        .args(args)
         .arg("--out")
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     assert!(
@@ -164,7 +157,13 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let line: Value = serde_json::from_slice(&output.stdout).unwrap();
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+#[test]
+fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
+    let dir = scratch("latency");
+    let line = latency_line(&dir, &["--ticks", "200"]);
     for key in [
         "sensation_p99_us",
         "raw_p99_us",
@@ -222,28 +221,10 @@ fn forage_lab_latency_measures_the_raw_floor_and_the_team_in_one_run() {
 #[test]
 fn forage_lab_latency_woken_by_events_alone_divides_by_the_event_pair() {
     let dir = scratch("latency-events");
-    let forage_lab = binaries().world_server.with_file_name("forage-lab");
-    let output = std::process::Command::new(&forage_lab)
-        .args([
-            "latency",
-            "--robots",
-            "2",
-            "--ticks",
-            "100",
-            "--repeats",
-            "1",
-        ])
-        .args(["--policy", "greedy", "--spin-us", "0"])
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+    let line = latency_line(
+        &dir,
+        &["--ticks", "100", "--policy", "greedy", "--spin-us", "0"],
     );
-    let line: Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(line["spin_us"], 0, "{line}");
     let raw = line["raw_p99_us"].as_f64().unwrap();
     assert!(raw.is_finite() && raw > 0.0, "{line}");
